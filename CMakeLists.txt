@@ -1,0 +1,59 @@
+# taskphase: batched CPU simulation and learners for curriculum RL from demonstrations.
+cmake_minimum_required(VERSION 3.25)
+project(taskphase VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TP_NATIVE "Optimise for the build machine's instruction set (-march=native)" ON)
+option(TP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TP_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+# Deterministic maths: never -ffast-math; keep FP contraction explicit so results do not
+# depend on whether the compiler fuses a*b+c differently between call sites.
+add_compile_options(-Wall -Wextra -ffp-contract=off)
+if(TP_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(TP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(box2d REQUIRED)
+# Debian's BulletConfig.cmake is broken; CMake's own FindBullet module works.
+find_package(Bullet REQUIRED MODULE)
+find_package(SQLite3 REQUIRED)
+pkg_check_modules(LUA REQUIRED IMPORTED_TARGET lua5.4-c++)
+pkg_check_modules(LIBEDIT REQUIRED IMPORTED_TARGET libedit)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
+
+# The version string stored with every run.
+execute_process(COMMAND git describe --always --dirty --tags
+                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE TP_GIT_VERSION OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET)
+if(NOT TP_GIT_VERSION)
+  set(TP_GIT_VERSION "unknown")
+endif()
+
+set(TP_SOURCE_DIR ${CMAKE_SOURCE_DIR})
+include_directories(${CMAKE_SOURCE_DIR})
+
+add_subdirectory(engine)
+add_subdirectory(batch)
+add_subdirectory(learners)
+add_subdirectory(store)
+add_subdirectory(shell)
+if(TP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
