@@ -1,0 +1,23 @@
+// What the rollout collector needs from a learner: a batched stochastic actor and a critic.
+#pragma once
+
+namespace tp {
+
+// Implemented by learners (e.g. PPO's actor-critic). Rows are independent: row i's outputs depend
+// only on row i's inputs, so results never depend on how many rows are evaluated together.
+class BatchPolicy {
+ public:
+  virtual ~BatchPolicy() = default;
+  virtual int obs_dim() const = 0;
+  virtual int act_dim() const = 0;
+  // obs: [n x obs_dim] raw observations (the policy applies its own normaliser).
+  // noise: [n x act_dim] standard-normal draws supplied by the collector from per-instance streams.
+  // Writes the unclipped sampled action (mean + std * noise), its log-probability and V(obs).
+  // With deterministic = true the mean action is written and noise is ignored.
+  virtual void act(const float* obs, int n, const float* noise, bool deterministic, float* action,
+                   float* logp, float* value) = 0;
+  // V(obs) only (used to bootstrap at truncations and at the rollout end).
+  virtual void value(const float* obs, int n, float* value) = 0;
+};
+
+}  // namespace tp
