@@ -15,14 +15,15 @@ namespace tp {
 //   random_block V2: at the first step of each m-step block (counted from episode start) one draw
 //                    gives the whole block to the agent with probability beta;
 //   fixed_step   V3: the demonstrator acts when t mod P == 0, P = max(1, round(beta * T)) (paper);
-//                    rule "prefix": the agent acts on the first floor(beta * T) steps of an episode.
+//                    rule "prefix": the agent acts on the first floor(beta * T) steps of an
+//                    episode.
 struct ControlMixerDef {
   std::string variant = "random_step";  // random_step | random_block | fixed_step
   double beta = 1.0;                    // agent's share of control, [0, 1]
   int block = 4;                        // m for random_block
   std::string fixed_rule = "paper";     // paper | prefix
   // Stochastic demonstrator (random injection): defaults come from the DomainSpec.
-  double demo_random_prob = -1.0;       // < 0: use DomainSpec::demo_random_prob
+  double demo_random_prob = -1.0;  // < 0: use DomainSpec::demo_random_prob
   double demo_density = -1.0;
   double random_density = -1.0;
 };

@@ -14,19 +14,19 @@ namespace tp {
 // Index (t, i) of a [T x N] array is t * N + i; per-step rows of width d start at (t * N + i) * d.
 struct Rollout {
   int T = 0, N = 0, obs_dim = 0, act_dim = 0;
-  std::vector<float> obs;          // [T x N x obs_dim] s_t (raw, un-normalised)
-  std::vector<float> actions;      // [T x N x act_dim] executed action: the unclipped Gaussian
-                                   // sample on agent steps, the demonstrator's on demo steps
-  std::vector<float> logp;         // [T x N] behaviour log-prob: log pi_old (agent) or log mu (demo)
-  std::vector<float> values;       // [T x N] V(s_t) from the critic at collection time
-  std::vector<float> env_rewards;  // [T x N] target reward R_f as returned by the domain
-  std::vector<float> rewards;      // [T x N] reward to learn from; equals env_rewards unless a
-                                   // reward mixer rewrote it (reward phasing)
-  std::vector<uint8_t> terminated; // [T x N] true terminal state after step t
-  std::vector<uint8_t> truncated;  // [T x N] time limit reached after step t
-  std::vector<uint8_t> demo;       // [T x N] 1 if the demonstrator acted at step t
-  std::vector<float> final_values; // [T x N] V(final observation) where truncated, else 0
-  std::vector<int32_t> final_row;  // [T x N] row into final_obs where the episode ended, else -1
+  std::vector<float> obs;      // [T x N x obs_dim] s_t (raw, un-normalised)
+  std::vector<float> actions;  // [T x N x act_dim] executed action: the unclipped Gaussian
+                               // sample on agent steps, the demonstrator's on demo steps
+  std::vector<float> logp;     // [T x N] behaviour log-prob: log pi_old (agent) or log mu (demo)
+  std::vector<float> values;   // [T x N] V(s_t) from the critic at collection time
+  std::vector<float> env_rewards;   // [T x N] target reward R_f as returned by the domain
+  std::vector<float> rewards;       // [T x N] reward to learn from; equals env_rewards unless a
+                                    // reward mixer rewrote it (reward phasing)
+  std::vector<uint8_t> terminated;  // [T x N] true terminal state after step t
+  std::vector<uint8_t> truncated;   // [T x N] time limit reached after step t
+  std::vector<uint8_t> demo;        // [T x N] 1 if the demonstrator acted at step t
+  std::vector<float> final_values;  // [T x N] V(final observation) where truncated, else 0
+  std::vector<int32_t> final_row;   // [T x N] row into final_obs where the episode ended, else -1
   std::vector<float> final_obs;    // [F x obs_dim] last observations of episodes ended in the batch
   std::vector<float> last_obs;     // [N x obs_dim] s_T, the observation after the last step
   std::vector<float> last_values;  // [N] V(s_T) to bootstrap the rollout end

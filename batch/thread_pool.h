@@ -24,7 +24,8 @@ class ThreadPool {
   // Calls fn(worker, begin, end) over [0, n) split into at most size() contiguous ranges whose
   // bounds are multiples of `align` (except the end). Blocks until all ranges are done. An
   // exception thrown by any range is rethrown here after every worker has finished.
-  void parallel_for(int n, int align, const std::function<void(int worker, int begin, int end)>& fn);
+  void parallel_for(int n, int align,
+                    const std::function<void(int worker, int begin, int end)>& fn);
 
  private:
   void worker_loop(int worker);

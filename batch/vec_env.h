@@ -17,7 +17,7 @@ struct EpisodeRecord {
   int64_t episode = 0;  // per-instance episode counter (0 = first)
   double ret = 0.0;     // sum of rewards as returned by step()
   int64_t length = 0;
-  bool terminated = false;  // false: ended by the time limit
+  bool terminated = false;   // false: ended by the time limit
   std::vector<double> info;  // DomainSpec::episode_keys order
 };
 

@@ -14,14 +14,20 @@ std::string fmt(double v) {
   return os.str();
 }
 
-std::string range_text(double lo, double hi) { return "[" + fmt(lo) + ", " + fmt(hi) + "]"; }
+std::string range_text(double lo, double hi) {
+  return "[" + fmt(lo) + ", " + fmt(hi) + "]";
+}
 
 const char* type_name(const Config::Value& v) {
   switch (v.index()) {
-    case 0: return "boolean";
-    case 1: return "number";
-    case 2: return "string";
-    default: return "list of numbers";
+    case 0:
+      return "boolean";
+    case 1:
+      return "number";
+    case 2:
+      return "string";
+    default:
+      return "list of numbers";
   }
 }
 
@@ -29,10 +35,18 @@ void json_string(std::ostringstream& os, const std::string& s) {
   os << '"';
   for (char c : s) {
     switch (c) {
-      case '"': os << "\\\""; break;
-      case '\\': os << "\\\\"; break;
-      case '\n': os << "\\n"; break;
-      case '\t': os << "\\t"; break;
+      case '"':
+        os << "\\\"";
+        break;
+      case '\\':
+        os << "\\\\";
+        break;
+      case '\n':
+        os << "\\n";
+        break;
+      case '\t':
+        os << "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char buf[8];
@@ -74,7 +88,8 @@ double Config::number(const std::string& key, double def, double lo, double hi) 
 }
 
 int64_t Config::integer(const std::string& key, int64_t def, int64_t lo, int64_t hi) const {
-  double v = number(key, static_cast<double>(def), static_cast<double>(lo), static_cast<double>(hi));
+  double v =
+      number(key, static_cast<double>(def), static_cast<double>(lo), static_cast<double>(hi));
   if (v != std::floor(v)) {
     throw ConfigError("config key '" + key + "' = " + fmt(v) + " must be a whole number in " +
                       range_text(static_cast<double>(lo), static_cast<double>(hi)));
@@ -145,8 +160,8 @@ std::vector<double> Config::numbers(const std::string& key, const std::vector<do
   }
   for (size_t i = 0; i < out.size(); ++i) {
     if (!(std::isfinite(out[i]) && out[i] >= lo && out[i] <= hi)) {
-      throw ConfigError("config key '" + key + "'[" + std::to_string(i + 1) + "] = " +
-                        fmt(out[i]) + " is out of range; allowed " + range_text(lo, hi));
+      throw ConfigError("config key '" + key + "'[" + std::to_string(i + 1) + "] = " + fmt(out[i]) +
+                        " is out of range; allowed " + range_text(lo, hi));
     }
   }
   return out;
@@ -186,9 +201,15 @@ std::string Config::to_json() const {
     json_string(os, k);
     os << ':';
     switch (v.index()) {
-      case 0: os << (std::get<bool>(v) ? "true" : "false"); break;
-      case 1: json_number(os, std::get<double>(v)); break;
-      case 2: json_string(os, std::get<std::string>(v)); break;
+      case 0:
+        os << (std::get<bool>(v) ? "true" : "false");
+        break;
+      case 1:
+        json_number(os, std::get<double>(v));
+        break;
+      case 2:
+        json_string(os, std::get<std::string>(v));
+        break;
       default: {
         os << '[';
         const auto& xs = std::get<std::vector<double>>(v);

@@ -1,4 +1,5 @@
-// Validated key=value configuration shared by every layer: unknown keys and out-of-range values are errors.
+// Validated key=value configuration shared by every layer: unknown keys and out-of-range values are
+// errors.
 #pragma once
 
 #include <cstdint>

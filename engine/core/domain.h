@@ -89,7 +89,8 @@ class Domain {
   // Goal-conditioned access (only when spec().goal_dim > 0).
   virtual void achieved_goal(int /*i*/, float* /*out*/) const {}
   virtual void desired_goal(int /*i*/, float* /*out*/) const {}
-  // Reward of n (achieved, desired) pairs, each row goal_dim floats; used for hindsight relabelling.
+  // Reward of n (achieved, desired) pairs, each row goal_dim floats; used for hindsight
+  // relabelling.
   virtual void goal_reward(int /*n*/, const float* /*achieved*/, const float* /*desired*/,
                            float* /*reward*/) const {}
 };

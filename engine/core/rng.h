@@ -31,7 +31,9 @@ struct Rng {
 
   Rng() = default;
   explicit Rng(uint64_t seed) : key(mix64(seed ^ 0x6A09E667F3BCC909ULL)) {}
-  static Rng stream(uint64_t seed, uint64_t a, uint64_t b = 0) { return Rng(derive_seed(seed, a, b)); }
+  static Rng stream(uint64_t seed, uint64_t a, uint64_t b = 0) {
+    return Rng(derive_seed(seed, a, b));
+  }
 
   uint64_t next_u64() {
     // Two rounds of mixing over (key, counter) so consecutive counters are unrelated.

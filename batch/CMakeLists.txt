@@ -1,0 +1,8 @@
+# batch/: the domain-independent batched core (VecEnv, thread pool, mixers, rollouts).
+add_library(tp_batch STATIC
+  thread_pool.cpp
+  vec_env.cpp
+  control_mixer.cpp
+  reward_mixer.cpp
+  rollout.cpp)
+target_link_libraries(tp_batch PUBLIC tp_engine tp_core Threads::Threads)

@@ -1,0 +1,138 @@
+// Control mixer: per-instance draws deciding agent vs demonstrator, and the demonstrator's noise.
+#include "batch/control_mixer.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "engine/core/bytes.h"
+
+namespace tp {
+namespace {
+
+constexpr uint64_t kSwitchStream = 0x5357;  // distinct purposes get distinct streams
+constexpr uint64_t kInjectStream = 0x494E;
+
+void check_def(const ControlMixerDef& d) {
+  if (d.variant != "random_step" && d.variant != "random_block" && d.variant != "fixed_step") {
+    throw ConfigError("config key 'mixer' = '" + d.variant +
+                      "' is not allowed; choose one of random_step | random_block | fixed_step");
+  }
+  if (!(d.beta >= 0.0 && d.beta <= 1.0)) {
+    throw ConfigError("config key 'beta' = " + std::to_string(d.beta) +
+                      " is out of range; allowed [0, 1]");
+  }
+  if (d.block < 1 || d.block > 1000000) {
+    throw ConfigError("config key 'block' = " + std::to_string(d.block) +
+                      " is out of range; allowed [1, 1000000]");
+  }
+  if (d.fixed_rule != "paper" && d.fixed_rule != "prefix") {
+    throw ConfigError("config key 'fixed_rule' = '" + d.fixed_rule +
+                      "' is not allowed; choose one of paper | prefix");
+  }
+}
+
+}  // namespace
+
+ControlMixer::ControlMixer(const DomainSpec& spec, int n, uint64_t seed, const ControlMixerDef& def)
+    : def_(def), spec_(spec), n_(n), switch_rng_(n), inject_rng_(n), block_agent_(n, 1) {
+  if (def_.demo_random_prob < 0) def_.demo_random_prob = spec.demo_random_prob;
+  if (def_.demo_density < 0) def_.demo_density = spec.demo_density;
+  if (def_.random_density < 0) def_.random_density = spec.random_density;
+  check_def(def_);
+  if (!(def_.demo_random_prob <= 1.0) || !(def_.demo_density > 0) || !(def_.random_density > 0)) {
+    throw ConfigError(
+        "config key 'demo_random_prob' must lie in [0, 1] and the densities in (0, inf)");
+  }
+  for (int i = 0; i < n; ++i) {
+    switch_rng_[i] = Rng::stream(seed, static_cast<uint64_t>(i), kSwitchStream);
+    inject_rng_[i] = Rng::stream(seed, static_cast<uint64_t>(i), kInjectStream);
+  }
+}
+
+void ControlMixer::set_beta(double beta) {
+  ControlMixerDef d = def_;
+  d.beta = beta;
+  check_def(d);
+  def_.beta = beta;
+}
+
+bool ControlMixer::always_agent() const {
+  return def_.variant != "fixed_step" && def_.beta >= 1.0;
+}
+
+void ControlMixer::choose(const int64_t* step_in_episode, uint8_t* mask) {
+  const double beta = def_.beta;
+  if (def_.variant == "random_step") {
+    if (beta >= 1.0) {
+      for (int i = 0; i < n_; ++i) mask[i] = 1;
+      return;
+    }
+    for (int i = 0; i < n_; ++i) mask[i] = switch_rng_[i].uniform() < beta ? 1 : 0;
+  } else if (def_.variant == "random_block") {
+    for (int i = 0; i < n_; ++i) {
+      if (step_in_episode[i] % def_.block == 0) {
+        block_agent_[i] = beta >= 1.0 ? 1 : (switch_rng_[i].uniform() < beta ? 1 : 0);
+      }
+      mask[i] = block_agent_[i];
+    }
+  } else {  // fixed_step
+    const double T = static_cast<double>(spec_.max_episode_steps);
+    if (def_.fixed_rule == "paper") {
+      const int64_t period = std::max<int64_t>(1, std::llround(beta * T));
+      for (int i = 0; i < n_; ++i) mask[i] = (step_in_episode[i] % period) != 0 ? 1 : 0;
+    } else {
+      const int64_t prefix = static_cast<int64_t>(std::floor(beta * T));
+      for (int i = 0; i < n_; ++i) mask[i] = step_in_episode[i] < prefix ? 1 : 0;
+    }
+  }
+}
+
+void ControlMixer::behave(const uint8_t* mask, float* demo_actions, float* demo_logp) {
+  const int d = spec_.action.dim();
+  const float logp_scripted = static_cast<float>(d * std::log(def_.demo_density));
+  const float logp_random = static_cast<float>(d * std::log(def_.random_density));
+  const auto& lo = spec_.action.low;
+  const auto& hi = spec_.action.high;
+  for (int i = 0; i < n_; ++i) {
+    if (mask[i]) continue;
+    float* a = demo_actions + static_cast<size_t>(i) * d;
+    if (def_.demo_random_prob > 0.0 && inject_rng_[i].uniform() < def_.demo_random_prob) {
+      // The whole action is replaced at once (phasing.md §2.2), uniformly over the action box.
+      for (int k = 0; k < d; ++k) a[k] = lo[k] + (hi[k] - lo[k]) * inject_rng_[i].uniformf();
+      demo_logp[i] = logp_random;
+    } else {
+      demo_logp[i] = logp_scripted;
+    }
+  }
+}
+
+std::vector<uint8_t> ControlMixer::save_state() const {
+  ByteWriter w;
+  w.put<uint32_t>(0x434D5831);  // "CMX1"
+  w.put<double>(def_.beta);
+  w.put_vector(switch_rng_);
+  w.put_vector(inject_rng_);
+  w.put_vector(block_agent_);
+  return w.take();
+}
+
+void ControlMixer::load_state(const std::vector<uint8_t>& bytes) {
+  ByteReader r(bytes, "control mixer state");
+  if (r.get<uint32_t>() != 0x434D5831) throw std::runtime_error("control mixer state: bad tag");
+  const double beta = r.get<double>();
+  auto s = r.get_vector<Rng>();
+  auto j = r.get_vector<Rng>();
+  auto b = r.get_vector<uint8_t>();
+  r.expect_done();
+  if (static_cast<int>(s.size()) != n_ || static_cast<int>(j.size()) != n_ ||
+      static_cast<int>(b.size()) != n_) {
+    throw std::runtime_error("control mixer state is for " + std::to_string(s.size()) +
+                             " instances, this mixer has " + std::to_string(n_));
+  }
+  set_beta(beta);
+  switch_rng_ = std::move(s);
+  inject_rng_ = std::move(j);
+  block_agent_ = std::move(b);
+}
+
+}  // namespace tp

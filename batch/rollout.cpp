@@ -1,0 +1,173 @@
+// Rollout storage and the collector that mixes agent and demonstrator control.
+#include "batch/rollout.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+#include "engine/core/bytes.h"
+
+namespace tp {
+
+void Rollout::resize(int T_, int N_, int obs_dim_, int act_dim_) {
+  T = T_;
+  N = N_;
+  obs_dim = obs_dim_;
+  act_dim = act_dim_;
+  const size_t steps = static_cast<size_t>(T) * N;
+  obs.resize(steps * obs_dim);
+  actions.resize(steps * act_dim);
+  logp.resize(steps);
+  values.resize(steps);
+  env_rewards.resize(steps);
+  rewards.resize(steps);
+  terminated.resize(steps);
+  truncated.resize(steps);
+  demo.resize(steps);
+  final_values.assign(steps, 0.0f);
+  final_row.assign(steps, -1);
+  final_obs.clear();
+  last_obs.resize(static_cast<size_t>(N) * obs_dim);
+  last_values.resize(N);
+  episodes.clear();
+  env_steps = 0;
+}
+
+const float* Rollout::next_obs(int t, int i) const {
+  const size_t k = static_cast<size_t>(t) * N + i;
+  if (final_row[k] >= 0) return &final_obs[static_cast<size_t>(final_row[k]) * obs_dim];
+  if (t + 1 < T) return &obs[(k + N) * obs_dim];
+  return &last_obs[static_cast<size_t>(i) * obs_dim];
+}
+
+double Rollout::demo_share() const {
+  if (demo.empty()) return 0.0;
+  size_t c = 0;
+  for (uint8_t d : demo) c += d;
+  return static_cast<double>(c) / static_cast<double>(demo.size());
+}
+
+RolloutCollector::RolloutCollector(int n, int act_dim, uint64_t seed)
+    : n_(n),
+      act_dim_(act_dim),
+      noise_rng_(n),
+      noise_(static_cast<size_t>(n) * act_dim),
+      agent_act_(static_cast<size_t>(n) * act_dim),
+      agent_logp_(n),
+      clipped_(static_cast<size_t>(n) * act_dim),
+      demo_act_(static_cast<size_t>(n) * act_dim),
+      demo_logp_(n),
+      mask_(n, 1) {
+  for (int i = 0; i < n; ++i) noise_rng_[i] = Rng::stream(seed, static_cast<uint64_t>(i), 0x4E4F);
+}
+
+void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* mixer, int T,
+                               Rollout& out, bool deterministic) {
+  const int N = env.size(), od = env.obs_dim(), ad = env.act_dim();
+  if (N != n_ || ad != act_dim_) {
+    throw std::invalid_argument("rollout collector was made for " + std::to_string(n_) +
+                                " instances of action size " + std::to_string(act_dim_) +
+                                ", the env has " + std::to_string(N) + " of size " +
+                                std::to_string(ad));
+  }
+  if (policy.obs_dim() != od || policy.act_dim() != ad) {
+    throw std::invalid_argument("policy expects obs " + std::to_string(policy.obs_dim()) +
+                                " / act " + std::to_string(policy.act_dim()) + ", env gives " +
+                                std::to_string(od) + " / " + std::to_string(ad));
+  }
+  if (T < 1) throw std::invalid_argument("rollout length must be at least 1 step");
+  out.resize(T, N, od, ad);
+  const auto& lo = env.spec().action.low;
+  const auto& hi = env.spec().action.high;
+  const bool mixing = mixer != nullptr && !mixer->always_agent();
+  std::vector<int64_t> step_in_episode(N);
+  std::vector<std::pair<size_t, int32_t>> truncated_rows;  // (t*N+i, final row)
+
+  for (int t = 0; t < T; ++t) {
+    const size_t base = static_cast<size_t>(t) * N;
+    std::memcpy(&out.obs[base * od], env.obs(), sizeof(float) * N * od);
+    if (!deterministic) {
+      env.pool().parallel_for(N, 1, [&](int, int b, int e) {
+        for (int i = b; i < e; ++i)
+          for (int k = 0; k < ad; ++k)
+            noise_[static_cast<size_t>(i) * ad + k] = static_cast<float>(noise_rng_[i].normal());
+      });
+    }
+    policy.act(env.obs(), N, noise_.data(), deterministic, agent_act_.data(), agent_logp_.data(),
+               &out.values[base]);
+    float* executed = &out.actions[base * ad];
+    float* logp = &out.logp[base];
+    if (mixing) {
+      for (int i = 0; i < N; ++i) step_in_episode[i] = env.episode_step(i);
+      mixer->choose(step_in_episode.data(), mask_.data());
+      env.demonstrate(demo_act_.data());
+      mixer->behave(mask_.data(), demo_act_.data(), demo_logp_.data());
+      for (int i = 0; i < N; ++i) {
+        const float* src = mask_[i] ? &agent_act_[size_t(i) * ad] : &demo_act_[size_t(i) * ad];
+        std::memcpy(executed + size_t(i) * ad, src, sizeof(float) * ad);
+        logp[i] = mask_[i] ? agent_logp_[i] : demo_logp_[i];
+        out.demo[base + i] = mask_[i] ? 0 : 1;
+      }
+    } else {
+      std::memcpy(executed, agent_act_.data(), sizeof(float) * N * ad);
+      std::memcpy(logp, agent_logp_.data(), sizeof(float) * N);
+      std::fill(&out.demo[base], &out.demo[base] + N, 0);
+    }
+    // Only what reaches the environment is clipped; the stored action stays the raw sample.
+    for (int i = 0; i < N; ++i)
+      for (int k = 0; k < ad; ++k) {
+        const size_t j = size_t(i) * ad + k;
+        clipped_[j] = std::clamp(executed[j], lo[k], hi[k]);
+      }
+    env.step(clipped_.data());
+    std::memcpy(&out.env_rewards[base], env.reward(), sizeof(float) * N);
+    std::memcpy(&out.terminated[base], env.terminated(), N);
+    std::memcpy(&out.truncated[base], env.truncated(), N);
+    for (int i = 0; i < N; ++i) {
+      if (!(out.terminated[base + i] | out.truncated[base + i])) continue;
+      const int32_t row = static_cast<int32_t>(out.final_obs.size() / od);
+      const float* f = env.final_obs() + size_t(i) * od;
+      out.final_obs.insert(out.final_obs.end(), f, f + od);
+      out.final_row[base + i] = row;
+      if (out.truncated[base + i] && !out.terminated[base + i])
+        truncated_rows.emplace_back(base + i, row);
+    }
+    for (auto& ep : env.take_episodes()) out.episodes.push_back(std::move(ep));
+  }
+  out.rewards = out.env_rewards;
+  std::memcpy(out.last_obs.data(), env.obs(), sizeof(float) * N * od);
+  policy.value(out.last_obs.data(), N, out.last_values.data());
+  if (!truncated_rows.empty()) {
+    // One batched critic call for every truncation in the rollout.
+    std::vector<float> obs(truncated_rows.size() * od), v(truncated_rows.size());
+    for (size_t k = 0; k < truncated_rows.size(); ++k)
+      std::memcpy(&obs[k * od], &out.final_obs[size_t(truncated_rows[k].second) * od],
+                  sizeof(float) * od);
+    policy.value(obs.data(), static_cast<int>(truncated_rows.size()), v.data());
+    for (size_t k = 0; k < truncated_rows.size(); ++k)
+      out.final_values[truncated_rows[k].first] = v[k];
+  }
+  out.env_steps = static_cast<int64_t>(T) * N;
+}
+
+std::vector<uint8_t> RolloutCollector::save_state() const {
+  ByteWriter w;
+  w.put<uint32_t>(0x524F4C31);  // "ROL1"
+  w.put_vector(noise_rng_);
+  return w.take();
+}
+
+void RolloutCollector::load_state(const std::vector<uint8_t>& bytes) {
+  ByteReader r(bytes, "rollout collector state");
+  if (r.get<uint32_t>() != 0x524F4C31) throw std::runtime_error("rollout collector state: bad tag");
+  auto v = r.get_vector<Rng>();
+  r.expect_done();
+  if (static_cast<int>(v.size()) != n_) {
+    throw std::runtime_error("rollout collector state is for " + std::to_string(v.size()) +
+                             " instances, this collector has " + std::to_string(n_));
+  }
+  noise_rng_ = std::move(v);
+}
+
+}  // namespace tp

@@ -1,0 +1,126 @@
+// VecEnv implementation: parallel stepping over contiguous instance ranges with auto-reset.
+#include "batch/vec_env.h"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+#include "engine/core/rng.h"
+
+namespace tp {
+
+VecEnv::VecEnv(std::unique_ptr<Domain> domain, uint64_t seed, int threads)
+    : domain_(std::move(domain)),
+      n_(domain_->size()),
+      obs_dim_(domain_->spec().observation.dim()),
+      act_dim_(domain_->spec().action.dim()),
+      seed_(seed),
+      pool_(threads),
+      obs_(static_cast<size_t>(n_) * obs_dim_, 0.0f),
+      final_obs_(static_cast<size_t>(n_) * obs_dim_, 0.0f),
+      reward_(n_, 0.0f),
+      terminated_(n_, 0),
+      truncated_(n_, 0),
+      ep_return_(n_, 0.0),
+      ep_len_(n_, 0),
+      ep_index_(n_, 0),
+      finished_(threads) {
+  reset();
+}
+
+void VecEnv::reset() {
+  reset(seed_);
+}
+
+void VecEnv::reset(uint64_t seed) {
+  seed_ = seed;
+  pool_.parallel_for(n_, domain_->chunk(), [&](int, int begin, int end) {
+    for (int i = begin; i < end; ++i) {
+      ep_index_[i] = 0;
+      ep_len_[i] = 0;
+      ep_return_[i] = 0.0;
+      domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), 0),
+                     &obs_[size_t(i) * obs_dim_]);
+    }
+  });
+  std::fill(reward_.begin(), reward_.end(), 0.0f);
+  std::fill(terminated_.begin(), terminated_.end(), 0);
+  std::fill(truncated_.begin(), truncated_.end(), 0);
+  for (auto& f : finished_) f.clear();
+  pending_.clear();
+}
+
+void VecEnv::reset(const std::vector<int>& ids, const std::vector<uint64_t>& seeds) {
+  if (ids.size() != seeds.size()) {
+    throw std::invalid_argument("reset: " + std::to_string(ids.size()) + " ids but " +
+                                std::to_string(seeds.size()) + " seeds");
+  }
+  for (size_t k = 0; k < ids.size(); ++k) {
+    const int i = ids[k];
+    if (i < 0 || i >= n_) {
+      throw std::out_of_range("reset: instance " + std::to_string(i) + " is out of range [0, " +
+                              std::to_string(n_ - 1) + "]");
+    }
+    ep_len_[i] = 0;
+    ep_return_[i] = 0.0;
+    terminated_[i] = truncated_[i] = 0;
+    domain_->reset(i, seeds[k], &obs_[size_t(i) * obs_dim_]);
+  }
+}
+
+void VecEnv::step_range(int begin, int end, const float* actions) {
+  domain_->step(begin, end, actions, obs_.data(), reward_.data(), terminated_.data(),
+                truncated_.data());
+}
+
+void VecEnv::step(const float* actions) {
+  const int keys = static_cast<int>(domain_->spec().episode_keys.size());
+  pool_.parallel_for(n_, domain_->chunk(), [&](int worker, int begin, int end) {
+    step_range(begin, end, actions);
+    for (int i = begin; i < end; ++i) {
+      ep_return_[i] += reward_[i];
+      ++ep_len_[i];
+      if (!(terminated_[i] | truncated_[i])) continue;
+      float* row = &obs_[size_t(i) * obs_dim_];
+      std::memcpy(&final_obs_[size_t(i) * obs_dim_], row, sizeof(float) * obs_dim_);
+      EpisodeRecord rec;
+      rec.instance = i;
+      rec.episode = ep_index_[i];
+      rec.ret = ep_return_[i];
+      rec.length = ep_len_[i];
+      rec.terminated = terminated_[i] != 0;
+      rec.info.resize(keys);
+      if (keys) domain_->episode_info(i, rec.info.data());
+      finished_[worker].push_back(std::move(rec));
+      ++ep_index_[i];
+      ep_len_[i] = 0;
+      ep_return_[i] = 0.0;
+      domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), ep_index_[i]), row);
+    }
+  });
+  // Workers own ascending contiguous ranges, so concatenating in worker order keeps the records
+  // in instance order within this step whatever the thread count.
+  for (auto& f : finished_) {
+    for (auto& r : f) pending_.push_back(std::move(r));
+    f.clear();
+  }
+  total_steps_ += n_;
+}
+
+void VecEnv::demonstrate(float* actions) {
+  pool_.parallel_for(n_, domain_->chunk(),
+                     [&](int, int begin, int end) { domain_->demonstrate(begin, end, actions); });
+}
+
+std::vector<EpisodeRecord> VecEnv::take_episodes() {
+  std::vector<EpisodeRecord> out;
+  out.swap(pending_);
+  return out;
+}
+
+std::unique_ptr<VecEnv> make_vec_env(const std::string& name, int n, uint64_t seed, int threads,
+                                     const Config& domain_config) {
+  return std::make_unique<VecEnv>(make_domain(name, n, domain_config), seed, threads);
+}
+
+}  // namespace tp
