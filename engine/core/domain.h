@@ -36,6 +36,9 @@ struct DomainSpec {
   double random_density = 1.0;
   // Names of the per-episode statistics reported by episode_info() (e.g. "blue_captures").
   std::vector<std::string> episode_keys;
+  // The "idle" policy's action: the action meaning "do nothing" in this domain (tank: zero speed,
+  // zero turn, no fire = (-1, 0, -1); arm: no motion, fingers still = 0). Empty means all zeros.
+  std::vector<float> idle_action;
   // Goal-conditioned domains: dimension of achieved/desired goal (0 = not goal-conditioned).
   int goal_dim = 0;
 };
