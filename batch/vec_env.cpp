@@ -5,6 +5,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "engine/core/bytes.h"
 #include "engine/core/rng.h"
 
 namespace tp {
@@ -116,6 +117,51 @@ std::vector<EpisodeRecord> VecEnv::take_episodes() {
   std::vector<EpisodeRecord> out;
   out.swap(pending_);
   return out;
+}
+
+std::vector<uint8_t> VecEnv::save_state() const {
+  ByteWriter w;
+  w.put<uint32_t>(0x56454E31);  // "VEN1"
+  w.put<int32_t>(n_);
+  w.put<uint64_t>(seed_);
+  w.put<int64_t>(total_steps_);
+  w.put_vector(obs_);
+  w.put_vector(ep_return_);
+  w.put_vector(ep_len_);
+  w.put_vector(ep_index_);
+  for (int i = 0; i < n_; ++i) w.put_vector(domain_->get_state(i));
+  return w.take();
+}
+
+void VecEnv::load_state(const std::vector<uint8_t>& bytes) {
+  ByteReader r(bytes, "env state");
+  if (r.get<uint32_t>() != 0x56454E31) throw std::runtime_error("env state: bad tag");
+  const int n = r.get<int32_t>();
+  if (n != n_) {
+    throw std::runtime_error("env state holds " + std::to_string(n) + " instances, this env has " +
+                             std::to_string(n_));
+  }
+  const uint64_t seed = r.get<uint64_t>();
+  const int64_t total = r.get<int64_t>();
+  auto obs = r.get_vector<float>();
+  auto ret = r.get_vector<double>();
+  auto len = r.get_vector<int64_t>();
+  auto idx = r.get_vector<int64_t>();
+  if (obs.size() != obs_.size() || ret.size() != ep_return_.size() ||
+      len.size() != ep_len_.size() || idx.size() != ep_index_.size()) {
+    throw std::runtime_error("env state does not match this env's shapes");
+  }
+  std::vector<std::vector<uint8_t>> states(n_);
+  for (int i = 0; i < n_; ++i) states[i] = r.get_vector<uint8_t>();
+  r.expect_done();
+  for (int i = 0; i < n_; ++i) domain_->set_state(i, states[i]);
+  seed_ = seed;
+  total_steps_ = total;
+  obs_ = std::move(obs);
+  ep_return_ = std::move(ret);
+  ep_len_ = std::move(len);
+  ep_index_ = std::move(idx);
+  pending_.clear();
 }
 
 std::unique_ptr<VecEnv> make_vec_env(const std::string& name, int n, uint64_t seed, int threads,

@@ -63,6 +63,11 @@ class VecEnv {
   std::vector<EpisodeRecord> take_episodes();
   int64_t total_steps() const { return total_steps_; }
 
+  // Whole-batch snapshot: every instance's domain state, the observation buffer and the episode
+  // counters, so a checkpointed run resumes bit-identically.
+  std::vector<uint8_t> save_state() const;
+  void load_state(const std::vector<uint8_t>& bytes);
+
   Domain& domain() { return *domain_; }
   const Domain& domain() const { return *domain_; }
   ThreadPool& pool() { return pool_; }
