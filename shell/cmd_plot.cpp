@@ -1,0 +1,298 @@
+// `taskphase plot DB`: learning curves from the results store, mean ± 1σ across seeds, via gnuplot.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "shell/commands.h"
+#include "store/sqlite.h"
+
+namespace tp::shell {
+namespace {
+
+struct Point {
+  double x, y;
+};
+
+struct RunCurve {
+  int64_t id;
+  std::string domain, algorithm, name;
+  std::vector<Point> metric, beta;
+  double demo_level = NAN;
+};
+
+struct PlotArgs {
+  std::string db, out = "curve.png", metric = "eval_score", x = "env_steps", title;
+  std::string beta_key = "beta", demo_key = "demo_level";
+  std::vector<int64_t> runs;
+  int points = 100;
+};
+
+std::vector<Point> series(store::Database& db, int64_t run, const std::string& key,
+                          const std::string& x) {
+  auto st = db.prepare("SELECT " + x +
+                       ", value FROM metrics WHERE run = ? AND key = ? AND value IS NOT NULL AND " +
+                       x + " IS NOT NULL ORDER BY iter");
+  st.bind(1, run).bind(2, key);
+  std::vector<Point> out;
+  while (st.step()) out.push_back({st.real(0), st.real(1)});
+  return out;
+}
+
+// Value of a piecewise-linear curve at x (held constant outside its range).
+double at(const std::vector<Point>& c, double x) {
+  if (x <= c.front().x) return c.front().y;
+  if (x >= c.back().x) return c.back().y;
+  auto it =
+      std::lower_bound(c.begin(), c.end(), x, [](const Point& p, double v) { return p.x < v; });
+  const Point& b = *it;
+  const Point& a = *(it - 1);
+  if (b.x == a.x) return b.y;
+  return a.y + (b.y - a.y) * (x - a.x) / (b.x - a.x);
+}
+
+bool parse(int argc, char** argv, PlotArgs& a) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto need = [&]() -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "taskphase plot: %s needs a value\n", k.c_str());
+        return nullptr;
+      }
+      return argv[++i];
+    };
+    const char* v = nullptr;
+    if (k == "-o" || k == "--output") {
+      if (!(v = need())) return false;
+      a.out = v;
+    } else if (k == "--metric") {
+      if (!(v = need())) return false;
+      a.metric = v;
+    } else if (k == "--x") {
+      if (!(v = need())) return false;
+      a.x = v;
+      if (a.x != "env_steps" && a.x != "wall_s" && a.x != "iter") {
+        std::fprintf(stderr, "taskphase plot: --x must be env_steps | wall_s | iter\n");
+        return false;
+      }
+    } else if (k == "--runs") {
+      if (!(v = need())) return false;
+      std::stringstream ss(v);
+      std::string item;
+      while (std::getline(ss, item, ',')) {
+        char* end = nullptr;
+        const long long id = std::strtoll(item.c_str(), &end, 10);
+        if (item.empty() || *end != '\0' || id < 1) {
+          std::fprintf(stderr, "taskphase plot: --runs takes run ids like 1,2,5 (bad '%s')\n",
+                       item.c_str());
+          return false;
+        }
+        a.runs.push_back(id);
+      }
+    } else if (k == "--title") {
+      if (!(v = need())) return false;
+      a.title = v;
+    } else if (k == "--beta-key") {
+      if (!(v = need())) return false;
+      a.beta_key = v;
+    } else if (k == "--demo-key") {
+      if (!(v = need())) return false;
+      a.demo_key = v;
+    } else if (!k.empty() && k[0] == '-') {
+      std::fprintf(stderr, "taskphase plot: unknown option '%s' (see --help)\n", k.c_str());
+      return false;
+    } else if (a.db.empty()) {
+      a.db = k;
+    } else {
+      std::fprintf(stderr, "taskphase plot: unexpected argument '%s'\n", k.c_str());
+      return false;
+    }
+  }
+  if (a.db.empty()) {
+    std::fprintf(stderr, "taskphase plot: missing DB (see --help)\n");
+    return false;
+  }
+  return true;
+}
+
+std::string quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += (c == '\'') ? std::string("''") : std::string(1, c);
+  return out + "'";
+}
+
+int plot_main(int argc, char** argv) {
+  PlotArgs a;
+  if (!parse(argc, argv, a)) return 2;
+  struct stat sb;
+  if (stat(a.db.c_str(), &sb) != 0) {
+    std::fprintf(stderr, "taskphase plot: %s: no such database\n", a.db.c_str());
+    return 2;
+  }
+  try {
+    store::Database db(a.db, /*readonly=*/true);
+    std::string sql = "SELECT id, domain, algorithm, name FROM runs";
+    if (!a.runs.empty()) {
+      sql += " WHERE id IN (";
+      for (size_t k = 0; k < a.runs.size(); ++k) sql += (k ? ",?" : "?");
+      sql += ")";
+    }
+    sql += " ORDER BY domain, algorithm, id";
+    auto st = db.prepare(sql);
+    for (size_t k = 0; k < a.runs.size(); ++k) st.bind(static_cast<int>(k + 1), a.runs[k]);
+    std::vector<RunCurve> runs;
+    while (st.step())
+      runs.push_back({st.integer(0), st.text(1), st.text(2), st.text(3), {}, {}, NAN});
+    if (!a.runs.empty() && runs.size() != a.runs.size()) {
+      std::fprintf(stderr, "taskphase plot: some of the requested runs do not exist in %s\n",
+                   a.db.c_str());
+      return 2;
+    }
+    std::map<std::string, std::map<std::string, std::vector<const RunCurve*>>> groups;
+    for (auto& r : runs) {
+      r.metric = series(db, r.id, a.metric, a.x);
+      r.beta = series(db, r.id, a.beta_key, a.x);
+      auto d = series(db, r.id, a.demo_key, a.x);
+      if (!d.empty()) r.demo_level = d.back().y;
+    }
+    for (const auto& r : runs)
+      if (!r.metric.empty()) groups[r.domain][r.algorithm].push_back(&r);
+    if (groups.empty()) {
+      std::fprintf(stderr, "taskphase plot: no run in %s has metric '%s'\n", a.db.c_str(),
+                   a.metric.c_str());
+      return 2;
+    }
+    char dir_template[] = "/tmp/taskphase-plot-XXXXXX";
+    const char* dir = mkdtemp(dir_template);
+    if (!dir) throw std::runtime_error("cannot create a temporary directory");
+    std::ostringstream gp;
+    const int panels = static_cast<int>(groups.size());
+    gp << "set terminal pngcairo size " << 560 * panels << ",440 font ',10'\n";
+    gp << "set output " << quote(a.out) << "\n";
+    gp << "set multiplot layout 1," << panels;
+    if (!a.title.empty()) gp << " title " << quote(a.title);
+    gp << "\nset key top left font ',9'\nset grid\nset style fill transparent solid 0.2 noborder\n";
+    int file_no = 0;
+    for (const auto& [domain, algs] : groups) {
+      std::ostringstream plots;
+      bool any_beta = false;
+      double demo_sum = 0.0;
+      int demo_n = 0;
+      int color = 1;
+      for (const auto& [alg, members] : algs) {
+        double xmax = INFINITY;
+        for (const RunCurve* r : members) xmax = std::min(xmax, r->metric.back().x);
+        double xmin = 0.0;
+        for (const RunCurve* r : members) xmin = std::max(xmin, r->metric.front().x);
+        const std::string file = std::string(dir) + "/s" + std::to_string(file_no++) + ".dat";
+        std::ofstream f(file);
+        const int P = std::max(2, a.points);
+        bool has_beta = true;
+        for (const RunCurve* r : members) has_beta = has_beta && !r->beta.empty();
+        for (int p = 0; p < P; ++p) {
+          const double x =
+              members.size() == 1 && p == 0 ? xmin : xmin + (xmax - xmin) * p / (P - 1);
+          double s = 0, s2 = 0, b = 0;
+          for (const RunCurve* r : members) {
+            const double y = at(r->metric, x);
+            s += y;
+            s2 += y * y;
+            if (has_beta) b += at(r->beta, x);
+          }
+          const double n = static_cast<double>(members.size());
+          const double mean = s / n;
+          const double sd =
+              n > 1 ? std::sqrt(std::max(0.0, (s2 - n * mean * mean) / (n - 1))) : 0.0;
+          f << x << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << ' '
+            << (has_beta ? b / n : NAN) << '\n';
+        }
+        for (const RunCurve* r : members)
+          if (std::isfinite(r->demo_level)) {
+            demo_sum += r->demo_level;
+            ++demo_n;
+          }
+        const std::string label = alg + " (" + std::to_string(members.size()) + " seed" +
+                                  (members.size() > 1 ? "s" : "") + ")";
+        plots << (plots.tellp() > 0 ? ", " : "") << quote(file)
+              << " using 1:3:4 with filledcurves lc " << color << " notitle, " << quote(file)
+              << " using 1:2 with lines lw 2 lc " << color << " title " << quote(label);
+        if (has_beta) {
+          any_beta = true;
+          plots << ", " << quote(file) << " using 1:5 axes x1y2 with lines dt 2 lw 1 lc " << color
+                << " title " << quote("β " + alg);
+        }
+        ++color;
+      }
+      if (demo_n > 0) {
+        plots << ", " << demo_sum / demo_n
+              << " with lines dt 3 lw 2 lc rgb 'black' title 'demonstrator'";
+      }
+      gp << "set title " << quote(domain) << "\n";
+      gp << "set xlabel "
+         << quote(a.x == "env_steps" ? "environment steps"
+                  : a.x == "wall_s"  ? "wall time (s)"
+                                     : "iteration")
+         << "\n";
+      gp << "set ylabel " << quote(a.metric) << "\n";
+      if (any_beta) {
+        gp << "set y2label 'β (agent share / phase)'\nset y2range [0:1.05]\nset y2tics 0.2\nset "
+              "ytics nomirror\n";
+      } else {
+        gp << "unset y2label\nunset y2tics\nset ytics mirror\n";
+      }
+      gp << "plot " << plots.str() << "\n";
+    }
+    gp << "unset multiplot\n";
+    const std::string script = std::string(dir) + "/plot.gp";
+    std::ofstream(script) << gp.str();
+    const std::string cmd = "gnuplot " + quote(script) + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) throw std::runtime_error("cannot start gnuplot (apt-get install gnuplot-nox)");
+    std::string output;
+    char buf[512];
+    while (std::fgets(buf, sizeof buf, p)) output += buf;
+    const int rc = pclose(p);
+    if (rc != 0) {
+      std::fprintf(stderr, "taskphase plot: gnuplot failed (script kept in %s):\n%s",
+                   script.c_str(), output.c_str());
+      return 1;
+    }
+    std::printf("wrote %s (%zu runs, %d domain panel%s, metric %s)\n", a.out.c_str(), runs.size(),
+                panels, panels > 1 ? "s" : "", a.metric.c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "taskphase plot: %s\n", e.what());
+    return 1;
+  }
+}
+
+}  // namespace
+
+extern const Command command_plot{
+    "plot", "DB [--runs ID,...] [--metric KEY] [--x env_steps|wall_s|iter] [-o OUT.png]",
+    "learning curves from a results database (gnuplot PNG)",
+    "Draws one panel per domain. Runs are grouped by algorithm; each group is drawn as the mean\n"
+    "across its runs (seeds) with a ±1σ band, after interpolating every run onto a common grid\n"
+    "over the range all of them cover. β (metric `beta`) is drawn dashed on the right axis, and "
+    "the\n"
+    "demonstrator's level (metric `demo_level`) as a dotted horizontal line.\n"
+    "  --runs ID,...   only these run ids (default: every run)\n"
+    "  --metric KEY    metric to draw (default eval_score)\n"
+    "  --x AXIS        env_steps (default), wall_s or iter\n"
+    "  -o, --output F  PNG file to write (default curve.png)\n"
+    "  --title T       figure title\n"
+    "  --beta-key K    metric drawn on the right axis (default beta)\n"
+    "  --demo-key K    metric giving the demonstrator's level (default demo_level)\n",
+    plot_main};
+
+}  // namespace tp::shell
