@@ -1,6 +1,8 @@
 // What the rollout collector needs from a learner: a batched stochastic actor and a critic.
 #pragma once
 
+#include <stdexcept>
+
 namespace tp {
 
 // Implemented by learners (e.g. PPO's actor-critic). Rows are independent: row i's outputs depend
@@ -18,6 +20,11 @@ class BatchPolicy {
                    float* logp, float* value) = 0;
   // V(obs) only (used to bootstrap at truncations and at the rollout end).
   virtual void value(const float* obs, int n, float* value) = 0;
+  // log pi(action | obs) of given (unclipped) actions under the current parameters, without
+  // gradient (AIRL evaluates expert actions with it). Policies that cannot answer throw.
+  virtual void log_prob(const float* /*obs*/, const float* /*action*/, int /*n*/, float* /*logp*/) {
+    throw std::logic_error("this policy does not provide log_prob()");
+  }
 };
 
 }  // namespace tp
