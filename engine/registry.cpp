@@ -3,6 +3,7 @@
 #include <map>
 
 #include "engine/core/domain.h"
+#include "engine/tank/tank_domain.h"
 
 namespace tp {
 namespace {
@@ -12,6 +13,7 @@ using Factory = std::function<std::unique_ptr<Domain>(int n, const Config& confi
 const std::map<std::string, Factory>& factories() {
   static const std::map<std::string, Factory> table = {
       // Each domain adds one line here: {"name", make_name_domain}.
+      {"tank", tank::make_tank_domain},
   };
   return table;
 }
