@@ -209,6 +209,21 @@ int e_set_state(lua_State* L) {
   return 0;
 }
 
+int e_save_state(lua_State* L) {
+  LuaEnv& e = check_env(L, 1);
+  auto bytes = e.env->save_state();
+  lua_pushlstring(L, reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  return 1;
+}
+
+int e_load_state(lua_State* L) {
+  LuaEnv& e = check_env(L, 1);
+  size_t len = 0;
+  const char* s = luaL_checklstring(L, 2, &len);
+  e.env->load_state(std::vector<uint8_t>(s, s + len));
+  return 0;
+}
+
 int e_index(lua_State* L) {
   LuaEnv& e = check_env(L, 1);
   const std::string key = luaL_checkstring(L, 2);
@@ -425,6 +440,8 @@ void open_env_module(lua_State* L) {
     TP_LUA_FIELD(L, "params", e_params);
     TP_LUA_FIELD(L, "get_state", e_get_state);
     TP_LUA_FIELD(L, "set_state", e_set_state);
+    TP_LUA_FIELD(L, "save_state", e_save_state);
+    TP_LUA_FIELD(L, "load_state", e_load_state);
   }
   lua_pop(L, 1);
   push_taskphase_table(L);

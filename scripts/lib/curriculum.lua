@@ -1,0 +1,154 @@
+-- Algorithm 1 of the paper as a loop: train, raise beta by the schedule, retrain, until beta = 1.
+--
+-- One iteration = one rollout + one learner update (agent:iterate). After each iteration the
+-- schedule sees the finished episodes and the iteration's statistics and may raise beta; at set
+-- intervals the agent alone (beta = 1 control, target reward only) is evaluated, and that score,
+-- not the mixed-control training score, is the headline metric `eval_score`. Everything goes to
+-- the results store in one transaction per iteration, and a checkpoint (agent, env, schedule and
+-- loop state) is written every `checkpoint_every` iterations so a killed run resumes exactly.
+
+local checkpoint = require("lib.checkpoint")
+
+local M = {}
+
+local function mean(xs)
+  if #xs == 0 then return nil end
+  local s = 0
+  for _, x in ipairs(xs) do s = s + x end
+  return s / #xs
+end
+
+local function field_values(episodes, key)
+  local out = {}
+  for _, ep in ipairs(episodes) do
+    local v = ep[key]
+    if type(v) == "boolean" then v = v and 1 or 0 end
+    if type(v) == "number" then out[#out + 1] = v end
+  end
+  return out
+end
+
+-- Headline value of a list of evaluation episodes: mean game score (tank) or final success (arm).
+function M.episode_score(episodes)
+  local s = field_values(episodes, "score")
+  if #s > 0 then return mean(s) end
+  return mean(field_values(episodes, "success"))
+end
+
+-- Evaluates `policy` alone on fresh episodes of the env's domain with the env's own options.
+function M.evaluate(env, policy, episodes, seed)
+  local cfg = env:config()
+  cfg.n, cfg.seed, cfg.threads = nil, nil, nil
+  local eps = taskphase.evaluate(env.name, {
+    policy = policy, episodes = episodes, seed = seed, config = cfg, threads = env.threads,
+  })
+  local out = { eval_score = M.episode_score(eps), eval_return = mean(field_values(eps, "return")) }
+  local any = field_values(eps, "success_any")
+  if #any > 0 then out.eval_success_any = mean(any) end
+  local caps = field_values(eps, "blue_captures")
+  if #caps > 0 then
+    out.eval_blue_captures = mean(caps)
+    out.eval_red_captures = mean(field_values(eps, "red_captures"))
+  end
+  return out, eps
+end
+
+local function check(o, key, kind)
+  if type(o[key]) ~= kind then
+    error(("curriculum.run: option '%s' must be a %s (got %s)"):format(key, kind, type(o[key])), 3)
+  end
+end
+
+-- o = {
+--   method = "temporal" | "reward" | "ppo", env =, agent =, schedule =, run = (store run or nil),
+--   steps = rollout steps per iteration (all instances together),
+--   budget = total env steps, mixer = "random_step" | "random_block" | "fixed_step", block = m,
+--   airl = (reward phasing), anneal = {after = 0.75, lr =, ent_coef =},
+--   eval_every = iterations, eval_episodes = K, eval_seed = S,
+--   checkpoint_every = iterations, label = progress label, resume = checkpoint table or nil,
+--   log = function(iter, metrics) (optional console line)
+-- }
+function M.run(o)
+  check(o, "env", "userdata")
+  check(o, "agent", "userdata")
+  check(o, "schedule", "table")
+  check(o, "steps", "number")
+  check(o, "budget", "number")
+  local method = o.method or "temporal"
+  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" then
+    error("curriculum.run: method must be temporal | reward | ppo", 2)
+  end
+  if method == "reward" and o.airl == nil then error("curriculum.run: reward phasing needs `airl`", 2) end
+  local env, agent, schedule, run = o.env, o.agent, o.schedule, o.run
+  local eval_every = o.eval_every or 10
+  local ckpt_every = o.checkpoint_every or 10
+  local loop = { iter = 0, env_steps = 0, wall_s = 0, annealed = false }
+  if o.resume then
+    loop = o.resume.loop
+    schedule:restore(o.resume.schedule)
+  end
+  if run and loop.iter == 0 then run:phase(schedule:value(), 1) end
+
+  local bar = taskphase.progress { total = o.budget, label = o.label or method }
+  bar:update(loop.env_steps)
+  local last = {}
+  while loop.env_steps < o.budget do
+    local beta = schedule:value()
+    local stats
+    if method == "temporal" then
+      stats = agent:iterate { steps = o.steps, beta = beta, mixer = o.mixer or "random_step", block = o.block }
+    elseif method == "reward" then
+      stats = agent:iterate { steps = o.steps, reward = o.airl, reward_beta = beta }
+    else
+      stats = agent:iterate { steps = o.steps }
+    end
+    loop.iter = loop.iter + 1
+    loop.env_steps = loop.env_steps + stats.env_steps
+    loop.wall_s = loop.wall_s + stats.wall_s
+    local episodes = stats.episodes or {}
+
+    local metrics = { beta = beta }
+    for k, v in pairs(stats) do
+      if type(v) == "number" then metrics[k] = v end
+    end
+    if o.airl and o.airl.stats then
+      for k, v in pairs(o.airl:stats()) do
+        if type(v) == "number" then metrics[k] = v end
+      end
+    end
+    local train_score = M.episode_score(episodes)
+    if train_score then metrics.train_score = train_score end
+
+    if loop.iter % eval_every == 0 or loop.env_steps >= o.budget then
+      local ev = M.evaluate(env, agent, o.eval_episodes or 8, o.eval_seed or 1000003)
+      for k, v in pairs(ev) do metrics[k] = v end
+    end
+
+    local raised = schedule:update(episodes, stats)
+    if o.anneal and not loop.annealed and schedule:value() >= o.anneal.after - 1e-12 then
+      agent:set { lr = o.anneal.lr, ent_coef = o.anneal.ent_coef }
+      if o.airl and o.anneal.disc_lr then o.airl:set { lr = o.anneal.disc_lr } end
+      loop.annealed = true
+      metrics.annealed = 1
+    end
+    if run then
+      run:log(loop.iter, metrics, { env_steps = loop.env_steps, wall_s = loop.wall_s }, episodes)
+      if raised then run:phase(schedule:value(), loop.iter + 1) end
+      if loop.iter % ckpt_every == 0 or loop.env_steps >= o.budget then
+        run:checkpoint(loop.iter, checkpoint.pack {
+          loop = loop, schedule = schedule:state(), agent = agent:checkpoint(),
+          env = env:save_state(), airl = o.airl and o.airl:save() or nil,
+        })
+      end
+    end
+    last = metrics
+    local note = ("β=%.3f"):format(schedule:value())
+    if metrics.eval_score then note = note .. (" eval=%.3f"):format(metrics.eval_score) end
+    bar:update(loop.env_steps, note)
+    if o.log then o.log(loop.iter, metrics) end
+  end
+  bar:finish()
+  return last, loop
+end
+
+return M
