@@ -1,0 +1,187 @@
+// `taskphase run FILE.lua [key=value ...]`: runs a script with its arguments in the table `arg`.
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "shell/commands.h"
+#include "shell/lua_modules.h"
+#include "shell/lua_state.h"
+#include "shell/repl.h"
+
+namespace tp::shell {
+namespace {
+
+bool valid_key(const std::string& k) {
+  if (k.empty()) return false;
+  bool start = true;
+  for (char c : k) {
+    const bool alpha = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
+    const bool digit = c >= '0' && c <= '9';
+    if (c == '.') {
+      if (start) return false;
+      start = true;
+      continue;
+    }
+    if (start ? !alpha : !(alpha || digit)) return false;
+    start = false;
+  }
+  return !start;
+}
+
+// Pushes the value text of a key=value argument: numbers as numbers, true/false as booleans.
+void push_argument_value(lua_State* L, const std::string& v) {
+  if (v == "true" || v == "false") {
+    lua_pushboolean(L, v == "true");
+  } else if (v.empty() || lua_stringtonumber(L, v.c_str()) == 0) {
+    lua_pushlstring(L, v.data(), v.size());
+  }
+}
+
+// Sets arg[a][b][c] = value for key "a.b.c" (the table `arg` is at `tidx`). Returns an error
+// message, empty on success.
+std::string set_argument(lua_State* L, int tidx, const std::string& key, const std::string& value) {
+  lua_pushvalue(L, tidx);
+  size_t start = 0;
+  for (;;) {
+    const size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? dot : dot - start);
+    if (dot == std::string::npos) {
+      if (lua_getfield(L, -1, part.c_str()) != LUA_TNIL) {
+        lua_pop(L, 2);
+        return "argument '" + key + "' is given twice";
+      }
+      lua_pop(L, 1);
+      push_argument_value(L, value);
+      lua_setfield(L, -2, part.c_str());
+      lua_pop(L, 1);
+      return "";
+    }
+    const int t = lua_getfield(L, -1, part.c_str());
+    if (t == LUA_TNIL) {
+      lua_pop(L, 1);
+      lua_newtable(L);
+      lua_pushvalue(L, -1);
+      lua_setfield(L, -3, part.c_str());
+    } else if (t != LUA_TTABLE) {
+      lua_pop(L, 2);
+      return "argument '" + key + "' conflicts with '" + key.substr(0, dot) + "'";
+    }
+    lua_remove(L, -2);
+    start = dot + 1;
+  }
+}
+
+int run_main(int argc, char** argv) {
+  bool interactive = false;
+  std::vector<std::string> chunks;
+  int i = 1;
+  for (; i < argc && argv[i][0] == '-' && argv[i][1] != '\0'; ++i) {
+    if (!std::strcmp(argv[i], "-i")) {
+      interactive = true;
+    } else if (!std::strcmp(argv[i], "-e") && i + 1 < argc) {
+      chunks.push_back(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--")) {
+      ++i;
+      break;
+    } else {
+      std::fprintf(stderr, "taskphase run: unknown option '%s' (see taskphase run --help)\n",
+                   argv[i]);
+      return 2;
+    }
+  }
+  if (i >= argc && chunks.empty()) {
+    std::fprintf(stderr,
+                 "taskphase run: missing script file (usage: taskphase run FILE.lua "
+                 "[key=value ...])\n");
+    return 2;
+  }
+  const char* script = i < argc ? argv[i++] : nullptr;
+
+  LuaState state = new_lua_state();
+  lua_State* L = state.get();
+
+  // arg[0] = script, arg.key = value, arg[1..] = positional arguments.
+  lua_newtable(L);
+  const int arg_idx = lua_gettop(L);
+  lua_pushstring(L, script ? script : "");
+  lua_rawseti(L, arg_idx, 0);
+  int positional = 0;
+  for (; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto eq = a.find('=');
+    if (eq == std::string::npos) {
+      push_argument_value(L, a);
+      lua_rawseti(L, arg_idx, ++positional);
+      continue;
+    }
+    const std::string key = a.substr(0, eq);
+    if (!valid_key(key)) {
+      std::fprintf(stderr,
+                   "taskphase run: bad argument '%s': keys are names such as lr or ppo.lr\n",
+                   a.c_str());
+      return 2;
+    }
+    const std::string err = set_argument(L, arg_idx, key, a.substr(eq + 1));
+    if (!err.empty()) {
+      std::fprintf(stderr, "taskphase run: %s\n", err.c_str());
+      return 2;
+    }
+  }
+  lua_setglobal(L, "arg");
+
+  auto fail = [&](StateEnd how) {
+    const char* msg = lua_tostring(L, -1);
+    const std::string text = msg ? msg : "error";
+    report_error(L);
+    close_open_runs(L, how, text.substr(0, text.find("\nstack traceback:")));
+    return how == StateEnd::interrupted ? 130 : 1;
+  };
+
+  for (const std::string& chunk : chunks) {
+    if (luaL_loadbuffer(L, chunk.data(), chunk.size(), "=(command line)") != LUA_OK) {
+      return fail(StateEnd::failed);
+    }
+    if (protected_call(L, 0, 0) != LUA_OK) {
+      return fail(last_call_interrupted() ? StateEnd::interrupted : StateEnd::failed);
+    }
+  }
+  if (script) {
+    if (luaL_loadfile(L, script) != LUA_OK) return fail(StateEnd::failed);
+    // The positional arguments are also the chunk's `...`.
+    lua_getglobal(L, "arg");
+    for (int k = 1; k <= positional; ++k) lua_rawgeti(L, -k, k);
+    lua_remove(L, -positional - 1);
+    if (protected_call(L, positional, 0) != LUA_OK) {
+      const bool interrupted = last_call_interrupted();
+      if (!interactive) return fail(interrupted ? StateEnd::interrupted : StateEnd::failed);
+      report_error(L);
+    }
+  }
+  if (interactive) return run_repl(L);
+  close_open_runs(L, StateEnd::clean, "");
+  return 0;
+}
+
+}  // namespace
+
+extern const Command command_run{
+    "run", "[-i] [-e CHUNK] FILE.lua [key=value ...] [positional ...]", "run a Lua script",
+    "Runs FILE.lua in a Lua 5.4 state holding the `taskphase` table.\n\n"
+    "arguments:\n"
+    "  key=value     reaches the script as arg.key; values that read as numbers become numbers,\n"
+    "                true/false become booleans, anything else stays a string. Dotted keys nest:\n"
+    "                ppo.lr=3e-4 sets arg.ppo.lr. A key given twice is an error.\n"
+    "  positional    other arguments are arg[1], arg[2], ... and the script's `...`;\n"
+    "                arg[0] is the script path.\n"
+    "options:\n"
+    "  -i            after the script (even if it failed), start the interactive shell\n"
+    "  -e CHUNK      run the Lua code CHUNK before the script (may be repeated; with -e the\n"
+    "                script is optional)\n\n"
+    "exit status: 0 on success, 1 if the script raised an error (reported as file:line: message\n"
+    "with a traceback), 2 for bad command-line arguments, 130 if interrupted by Ctrl-C/SIGTERM.\n"
+    "Runs of the results store that the script left open are closed as finished after a clean\n"
+    "end, failed (with the error text) after an error, interrupted after Ctrl-C.\n",
+    run_main};
+
+}  // namespace tp::shell

@@ -1,0 +1,293 @@
+// `taskphase sql DB "query"`: runs SQL on a results database and prints a table, CSV or JSON.
+#include <sqlite3.h>
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "shell/commands.h"
+#include "store/sqlite.h"
+
+namespace tp::shell {
+namespace {
+
+using store::SqlValue;
+
+enum class Format { table, csv, json };
+
+std::string csv_field(const SqlValue& v) {
+  if (v.index() == 0) return "";
+  std::string s = store::to_text(v);
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += (c == '"') ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (unsigned char c : s) {
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (c < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          out += buf;
+        } else {
+          out += static_cast<char>(c);
+        }
+    }
+  }
+  return out + "\"";
+}
+
+std::string json_value(const SqlValue& v) {
+  switch (v.index()) {
+    case 0:
+      return "null";
+    case 1:
+      return std::to_string(std::get<int64_t>(v));
+    case 2: {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.17g", std::get<double>(v));
+      const std::string s = buf;
+      // JSON has no inf/nan.
+      return s.find_first_of("in") != std::string::npos ? "null" : s;
+    }
+    case 3:
+      return json_string(std::get<std::string>(v));
+    default:
+      return json_string(store::to_text(v));
+  }
+}
+
+size_t display_width(const std::string& s) {
+  size_t n = 0;
+  for (unsigned char c : s) n += (c & 0xC0) != 0x80;  // count UTF-8 code points
+  return n;
+}
+
+void print_table(const store::ResultSet& rs) {
+  std::vector<size_t> width(rs.columns.size());
+  std::vector<bool> numeric(rs.columns.size(), true);
+  for (size_t c = 0; c < rs.columns.size(); ++c) width[c] = display_width(rs.columns[c]);
+  std::vector<std::vector<std::string>> cells;
+  for (const auto& row : rs.rows) {
+    std::vector<std::string> line;
+    for (size_t c = 0; c < row.size(); ++c) {
+      line.push_back(store::to_text(row[c], ""));
+      if (row[c].index() >= 3) numeric[c] = false;
+      width[c] = std::max(width[c], display_width(line.back()));
+    }
+    cells.push_back(std::move(line));
+  }
+  auto emit = [&](const std::vector<std::string>& line, bool header) {
+    std::string out;
+    for (size_t c = 0; c < line.size(); ++c) {
+      const std::string pad(width[c] - display_width(line[c]), ' ');
+      if (c) out += "  ";
+      out += (numeric[c] && !header) ? pad + line[c] : line[c] + (c + 1 < line.size() ? pad : "");
+    }
+    std::printf("%s\n", out.c_str());
+  };
+  emit(rs.columns, true);
+  std::string rule;
+  for (size_t c = 0; c < width.size(); ++c) rule += (c ? "  " : "") + std::string(width[c], '-');
+  std::printf("%s\n", rule.c_str());
+  for (const auto& line : cells) emit(line, false);
+  std::printf("(%zu row%s)\n", rs.rows.size(), rs.rows.size() == 1 ? "" : "s");
+}
+
+void print_csv(const store::ResultSet& rs) {
+  std::string out;
+  for (size_t c = 0; c < rs.columns.size(); ++c) {
+    out += (c ? "," : "") + csv_field(SqlValue{rs.columns[c]});
+  }
+  std::printf("%s\n", out.c_str());
+  for (const auto& row : rs.rows) {
+    out.clear();
+    for (size_t c = 0; c < row.size(); ++c) out += (c ? "," : "") + csv_field(row[c]);
+    std::printf("%s\n", out.c_str());
+  }
+}
+
+void print_json(const store::ResultSet& rs) {
+  std::printf("[");
+  for (size_t r = 0; r < rs.rows.size(); ++r) {
+    std::string out = r ? ",\n {" : "{";
+    for (size_t c = 0; c < rs.columns.size(); ++c) {
+      out += (c ? ", " : "") + json_string(rs.columns[c]) + ": " + json_value(rs.rows[r][c]);
+    }
+    std::printf("%s}", out.c_str());
+  }
+  std::printf("]\n");
+}
+
+SqlValue parse_parameter(const std::string& s) {
+  if (s == "NULL") return SqlValue{};
+  char* end = nullptr;
+  errno = 0;
+  const long long i = std::strtoll(s.c_str(), &end, 10);
+  if (!s.empty() && *end == '\0' && errno == 0) return SqlValue{int64_t{i}};
+  const double d = std::strtod(s.c_str(), &end);
+  if (!s.empty() && *end == '\0') return SqlValue{d};
+  return SqlValue{s};
+}
+
+int sql_main(int argc, char** argv) {
+  Format format = Format::table;
+  std::string file, db_path, query;
+  std::vector<std::string> params;
+  bool have_query = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--csv") {
+      format = Format::csv;
+    } else if (a == "--json") {
+      format = Format::json;
+    } else if (a == "-f" || a == "--file") {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "taskphase sql: %s needs a file name\n", a.c_str());
+        return 2;
+      }
+      file = argv[++i];
+    } else if (a.size() > 1 && a[0] == '-' && !(a[1] >= '0' && a[1] <= '9')) {
+      std::fprintf(stderr, "taskphase sql: unknown option '%s' (see taskphase sql --help)\n",
+                   a.c_str());
+      return 2;
+    } else if (db_path.empty()) {
+      db_path = a;
+    } else if (file.empty() && !have_query) {
+      query = a;
+      have_query = true;
+    } else {
+      params.push_back(a);
+    }
+  }
+  if (!file.empty()) {
+    std::ifstream in(file);
+    if (!in) {
+      std::fprintf(stderr, "taskphase sql: cannot read query file '%s'\n", file.c_str());
+      return 2;
+    }
+    std::stringstream ss;
+    ss << in.rdbuf();
+    query = ss.str();
+    have_query = true;
+  }
+  if (db_path.empty() || !have_query) {
+    std::fprintf(stderr, "taskphase sql: usage: taskphase sql DB \"SELECT ...\" [params...]\n");
+    return 2;
+  }
+  struct stat sb;
+  if (stat(db_path.c_str(), &sb) != 0) {
+    std::fprintf(stderr, "taskphase sql: no database file '%s'\n", db_path.c_str());
+    return 2;
+  }
+  // Named parameters (:name, @name, $name) take name=value arguments, the others take the
+  // remaining arguments in order across all statements.
+  std::vector<std::pair<std::string, std::string>> named;
+  std::vector<std::string> positional;
+  for (const auto& p : params) {
+    const auto eq = p.find('=');
+    if (eq != std::string::npos && eq > 0) {
+      named.emplace_back(p.substr(0, eq), p.substr(eq + 1));
+    } else {
+      positional.push_back(p);
+    }
+  }
+  try {
+    store::Database db(db_path);
+    const auto statements = db.split(query);
+    if (statements.empty()) throw store::SqlError("the query is empty");
+    size_t next_positional = 0;
+    for (const std::string& text : statements) {
+      store::Statement st = db.prepare(text);
+      for (int p = 1; p <= st.parameter_count(); ++p) {
+        const std::string name = st.parameter_name(p);
+        if (name.size() > 1 && name[0] != '?') {
+          bool found = false;
+          for (const auto& [k, v] : named) {
+            if (k == name.substr(1)) {
+              st.bind(p, parse_parameter(v));
+              found = true;
+            }
+          }
+          if (!found)
+            throw store::SqlError("no value for parameter " + name + " (give " + name.substr(1) +
+                                  "=VALUE)");
+        } else {
+          if (next_positional >= positional.size()) {
+            throw store::SqlError("the query takes more parameters than were given (" +
+                                  std::to_string(positional.size()) + ")");
+          }
+          st.bind(p, parse_parameter(positional[next_positional++]));
+        }
+      }
+      const store::ResultSet rs = store::fetch_all(st);
+      if (rs.columns.empty()) continue;  // a statement without result columns
+      switch (format) {
+        case Format::table:
+          print_table(rs);
+          break;
+        case Format::csv:
+          print_csv(rs);
+          break;
+        case Format::json:
+          print_json(rs);
+          break;
+      }
+    }
+    if (next_positional < positional.size()) {
+      throw store::SqlError("the query takes " + std::to_string(next_positional) +
+                            " positional parameter(s) but " + std::to_string(positional.size()) +
+                            " were given");
+    }
+  } catch (const store::SqlError& e) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "taskphase sql: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+extern const Command command_sql{
+    "sql", "[--csv | --json] DB (QUERY | -f FILE.sql) [params...]",
+    "run SQL on a results database and print the result",
+    "Runs QUERY (one or more SQL statements) on the SQLite database DB and prints each result\n"
+    "as an aligned table (numbers right-aligned, NULL blank, a row count at the end).\n\n"
+    "options:\n"
+    "  --csv         print CSV (RFC 4180 quoting, header line, NULL as an empty field)\n"
+    "  --json        print a JSON array of objects per statement (NULL/NaN/inf as null)\n"
+    "  -f FILE.sql   read the query from a file, e.g. data/sql/queries/*.sql\n\n"
+    "parameters: name=value binds :name (also @name, $name); other arguments bind ? and ?N in\n"
+    "order. Values that read as integers or reals are bound as numbers, NULL as NULL, anything\n"
+    "else as text.\n\n"
+    "exit status: 0 on success, 1 if SQLite rejects the query (its message is printed),\n"
+    "2 for bad arguments or a missing database file.\n"
+    "useful views: v_runs, v_latest_metrics, v_curve, v_phase_summary, v_episode_stats.\n",
+    sql_main};
+
+}  // namespace tp::shell

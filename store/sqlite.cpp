@@ -1,0 +1,214 @@
+// Implementation of the SQLite RAII wrapper.
+#include "store/sqlite.h"
+
+#include <cmath>
+#include <cstdio>
+
+namespace tp::store {
+namespace {
+
+[[noreturn]] void fail(sqlite3* db, const std::string& what) {
+  throw SqlError(what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));
+}
+
+}  // namespace
+
+Database::Database(const std::string& path, bool readonly) : path_(path) {
+  const int flags = readonly ? SQLITE_OPEN_READONLY : (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  if (sqlite3_open_v2(path.c_str(), &db_, flags | SQLITE_OPEN_FULLMUTEX, nullptr) != SQLITE_OK) {
+    std::string msg = "cannot open database '" + path + "'";
+    msg += std::string(": ") + (db_ ? sqlite3_errmsg(db_) : "out of memory");
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw SqlError(msg);
+  }
+  sqlite3_extended_result_codes(db_, 1);
+  sqlite3_busy_timeout(db_, 10000);
+  if (!readonly) exec("PRAGMA journal_mode=WAL");
+  exec("PRAGMA foreign_keys=ON");
+}
+
+Database::~Database() {
+  if (db_) sqlite3_close_v2(db_);
+}
+
+void Database::exec(const std::string& sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+    std::string msg = err ? err : sqlite3_errmsg(db_);
+    sqlite3_free(err);
+    throw SqlError(msg);
+  }
+}
+
+std::vector<std::string> Database::split(const std::string& sql) {
+  std::vector<std::string> out;
+  const char* tail = sql.c_str();
+  while (tail && *tail) {
+    sqlite3_stmt* st = nullptr;
+    const char* next = nullptr;
+    if (sqlite3_prepare_v2(db_, tail, -1, &st, &next) != SQLITE_OK)
+      throw SqlError(sqlite3_errmsg(db_));
+    if (st) out.emplace_back(tail, static_cast<size_t>(next - tail));
+    sqlite3_finalize(st);
+    tail = next;
+  }
+  return out;
+}
+
+Statement Database::prepare(std::string_view sql) {
+  return Statement(db_, sql);
+}
+
+Statement::Statement(sqlite3* db, std::string_view sql) : db_(db) {
+  const char* tail = nullptr;
+  if (sqlite3_prepare_v2(db, sql.data(), static_cast<int>(sql.size()), &st_, &tail) != SQLITE_OK) {
+    throw SqlError(sqlite3_errmsg(db));
+  }
+  if (!st_) throw SqlError("empty SQL statement");
+  // Refuse trailing statements: they would be silently ignored.
+  while (tail && *tail &&
+         (*tail == ' ' || *tail == '\n' || *tail == '\t' || *tail == '\r' || *tail == ';')) {
+    ++tail;
+  }
+  if (tail && *tail) {
+    sqlite3_finalize(st_);
+    st_ = nullptr;
+    throw SqlError("only one SQL statement is allowed here (extra text: '" +
+                   std::string(tail).substr(0, 40) + "')");
+  }
+}
+
+Statement::~Statement() {
+  if (st_) sqlite3_finalize(st_);
+}
+
+Statement& Statement::bind(int i, const SqlValue& v) {
+  int rc = SQLITE_OK;
+  switch (v.index()) {
+    case 0:
+      rc = sqlite3_bind_null(st_, i);
+      break;
+    case 1:
+      rc = sqlite3_bind_int64(st_, i, std::get<int64_t>(v));
+      break;
+    case 2:
+      rc = sqlite3_bind_double(st_, i, std::get<double>(v));
+      break;
+    case 3: {
+      const auto& s = std::get<std::string>(v);
+      rc = sqlite3_bind_text(st_, i, s.data(), static_cast<int>(s.size()), SQLITE_TRANSIENT);
+      break;
+    }
+    default: {
+      const auto& b = std::get<Blob>(v).bytes;
+      rc = sqlite3_bind_blob64(st_, i, b.data(), b.size(), SQLITE_TRANSIENT);
+    }
+  }
+  if (rc == SQLITE_RANGE) {
+    throw SqlError("parameter " + std::to_string(i) + " out of range: the statement takes " +
+                   std::to_string(parameter_count()) + " parameter(s)");
+  }
+  if (rc != SQLITE_OK) fail(db_, "binding parameter " + std::to_string(i));
+  return *this;
+}
+
+bool Statement::step() {
+  const int rc = sqlite3_step(st_);
+  if (rc == SQLITE_ROW) return true;
+  if (rc == SQLITE_DONE) return false;
+  const std::string msg = sqlite3_errmsg(db_);
+  sqlite3_reset(st_);
+  throw SqlError(msg);
+}
+
+void Statement::run() {
+  while (step()) {
+  }
+  reset();
+}
+
+void Statement::reset() {
+  sqlite3_reset(st_);
+  sqlite3_clear_bindings(st_);
+}
+
+std::string Statement::column_name(int i) const {
+  const char* n = sqlite3_column_name(st_, i);
+  return n ? n : "";
+}
+
+std::string Statement::text(int i) const {
+  const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(st_, i));
+  return p ? std::string(p, static_cast<size_t>(sqlite3_column_bytes(st_, i))) : std::string();
+}
+
+SqlValue Statement::value(int i) const {
+  switch (sqlite3_column_type(st_, i)) {
+    case SQLITE_INTEGER:
+      return sqlite3_column_int64(st_, i);
+    case SQLITE_FLOAT:
+      return sqlite3_column_double(st_, i);
+    case SQLITE_TEXT:
+      return text(i);
+    case SQLITE_BLOB: {
+      const auto* p = static_cast<const char*>(sqlite3_column_blob(st_, i));
+      return Blob{std::string(p ? p : "", static_cast<size_t>(sqlite3_column_bytes(st_, i)))};
+    }
+    default:
+      return std::monostate{};
+  }
+}
+
+Transaction::Transaction(Database& db) : db_(db) {
+  db_.exec("BEGIN IMMEDIATE");
+}
+
+Transaction::~Transaction() {
+  if (!done_) {
+    try {
+      db_.exec("ROLLBACK");
+    } catch (const SqlError&) {
+      // The transaction was already rolled back by SQLite (e.g. after an I/O error).
+    }
+  }
+}
+
+void Transaction::commit() {
+  db_.exec("COMMIT");
+  done_ = true;
+}
+
+ResultSet fetch_all(Statement& st) {
+  ResultSet rs;
+  for (int i = 0; i < st.columns(); ++i) rs.columns.push_back(st.column_name(i));
+  while (st.step()) {
+    std::vector<SqlValue> row;
+    row.reserve(rs.columns.size());
+    for (int i = 0; i < st.columns(); ++i) row.push_back(st.value(i));
+    rs.rows.push_back(std::move(row));
+  }
+  st.reset();
+  return rs;
+}
+
+std::string to_text(const SqlValue& v, const char* null_text) {
+  switch (v.index()) {
+    case 0:
+      return null_text;
+    case 1:
+      return std::to_string(std::get<int64_t>(v));
+    case 2: {
+      const double d = std::get<double>(v);
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.10g", d);
+      return buf;
+    }
+    case 3:
+      return std::get<std::string>(v);
+    default:
+      return "<blob " + std::to_string(std::get<Blob>(v).bytes.size()) + " bytes>";
+  }
+}
+
+}  // namespace tp::store
