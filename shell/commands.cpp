@@ -60,7 +60,8 @@ void print_overview(FILE* out) {
       "usage: taskphase [COMMAND] [ARGS...]\n"
       "       taskphase                      start the interactive shell (same as `repl`)\n"
       "       taskphase -i FILE.lua [k=v...]  run a script, then start the shell\n"
-      "       taskphase FILE.lua [k=v...]     same as `taskphase run FILE.lua ...`\n\n"
+      "       taskphase FILE.lua [k=v...]     same as `taskphase run FILE.lua ...`\n"
+               "       taskphase -e CHUNK             run Lua code (see `taskphase run --help`)\n\n"
       "commands:\n");
   for (const Command* c : kCommands) std::fprintf(out, "  %-16s %s\n", c->name, c->summary);
   std::fprintf(out,
@@ -127,10 +128,10 @@ int dispatch(int argc, char** argv) {
     std::printf("taskphase %s\n", tp::store::code_version());
     return 0;
   }
-  if (!std::strcmp(first, "-i")) {
-    // `-i FILE.lua ...` is `run -i FILE.lua ...`.
-    std::vector<char*> args{const_cast<char*>("run"), const_cast<char*>("-i")};
-    for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
+  if (!std::strcmp(first, "-i") || !std::strcmp(first, "-e")) {
+    // `-i FILE.lua ...` is `run -i FILE.lua ...`, `-e CHUNK` is `run -e CHUNK`.
+    std::vector<char*> args{const_cast<char*>("run")};
+    for (int i = 1; i < argc; ++i) args.push_back(argv[i]);
     args.push_back(nullptr);
     return command_run.main(static_cast<int>(args.size()) - 1, args.data());
   }

@@ -10,9 +10,15 @@ namespace {
 void add_value(lua_State* L, Config& out, const std::string& key, int vidx) {
   vidx = lua_absindex(L, vidx);
   switch (lua_type(L, vidx)) {
-    case LUA_TBOOLEAN: out.set(key, static_cast<bool>(lua_toboolean(L, vidx))); return;
-    case LUA_TNUMBER: out.set(key, static_cast<double>(lua_tonumber(L, vidx))); return;
-    case LUA_TSTRING: out.set(key, std::string(lua_tostring(L, vidx))); return;
+    case LUA_TBOOLEAN:
+      out.set(key, static_cast<bool>(lua_toboolean(L, vidx)));
+      return;
+    case LUA_TNUMBER:
+      out.set(key, static_cast<double>(lua_tonumber(L, vidx)));
+      return;
+    case LUA_TSTRING:
+      out.set(key, std::string(lua_tostring(L, vidx)));
+      return;
     case LUA_TTABLE: {
       const lua_Integer len = static_cast<lua_Integer>(lua_rawlen(L, vidx));
       if (len > 0) {  // an array of numbers
@@ -41,8 +47,7 @@ void add_value(lua_State* L, Config& out, const std::string& key, int vidx) {
       return;
     }
     default:
-      luaL_error(L, "config key '%s' has unsupported type %s", key.c_str(),
-                 luaL_typename(L, vidx));
+      luaL_error(L, "config key '%s' has unsupported type %s", key.c_str(), luaL_typename(L, vidx));
   }
 }
 
@@ -68,7 +73,9 @@ void push_config(lua_State* L, const Config& config) {
   lua_createtable(L, 0, static_cast<int>(config.values().size()));
   for (const auto& [k, v] : config.values()) {
     switch (v.index()) {
-      case 0: lua_pushboolean(L, std::get<bool>(v)); break;
+      case 0:
+        lua_pushboolean(L, std::get<bool>(v));
+        break;
       case 1: {
         const double d = std::get<double>(v);
         if (std::floor(d) == d && std::fabs(d) < 9e15) {
@@ -78,7 +85,9 @@ void push_config(lua_State* L, const Config& config) {
         }
         break;
       }
-      case 2: lua_pushstring(L, std::get<std::string>(v).c_str()); break;
+      case 2:
+        lua_pushstring(L, std::get<std::string>(v).c_str());
+        break;
       default: {
         const auto& xs = std::get<std::vector<double>>(v);
         lua_createtable(L, static_cast<int>(xs.size()), 0);

@@ -1,4 +1,5 @@
-// Small helpers every Lua binding uses: exception-safe entry points, config tables, userdata checks.
+// Small helpers every Lua binding uses: exception-safe entry points, config tables, userdata
+// checks.
 #pragma once
 
 #include <lua.hpp>
@@ -21,8 +22,11 @@ int guard(lua_State* L) {
   } catch (const std::exception& e) {
     message = e.what();
   }
-  // Raised outside the catch block so the C++ exception object is already destroyed.
+  // Raised outside the catch block so the C++ exception object is already destroyed. Prefixed
+  // with the calling script's "file:line:" like luaL_error's messages.
+  luaL_where(L, 1);
   lua_pushstring(L, message.c_str());
+  lua_concat(L, 2);
   return lua_error(L);
 }
 
