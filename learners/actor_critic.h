@@ -1,0 +1,121 @@
+// The PPO actor-critic: tanh/ReLU MLPs over one flat float32 vector, Gaussian head, obs normaliser.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "batch/policy.h"
+#include "batch/thread_pool.h"
+#include "learners/mlp.h"
+#include "learners/normalizer.h"
+
+namespace tp {
+
+struct ActorCriticDef {
+  int obs_dim = 0, act_dim = 0;
+  std::vector<int> hidden{64, 64};
+  Activation activation = Activation::tanh;
+  bool shared = true;  // one trunk with mean and value heads (the paper); false: two MLPs
+  double log_std_init = 0.0;
+  bool normalize_obs = true;
+  double obs_clip = 10.0;
+  uint64_t seed = 0;
+};
+
+// Canonical parameter order (fixed; checksums and checkpoints depend on it):
+//   separate: actor MLP layers (W, b each), critic MLP layers, log-std;
+//   shared:   trunk layers, mean head (W, b), value head (W, b), log-std.
+// Each W is out x in, column-major (PyTorch's weight transposed in memory).
+//
+// Threads: work is cut into two fixed lanes whatever the pool size, so results never depend on
+// the thread count. Separate topology: lane 0 is the actor, lane 1 the critic, each over the
+// whole batch with single-threaded products (a whole network per core beats splitting every
+// product). Shared: lane k is a fixed half of the batch columns with its own gradient buffer;
+// the halves' gradients are summed in lane order.
+class ActorCritic : public BatchPolicy {
+ public:
+  ActorCritic(const ActorCriticDef& def, ThreadPool* pool);
+
+  const ActorCriticDef& def() const { return def_; }
+  int obs_dim() const override { return def_.obs_dim; }
+  int act_dim() const override { return def_.act_dim; }
+
+  // BatchPolicy: raw observations in, normalised with the frozen statistics.
+  void act(const float* obs, int n, const float* noise, bool deterministic, float* action,
+           float* logp, float* value) override;
+  void value(const float* obs, int n, float* value) override;
+
+  // Training path on normalised observations, column-major obs_dim x M (sample j = column j).
+  void forward(const float* obs, int M, bool need_mean = true, bool need_value = true);
+  const float* mean() const;    // act_dim x M after forward()
+  const float* values() const;  // M after forward()
+  // Writes every gradient except log-std's (the loss head writes that one directly). dmean and
+  // dvalue are consumed (overwritten); a null one counts as zero.
+  void backward(const float* obs, int M, float* dmean, float* dvalue);
+
+  std::vector<float>& params() { return params_; }
+  const std::vector<float>& params() const { return params_; }
+  std::vector<float>& grads() { return grads_; }
+  size_t log_std_offset() const { return log_std_off_; }
+  float* log_std() { return params_.data() + log_std_off_; }
+  const float* log_std() const { return params_.data() + log_std_off_; }
+  float* log_std_grad() { return grads_.data() + log_std_off_; }
+  // (name, offset, size) of every parameter block in canonical order.
+  struct Block {
+    std::string name;
+    size_t offset, size;
+  };
+  std::vector<Block> layout() const;
+  double checksum() const;  // sum of all parameters in double, canonical order
+
+  ObsNormalizer& obs_normalizer() { return obs_norm_; }
+  const ObsNormalizer& obs_normalizer() const { return obs_norm_; }
+
+  ThreadPool* pool() const { return pool_; }
+  void set_pool(ThreadPool* pool) { pool_ = pool; }
+  // Runs fn(lane) for lane 0 and 1, on two threads when the pool has them.
+  template <class F>
+  void run_lanes(int lanes, const F& fn);
+
+  // Matrix-multiply FLOPs per sample (as counted by the torch peer).
+  double forward_flops() const;
+  double train_flops() const;  // forward + weight gradients + input gradients (not the first's)
+
+ private:
+  struct Chunk {
+    Mlp<float> trunk, mean_head, value_head;
+    std::vector<float> grad;              // lane 1's private gradient buffer (lane 0 writes grads_)
+    std::vector<float> dtrunk, dtrunk_v;  // dL/d(trunk output) from the mean and value heads
+  };
+  void chunk_bounds(int M, int lane, int& begin, int& end) const;
+  int chunk_count(int M) const { return M >= 64 ? 2 : 1; }
+
+  ActorCriticDef def_;
+  ThreadPool* pool_;
+  ObsNormalizer obs_norm_;
+  std::vector<float> params_, grads_;
+  size_t actor_off_ = 0, critic_off_ = 0, log_std_off_ = 0;
+  size_t trunk_off_ = 0, mhead_off_ = 0, vhead_off_ = 0;
+  Mlp<float> actor_, critic_;  // separate topology
+  Chunk chunks_[2];            // shared topology
+  std::vector<float> mean_buf_, value_buf_, obs_buf_;
+};
+
+template <class F>
+void ActorCritic::run_lanes(int lanes, const F& fn) {
+  if (lanes > 1 && pool_ != nullptr && pool_->size() > 1) {
+    pool_->parallel_for(lanes, 1, [&](int, int b, int e) {
+      for (int l = b; l < e; ++l) fn(l);
+    });
+  } else {
+    for (int l = 0; l < lanes; ++l) fn(l);
+  }
+}
+
+// Orthogonal matrix (out x in, column-major) scaled by gain: QR of a Gaussian matrix with the
+// columns of Q multiplied by the signs of R's diagonal, transposed when wider than tall.
+void orthogonal_init(int out, int in, double gain, uint64_t seed, double* w);
+
+}  // namespace tp

@@ -1,0 +1,246 @@
+// AIRL (Fu et al. 2018): a state-only discriminator whose output becomes the dense reward R_d.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "batch/policy.h"
+#include "batch/reward_mixer.h"
+#include "batch/rollout.h"
+#include "engine/core/config.h"
+#include "engine/core/rng.h"
+#include "learners/adam.h"
+#include "learners/expert_buffer.h"
+#include "learners/mlp.h"
+#include "learners/normalizer.h"
+#include "learners/reward_hook.h"
+
+namespace tp {
+
+// Numerically stable softplus(x) = log(1 + e^x); -log sigmoid(x) = softplus(-x).
+inline double softplus(double x) {
+  return std::max(x, 0.0) + std::log1p(std::exp(-std::fabs(x)));
+}
+inline double sigmoid(double x) {
+  if (x >= 0) return 1.0 / (1.0 + std::exp(-x));
+  const double e = std::exp(x);
+  return e / (1.0 + e);
+}
+
+// f(s, s') = g(s) + gamma (1 - done) h(s') - h(s), logit = f - log pi(a|s), D = sigmoid(logit).
+// g and h are scalar-output MLPs over the (normalised) state; done is termination only, so a
+// terminal state's potential is 0 and a truncated episode's s' keeps its potential.
+// Parameters: one flat vector, g's layers then h's layers (each layer W then b, as MlpShape).
+// Templated on the scalar so the gradient check runs in double.
+template <class S>
+class AirlDiscriminator {
+ public:
+  AirlDiscriminator() = default;
+  AirlDiscriminator(int obs_dim, const std::vector<int>& hidden, double gamma)
+      : obs_dim_(obs_dim),
+        gamma_(gamma),
+        g_(MlpShape{obs_dim, hidden, 1, Activation::relu, false}),
+        h_(MlpShape{obs_dim, hidden, 1, Activation::relu, false}),
+        params_(g_.shape().param_count() + h_.shape().param_count(), S(0)),
+        grads_(params_.size(), S(0)) {}
+
+  int obs_dim() const { return obs_dim_; }
+  double gamma() const { return gamma_; }
+  size_t g_offset() const { return 0; }
+  size_t h_offset() const { return g_.shape().param_count(); }
+  std::vector<S>& params() { return params_; }
+  const std::vector<S>& params() const { return params_; }
+  std::vector<S>& grads() { return grads_; }
+  const std::vector<S>& grads() const { return grads_; }
+
+  // PyTorch's Linear default: weights and biases uniform in +-1/sqrt(fan_in).
+  void init(uint64_t seed) {
+    Rng rng = Rng::stream(seed, 0x414952, 0x494E4954);
+    for (const Mlp<S>* net : {&g_, &h_}) {
+      const MlpShape& sh = net->shape();
+      S* p = params_.data() + (net == &g_ ? g_offset() : h_offset());
+      for (int l = 0; l < sh.layers(); ++l) {
+        const double bound = 1.0 / std::sqrt(double(sh.layer_in(l)));
+        const size_t n = size_t(sh.layer_out(l)) * (sh.layer_in(l) + 1);  // W then b
+        S* w = p + sh.weight_offset(l);
+        for (size_t k = 0; k < n; ++k) w[k] = S(rng.uniform(-bound, bound));
+      }
+    }
+  }
+
+  // s, s2: M x obs_dim row-major (normalised); done: M termination flags; logp: M log pi(a|s).
+  // Afterwards f() and logit() hold M values each.
+  void forward(const S* s, const S* s2, const uint8_t* done, const S* logp, int M) {
+    const size_t od = size_t(obs_dim_);
+    if (hin_.size() < 2 * od * M) hin_.resize(2 * od * M);
+    std::copy(s, s + od * M, hin_.begin());
+    std::copy(s2, s2 + od * M, hin_.begin() + od * M);
+    g_.forward(params_.data() + g_offset(), hin_.data(), M);
+    h_.forward(params_.data() + h_offset(), hin_.data(), 2 * M);  // h(s) and h(s') in one pass
+    f_.resize(M);
+    logit_.resize(M);
+    const S* g = g_.output();
+    const S* h = h_.output();
+    for (int j = 0; j < M; ++j) {
+      const S keep = done[j] ? S(0) : S(gamma_);
+      f_[j] = g[j] + keep * h[M + j] - h[j];
+      logit_[j] = f_[j] - logp[j];
+    }
+  }
+  const S* f() const { return f_.data(); }
+  const S* logit() const { return logit_.data(); }
+  // Last forward's g(s), h(s), h(s').
+  S g_out(int j) const { return g_.output()[j]; }
+  S h_out(int j) const { return h_.output()[j]; }
+  S h_next_out(int j) const { return h_.output()[size_t(f_.size()) + j]; }
+
+  // Binary cross-entropy on the last forward's logits with labels (expert 1, policy 0):
+  //   loss = - mean_expert log sigmoid(logit) - mean_policy log sigmoid(-logit)
+  // Writes dloss/dparams into grads() (log pi is an input: nothing flows into the policy).
+  double loss_and_grad(const uint8_t* done, const uint8_t* label, int M) {
+    int n_exp = 0;
+    for (int j = 0; j < M; ++j) n_exp += label[j] ? 1 : 0;
+    const int n_pol = M - n_exp;
+    const double w_exp = n_exp ? 1.0 / n_exp : 0.0, w_pol = n_pol ? 1.0 / n_pol : 0.0;
+    dg_.resize(M);
+    dh_.resize(2 * size_t(M));
+    double loss = 0.0;
+    for (int j = 0; j < M; ++j) {
+      const double x = double(logit_[j]);
+      const double w = label[j] ? w_exp : w_pol;
+      loss += w * (label[j] ? softplus(-x) : softplus(x));
+      const double dl = w * (sigmoid(x) - (label[j] ? 1.0 : 0.0));
+      dg_[j] = S(dl);
+      dh_[j] = S(-dl);
+      dh_[M + j] = done[j] ? S(0) : S(gamma_ * dl);
+    }
+    g_.backward(params_.data() + g_offset(), grads_.data() + g_offset(), hin_.data(), M, dg_.data(),
+                nullptr);
+    h_.backward(params_.data() + h_offset(), grads_.data() + h_offset(), hin_.data(), 2 * M,
+                dh_.data(), nullptr);
+    return loss;
+  }
+
+ private:
+  int obs_dim_ = 0;
+  double gamma_ = 0.99;
+  Mlp<S> g_, h_;
+  std::vector<S> params_, grads_;
+  std::vector<S> hin_, f_, logit_, dg_, dh_;
+};
+
+enum class DenseForm { softplus, logit };
+DenseForm dense_form_from_name(const std::string& name);
+const char* dense_form_name(DenseForm f);
+
+// R_d from a logit: softplus(logit) = -log(1 - D) >= 0 (the authors' arm code), or the logit
+// itself, log D - log(1 - D) = f - log pi (Fu et al.); then multiplied by dense_scale.
+inline double dense_reward(DenseForm form, double logit, double scale) {
+  return scale * (form == DenseForm::softplus ? softplus(logit) : logit);
+}
+
+struct AirlDef {
+  int obs_dim = 0, act_dim = 0;
+  int n_envs = 1;  // instances per rollout (the random mixer keeps one stream per instance)
+  std::vector<int> hidden{128, 128};
+  double lr = 3e-4;
+  double adam_eps = 1e-8;
+  double gamma = 0.99;       // the RL discount (0.99 tank, 0.98 arm)
+  int batch = 1024;          // transitions per side per discriminator step
+  int steps_per_update = 4;  // discriminator steps per rollout
+  DenseForm dense_form = DenseForm::softplus;
+  double dense_scale = 1.0;        // R_d multiplier to match the target reward's scale (recorded)
+  std::string mixer = "constant";  // constant (V1) | random (V2)
+  bool normalize_obs = true;       // statistics fitted once on the demonstrations, then frozen
+  double obs_clip = 10.0;
+  uint64_t seed = 0;
+};
+
+// Reads the AIRL options (keys: hidden, lr, adam_eps, gamma, batch, steps_per_update, dense_form,
+// dense_scale, mixer, normalize_obs, obs_clip, seed) with their defaults and ranges.
+AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs);
+
+// Means over the discriminator steps of the last process() call (accuracies and loss are read
+// from each step's forward pass, before its parameter update) and the mean R_d of its rollout.
+struct AirlStats {
+  double disc_loss = 0, disc_acc_expert = 0, disc_acc_policy = 0;
+  double logit_expert = 0, logit_policy = 0;  // mean logits, to spot a discriminator that wins
+  double dense_reward_mean = 0;               // mean R_d (after dense_scale) over the rollout
+  double mixed_reward_mean = 0;               // mean of the reward handed to the learner
+  double dense_weight = 0;                    // 1 - beta of that call
+  int disc_steps = 0;                         // discriminator steps taken (0 once beta = 1)
+  int64_t updates = 0;                        // discriminator steps taken in total
+};
+
+// Accuracy of the current discriminator on a set of labelled transitions (no update).
+struct AirlAccuracy {
+  double expert = 0, policy = 0, loss = 0;
+};
+
+// The reward-phasing hook: trains the discriminator on each fresh rollout against the
+// demonstrations, then writes R = R_f + (1 - beta) R_d (or the random variant) into
+// rollout.rewards. Single-threaded, so results never depend on the thread count.
+class Airl : public RewardHook {
+ public:
+  Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert);
+
+  const AirlDef& def() const { return def_; }
+  const ExpertBuffer& expert() const { return *expert_; }
+  const AirlStats& stats() const { return stats_; }
+  AirlDiscriminator<float>& discriminator() { return disc_; }
+  const AirlDiscriminator<float>& discriminator() const { return disc_; }
+  const ObsNormalizer& obs_normalizer() const { return norm_; }
+  const std::vector<float>& last_dense() const { return dense_; }
+
+  void process(Rollout& rollout, BatchPolicy& policy, double beta) override;
+
+  // One discriminator step: a batch of min(batch, T*N) policy transitions from `rollout` (all of
+  // them when the rollout is no larger than the batch) against as many expert transitions drawn
+  // without replacement. Returns that step's pre-update statistics.
+  AirlAccuracy train_step(const Rollout& rollout, BatchPolicy& policy);
+
+  // R_d of n transitions given raw observations (rows), actions, next observations, termination
+  // flags and log pi(a|s). `f_out` (optional) receives f.
+  void reward(const float* obs, const float* next_obs, const uint8_t* done, const float* logp,
+              int n, float* r_d, float* f_out = nullptr);
+  // Accuracy over all of `rollout` (policy, stored log-probs) and up to `max_expert` expert
+  // transitions (log pi of the current policy).
+  AirlAccuracy accuracy(const Rollout& rollout, BatchPolicy& policy, int64_t max_expert);
+
+  void set_lr(double lr) { def_.lr = lr; }
+
+  // Options, parameters, Adam moments and step count, normaliser, sampling RNG, mixer streams and
+  // counters, with the demonstrations' size and checksum (the buffer itself is re-collected
+  // deterministically and must match).
+  std::vector<uint8_t> save() const;
+  static std::unique_ptr<Airl> load(const std::vector<uint8_t>& bytes,
+                                    std::shared_ptr<const ExpertBuffer> expert);
+  // The options alone, so a loader can rebuild the demonstrations before calling load().
+  static AirlDef peek_def(const std::vector<uint8_t>& bytes, int64_t* expert_size = nullptr);
+
+ private:
+  void gather_policy(const Rollout& ro, const int64_t* idx, int M);
+  void gather_expert(const int64_t* idx, int M, BatchPolicy& policy);
+  void evaluate_gathered(int M);  // forward on s_, s2_, done_, logp_
+
+  AirlDef def_;
+  std::shared_ptr<const ExpertBuffer> expert_;
+  AirlDiscriminator<float> disc_;
+  Adam<float> adam_;
+  ObsNormalizer norm_;
+  Rng rng_;
+  RewardMixer mixer_;
+  AirlStats stats_;
+  int64_t updates_ = 0;
+  bool norm_fitted_ = false;  // the first rollout's states are merged into the statistics
+  // Batch buffers: rows [0, M) are policy transitions, [M, 2M) expert ones.
+  std::vector<float> s_, s2_, logp_, act_, dense_;
+  std::vector<uint8_t> done_, label_;
+  std::vector<int64_t> idx_, perm_;
+};
+
+}  // namespace tp

@@ -1,0 +1,50 @@
+// Behaviour cloning of a demonstrator into a Gaussian actor-critic (warm starts and the BC row).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "batch/thread_pool.h"
+#include "engine/core/config.h"
+#include "learners/actor_critic.h"
+#include "learners/ppo_loss.h"
+
+namespace tp {
+
+struct BcDef {
+  BcLoss loss = BcLoss::mse;
+  double lr = 1e-3, adam_eps = 1e-8;
+  int epochs = 20, minibatch = 256;
+  double val_frac = 0.2;        // share of episodes held out for validation (split by episode)
+  int patience = 5;             // epochs without a better validation loss before stopping
+  double log_std_floor = -2.0;  // nll: log-std is clamped from below after every step
+  double log_std_after = 0.0;   // mse: log-std is set to this once cloning ends
+  bool fit_normalizer = true;   // fit the observation statistics to the demonstrations first
+  double agree_tol = 0.1;       // action agreement: every dimension within this of the demo's
+  uint64_t seed = 1;
+};
+
+BcDef read_bc_def(const Config& c);
+
+// Demonstration pairs, raw observations and actions in the policy's normalised action space.
+struct BcData {
+  int obs_dim = 0, act_dim = 0;
+  std::vector<float> obs, act;   // [n x dim] row-major
+  std::vector<int64_t> episode;  // episode id of each row (train/validation split by episode)
+  int size() const { return static_cast<int>(episode.size()); }
+};
+
+struct BcStats {
+  double train_loss = 0, val_loss = 0;
+  double val_agreement = 0;  // share of validation rows whose clipped mean action matches
+  int epochs = 0, best_epoch = 0, train_rows = 0, val_rows = 0;
+};
+
+// Trains the policy's mean (and, for nll, its log-std) on the data with Adam over shuffled
+// minibatches, keeping the parameters of the best validation epoch.
+BcStats behaviour_clone(ActorCritic& policy, const BcData& data, const BcDef& def);
+
+// Share of rows where every dimension of clip(mean(s), -1, 1) is within tol of the action.
+double action_agreement(ActorCritic& policy, const float* obs, const float* act, int n, double tol);
+
+}  // namespace tp

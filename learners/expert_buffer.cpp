@@ -1,0 +1,74 @@
+// Collecting the demonstrator's transitions through a VecEnv.
+#include "learners/expert_buffer.h"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace tp {
+
+int64_t ExpertBuffer::default_transitions(int demos, int max_episode_steps) {
+  if (demos < 1) throw std::invalid_argument("config key 'demos' must be >= 1");
+  return static_cast<int64_t>(demos) * std::max(max_episode_steps, 1024);
+}
+
+ExpertBuffer ExpertBuffer::collect(VecEnv& env, int64_t transitions) {
+  if (transitions < 1) throw std::invalid_argument("expert buffer needs at least 1 transition");
+  const int N = env.size(), od = env.obs_dim(), ad = env.act_dim();
+  const int64_t steps = (transitions + N - 1) / N;
+  if (steps > (int64_t(1) << 30))
+    throw std::invalid_argument("expert buffer: " + std::to_string(transitions) +
+                                " transitions over " + std::to_string(N) +
+                                " instances is too many");
+  ExpertBuffer b;
+  Rollout& r = b.data_;
+  r.resize(static_cast<int>(steps), N, od, ad);
+  env.reset();
+  env.take_episodes();
+  std::vector<float> act(static_cast<size_t>(N) * ad);
+  for (int t = 0; t < r.T; ++t) {
+    const size_t row = static_cast<size_t>(t) * N;
+    std::copy(env.obs(), env.obs() + static_cast<size_t>(N) * od, &r.obs[row * od]);
+    env.demonstrate(act.data());
+    std::copy(act.begin(), act.end(), &r.actions[row * ad]);
+    env.step(act.data());
+    for (int i = 0; i < N; ++i) {
+      const size_t k = row + i;
+      r.env_rewards[k] = r.rewards[k] = env.reward()[i];
+      r.terminated[k] = env.terminated()[i];
+      r.truncated[k] = env.truncated()[i];
+      r.demo[k] = 1;
+      r.logp[k] = 0.0f;  // the demonstrator is deterministic: it has no density to record
+      r.values[k] = 0.0f;
+      if (r.terminated[k] || r.truncated[k]) {
+        r.final_row[k] = static_cast<int32_t>(r.final_obs.size() / od);
+        const float* f = env.final_obs() + static_cast<size_t>(i) * od;
+        r.final_obs.insert(r.final_obs.end(), f, f + od);
+      }
+    }
+    for (auto& e : env.take_episodes()) r.episodes.push_back(std::move(e));
+  }
+  std::copy(env.obs(), env.obs() + static_cast<size_t>(N) * od, r.last_obs.begin());
+  r.env_steps = steps * N;
+  return b;
+}
+
+double ExpertBuffer::mean_episode_return() const {
+  if (data_.episodes.empty()) return 0.0;
+  double s = 0.0;
+  for (const auto& e : data_.episodes) s += e.ret;
+  return s / static_cast<double>(data_.episodes.size());
+}
+
+double ExpertBuffer::checksum() const {
+  double s = 0.0;
+  for (float v : data_.obs) s += v;
+  for (float v : data_.actions) s += v;
+  for (float v : data_.final_obs) s += v;
+  for (float v : data_.last_obs) s += v;
+  for (uint8_t v : data_.terminated) s += v;
+  for (uint8_t v : data_.truncated) s += 2.0 * v;
+  return s;
+}
+
+}  // namespace tp

@@ -1,0 +1,169 @@
+// Multilayer perceptron over a block of a flat parameter vector, with preallocated buffers.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "learners/memory.h"
+
+namespace tp {
+
+enum class Activation { tanh, relu };
+
+Activation activation_from_name(const std::string& name);
+const char* activation_name(Activation a);
+
+// Layer sizes of one network: in -> hidden[0] -> ... -> out. Hidden layers apply the activation;
+// the output layer is affine unless activate_output is set (a shared trunk's last layer).
+// Parameter layout inside the network's block, layer by layer: W (out x in, column-major), then b.
+struct MlpShape {
+  int in = 0;
+  std::vector<int> hidden;
+  int out = 0;
+  Activation act = Activation::tanh;
+  bool activate_output = false;
+
+  int layers() const { return static_cast<int>(hidden.size()) + 1; }
+  int layer_in(int l) const { return l == 0 ? in : hidden[l - 1]; }
+  int layer_out(int l) const { return l + 1 == layers() ? out : hidden[l]; }
+  bool layer_activated(int l) const { return l + 1 < layers() || activate_output; }
+  size_t weight_offset(int l) const {
+    size_t off = 0;
+    for (int k = 0; k < l; ++k) off += size_t(layer_out(k)) * (layer_in(k) + 1);
+    return off;
+  }
+  size_t bias_offset(int l) const { return weight_offset(l) + size_t(layer_out(l)) * layer_in(l); }
+  size_t param_count() const { return weight_offset(layers()); }
+  int widest() const {
+    int w = in > out ? in : out;
+    for (int h : hidden) w = h > w ? h : w;
+    return w;
+  }
+  // Matrix-multiply FLOPs per sample (2 per multiply-add).
+  double forward_flops() const {
+    double f = 0;
+    for (int l = 0; l < layers(); ++l) f += 2.0 * layer_in(l) * layer_out(l);
+    return f;
+  }
+};
+
+// Activations are column-major features x batch, so sample j is column j and a layer is one
+// product. Only post-activation outputs are kept: tanh' = 1 - y^2 and relu' = [y > 0] are read off
+// them in the backward pass, fused with the product that needs them.
+template <class S>
+class Mlp {
+ public:
+  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+  using MapM = Eigen::Map<Mat>;
+  using CMapM = Eigen::Map<const Mat>;
+  using VecS = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+  using MapV = Eigen::Map<VecS>;
+  using CMapV = Eigen::Map<const VecS>;
+
+  Mlp() = default;
+  explicit Mlp(const MlpShape& shape) : shape_(shape) {}
+
+  const MlpShape& shape() const { return shape_; }
+  int capacity() const { return capacity_; }
+
+  // Grows the buffers to hold n samples. Outside the hot path; never shrinks.
+  void reserve(int n) {
+    if (n <= capacity_) return;
+    acts_.resize(shape_.layers());
+    for (int l = 0; l < shape_.layers(); ++l) {
+      acts_[l].resize(shape_.layer_out(l), n);
+      advise_hugepages(acts_[l].data(), sizeof(S) * acts_[l].size());
+    }
+    capacity_ = n;
+  }
+
+  // x: in x n. Output (out x n) is output() afterwards.
+  void forward(const S* params, const S* x, int n) {
+    reserve(n);
+    const S* in = x;
+    for (int l = 0; l < shape_.layers(); ++l) {
+      const int ni = shape_.layer_in(l), no = shape_.layer_out(l);
+      CMapM W(params + shape_.weight_offset(l), no, ni);
+      CMapV b(params + shape_.bias_offset(l), no);
+      CMapM X(in, ni, n);
+      MapM Y(acts_[l].data(), no, n);
+      Y.noalias() = W * X;
+      if (!shape_.layer_activated(l)) {
+        Y.colwise() += b;
+      } else if (shape_.act == Activation::tanh) {
+        for (int j = 0; j < n; ++j) Y.col(j) = (Y.col(j) + b).array().tanh().matrix();
+      } else {
+        for (int j = 0; j < n; ++j) Y.col(j) = (Y.col(j) + b).cwiseMax(S(0));
+      }
+      in = acts_[l].data();
+    }
+  }
+
+  const S* output() const { return acts_.back().data(); }
+  S* output() { return acts_.back().data(); }
+  const S* layer_output(int l) const { return acts_[l].data(); }
+
+  // Gradients of a loss with respect to this network's parameters (written, not accumulated)
+  // and optionally its input, given dout = dL/d(output) (out x n) and the inputs of the last
+  // forward(). dout is overwritten (it becomes the output layer's dZ).
+  void backward(const S* params, S* grads, const S* x, int n, S* dout, S* dx) {
+    if (n > capacity_) throw std::logic_error("Mlp::backward: batch larger than the forward's");
+    if (scratch_[0].cols() < n) {
+      int w = 1;
+      for (int l = 1; l < shape_.layers(); ++l) w = std::max(w, shape_.layer_in(l));
+      for (auto& m : scratch_) {
+        m.resize(w, capacity_);
+        advise_hugepages(m.data(), sizeof(S) * m.size());
+      }
+    }
+    S* dz = dout;  // dL/d(pre-activation) of layer l, no x n
+    const int L = shape_.layers();
+    if (shape_.layer_activated(L - 1)) apply_derivative(L - 1, dz, n);
+    int ping = 0;
+    for (int l = L - 1; l >= 0; --l) {
+      const int ni = shape_.layer_in(l), no = shape_.layer_out(l);
+      const S* in = l == 0 ? x : acts_[l - 1].data();
+      CMapM X(in, ni, n);
+      CMapM dZ(dz, no, n);
+      MapM dW(grads + shape_.weight_offset(l), no, ni);
+      MapV db(grads + shape_.bias_offset(l), no);
+      dW.noalias() = dZ * X.transpose();
+      db = dZ.rowwise().sum();
+      if (l == 0 && dx == nullptr) break;  // the first layer's input is data: skip its gradient
+      CMapM W(params + shape_.weight_offset(l), no, ni);
+      S* target = l == 0 ? dx : scratch_[ping].data();
+      MapM dX(target, ni, n);
+      dX.noalias() = W.transpose() * dZ;
+      if (l == 0) break;
+      apply_derivative(l - 1, target, n);
+      dz = target;
+      ping ^= 1;
+    }
+  }
+
+ private:
+  // d <- d * f'(y_l), in place, reading y_l from layer l's stored output.
+  void apply_derivative(int l, S* d, int n) {
+    const int no = shape_.layer_out(l);
+    MapM D(d, no, n);
+    const auto Y = acts_[l].leftCols(n).array();
+    if (shape_.act == Activation::tanh) {
+      D.array() *= (S(1) - Y.square());
+    } else {
+      D.array() *= (Y > S(0)).template cast<S>();
+    }
+  }
+
+  MlpShape shape_;
+  int capacity_ = 0;
+  std::vector<Mat> acts_;  // post-activation output of each layer
+  Mat scratch_[2];         // ping-pong buffers for input gradients, sized by the first backward
+};
+
+}  // namespace tp

@@ -1,0 +1,458 @@
+// PPO: reward normalisation, GAE, epochs of shuffled minibatches, global clip and Adam.
+#include "learners/ppo.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
+
+#include "engine/core/bytes.h"
+#include "learners/gae.h"
+
+namespace tp {
+
+namespace {
+
+constexpr uint32_t kPpoMagic = 0x4F505054;  // "TPPO"
+constexpr uint32_t kPpoVersion = 1;
+constexpr size_t kParamBlock = 16384;  // fixed blocks for the norm and Adam passes
+
+}  // namespace
+
+DemoTerm demo_term_from_name(const std::string& s) {
+  if (s == "sn_clip") return DemoTerm::sn_clip;
+  if (s == "ppo_clip") return DemoTerm::ppo_clip;
+  if (s == "truncated") return DemoTerm::truncated;
+  if (s == "ignore") return DemoTerm::ignore;
+  throw std::invalid_argument("demo_term '" + s +
+                              "' is not one of sn_clip, ppo_clip, truncated, ignore");
+}
+IsNorm is_norm_from_name(const std::string& s) {
+  if (s == "demo_only") return IsNorm::demo_only;
+  if (s == "code") return IsNorm::code;
+  if (s == "all") return IsNorm::all;
+  throw std::invalid_argument("is_norm '" + s + "' is not one of demo_only, code, all");
+}
+ValueLoss value_loss_from_name(const std::string& s) {
+  if (s == "half_mse") return ValueLoss::half_mse;
+  if (s == "clipped") return ValueLoss::clipped;
+  if (s == "mse") return ValueLoss::mse;
+  if (s == "clipped_only") return ValueLoss::clipped_only;
+  throw std::invalid_argument("value_loss '" + s +
+                              "' is not one of half_mse, clipped, mse, clipped_only");
+}
+const char* demo_term_name(DemoTerm d) {
+  switch (d) {
+    case DemoTerm::sn_clip:
+      return "sn_clip";
+    case DemoTerm::ppo_clip:
+      return "ppo_clip";
+    case DemoTerm::truncated:
+      return "truncated";
+    default:
+      return "ignore";
+  }
+}
+const char* is_norm_name(IsNorm n) {
+  return n == IsNorm::demo_only ? "demo_only" : (n == IsNorm::code ? "code" : "all");
+}
+const char* value_loss_name(ValueLoss v) {
+  switch (v) {
+    case ValueLoss::half_mse:
+      return "half_mse";
+    case ValueLoss::clipped:
+      return "clipped";
+    case ValueLoss::mse:
+      return "mse";
+    default:
+      return "clipped_only";
+  }
+}
+
+PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
+  PpoDef d;
+  d.net.obs_dim = obs_dim;
+  d.net.act_dim = act_dim;
+  const auto hidden = c.numbers("hidden", {64, 64}, 1, 16384);
+  if (hidden.empty()) throw ConfigError("config key 'hidden' must list at least one layer width");
+  d.net.hidden.clear();
+  for (double h : hidden) {
+    if (h != std::floor(h)) throw ConfigError("config key 'hidden' must hold integers");
+    d.net.hidden.push_back(static_cast<int>(h));
+  }
+  d.net.activation = activation_from_name(c.choice("activation", "tanh", {"tanh", "relu"}));
+  d.net.shared = c.choice("topology", "shared", {"shared", "separate"}) == "shared";
+  d.net.log_std_init = c.number("log_std_init", 0.0, -5.0, 2.0);
+  d.net.normalize_obs = c.flag("norm_obs", true);
+  d.net.obs_clip = c.number("obs_clip", 10.0, 1e-3, 1e6);
+  d.gamma = c.number("gamma", 0.99, 0.0, 1.0);
+  d.lam = c.number("lam", 0.95, 0.0, 1.0);
+  d.lr = c.number("lr", 3e-4, 0.0, 1.0);
+  d.adam_eps = c.number("adam_eps", 1e-5, 1e-12, 1.0);
+  d.clip = c.number("clip", 0.2, 1e-4, 10.0);
+  d.ent_coef = c.number("ent_coef", 0.0, -1.0, 10.0);
+  d.vf_coef = c.number("vf_coef", 0.5, 0.0, 100.0);
+  d.max_grad_norm = c.number("max_grad_norm", 0.5, 0.0, 1e9);
+  d.epochs = static_cast<int>(c.integer("epochs", 3, 1, 1000));
+  d.minibatch = static_cast<int>(c.integer("minibatch", 2048, 1, 1 << 24));
+  const bool value_clip = c.flag("value_clip", false);
+  const std::string vl = c.choice("value_loss", value_clip ? "clipped" : "half_mse",
+                                  {"half_mse", "clipped", "mse", "clipped_only"});
+  if (c.has("value_clip") && c.has("value_loss") && value_clip != (vl == "clipped"))
+    throw ConfigError("config keys 'value_clip' and 'value_loss' disagree; give one of them");
+  d.value_loss = value_loss_from_name(vl);
+  d.vf_clip = c.number("vf_clip", 0.2, 1e-6, 1e9);
+  d.normalize_reward = c.flag("norm_reward", true);
+  d.reward_clip = c.number("reward_clip", 10.0, 1e-3, 1e9);
+  d.normalize_adv = c.flag("norm_adv", true);
+  d.demo_term = demo_term_from_name(
+      c.choice("demo_term", "sn_clip", {"sn_clip", "ppo_clip", "truncated", "ignore"}));
+  d.is_norm = is_norm_from_name(c.choice("is_norm", "demo_only", {"demo_only", "code", "all"}));
+  d.logz_weight = c.number("logz_weight", 1e-3, 0.0, 1e3);
+  d.rho_bar = c.number("rho_bar", 1.0, 1e-6, 1e6);
+  d.target_kl = c.number("target_kl", 0.0, 0.0, 1e3);
+  d.seed = static_cast<uint64_t>(c.integer("seed", 1, 0, INT64_MAX));
+  d.net.seed = derive_seed(d.seed, 0x4E4554);  // "NET"
+  return d;
+}
+
+void write_ppo_def(ByteWriter& w, const PpoDef& d) {
+  w.put<int32_t>(d.net.obs_dim);
+  w.put<int32_t>(d.net.act_dim);
+  w.put_vector(d.net.hidden);
+  w.put<int32_t>(static_cast<int32_t>(d.net.activation));
+  w.put<uint8_t>(d.net.shared);
+  w.put<double>(d.net.log_std_init);
+  w.put<uint8_t>(d.net.normalize_obs);
+  w.put<double>(d.net.obs_clip);
+  w.put<uint64_t>(d.net.seed);
+  for (double v : {d.gamma, d.lam, d.lr, d.adam_eps, d.clip, d.ent_coef, d.vf_coef, d.max_grad_norm,
+                   d.vf_clip, d.reward_clip, d.logz_weight, d.rho_bar, d.target_kl})
+    w.put<double>(v);
+  w.put<int32_t>(d.epochs);
+  w.put<int32_t>(d.minibatch);
+  w.put<int32_t>(static_cast<int32_t>(d.value_loss));
+  w.put<uint8_t>(d.normalize_reward);
+  w.put<uint8_t>(d.normalize_adv);
+  w.put<int32_t>(static_cast<int32_t>(d.demo_term));
+  w.put<int32_t>(static_cast<int32_t>(d.is_norm));
+  w.put<uint64_t>(d.seed);
+}
+
+PpoDef read_ppo_def(ByteReader& r) {
+  PpoDef d;
+  d.net.obs_dim = r.get<int32_t>();
+  d.net.act_dim = r.get<int32_t>();
+  d.net.hidden = r.get_vector<int>();
+  d.net.activation = static_cast<Activation>(r.get<int32_t>());
+  d.net.shared = r.get<uint8_t>() != 0;
+  d.net.log_std_init = r.get<double>();
+  d.net.normalize_obs = r.get<uint8_t>() != 0;
+  d.net.obs_clip = r.get<double>();
+  d.net.seed = r.get<uint64_t>();
+  for (double* v :
+       {&d.gamma, &d.lam, &d.lr, &d.adam_eps, &d.clip, &d.ent_coef, &d.vf_coef, &d.max_grad_norm,
+        &d.vf_clip, &d.reward_clip, &d.logz_weight, &d.rho_bar, &d.target_kl})
+    *v = r.get<double>();
+  d.epochs = r.get<int32_t>();
+  d.minibatch = r.get<int32_t>();
+  d.value_loss = static_cast<ValueLoss>(r.get<int32_t>());
+  d.normalize_reward = r.get<uint8_t>() != 0;
+  d.normalize_adv = r.get<uint8_t>() != 0;
+  d.demo_term = static_cast<DemoTerm>(r.get<int32_t>());
+  d.is_norm = static_cast<IsNorm>(r.get<int32_t>());
+  d.seed = r.get<uint64_t>();
+  return d;
+}
+
+Ppo::Ppo(const PpoDef& def, int n_envs, ThreadPool* pool)
+    : def_(def),
+      n_envs_(n_envs),
+      pool_(pool),
+      policy_(def.net, pool),
+      adam_(policy_.params().size()),
+      reward_norm_(n_envs, def.gamma, def.normalize_reward, def.reward_clip),
+      rng_(Rng::stream(def.seed, 0x50504F, 0)) {
+  if (n_envs < 1) throw std::invalid_argument("PPO needs at least one environment instance");
+  const size_t nb = (policy_.params().size() + kParamBlock - 1) / kParamBlock;
+  partial_.assign(nb, 0.0);
+}
+
+void Ppo::set_lr(double lr) {
+  if (!(lr >= 0 && lr <= 1)) throw ConfigError("config key 'lr' must be in [0, 1]");
+  def_.lr = lr;
+}
+void Ppo::set_ent_coef(double c) {
+  if (!(c >= -1 && c <= 10)) throw ConfigError("config key 'ent_coef' must be in [-1, 10]");
+  def_.ent_coef = c;
+}
+void Ppo::set_clip(double c) {
+  if (!(c >= 1e-4 && c <= 10)) throw ConfigError("config key 'clip' must be in [0.0001, 10]");
+  def_.clip = c;
+}
+
+PpoStats Ppo::update(const Rollout& ro) {
+  const int T = ro.T, N = ro.N, od = ro.obs_dim, B = T * N;
+  if (N != n_envs_)
+    throw std::invalid_argument("PPO was made for " + std::to_string(n_envs_) +
+                                " instances, the rollout has " + std::to_string(N));
+  if (od != policy_.obs_dim() || ro.act_dim != policy_.act_dim())
+    throw std::invalid_argument("rollout obs/act sizes do not match the policy");
+  obs_.resize(size_t(B) * od);
+  rew_.resize(B);
+  adv_.resize(B);
+  ret_.resize(B);
+  policy_.obs_normalizer().normalize(ro.obs.data(), B, obs_.data());
+  reward_norm_.apply(T, N, ro.rewards.data(), ro.terminated.data(), ro.truncated.data(),
+                     rew_.data());
+  compute_gae(T, N, rew_.data(), ro.values.data(), ro.terminated.data(), ro.truncated.data(),
+              ro.final_values.data(), ro.last_values.data(), def_.gamma, def_.lam, adv_.data(),
+              ret_.data());
+  PpoBatch b;
+  b.B = B;
+  b.obs = obs_.data();
+  b.act = ro.actions.data();
+  b.logp = ro.logp.data();
+  b.values = ro.values.data();
+  b.adv = adv_.data();
+  b.ret = ret_.data();
+  b.demo = ro.demo.data();
+  PpoStats st = train(b);
+  size_t nd = 0;
+  for (uint8_t d : ro.demo) nd += d;
+  st.demo_share = B > 0 ? double(nd) / B : 0.0;
+  policy_.obs_normalizer().update(ro.obs.data(), B, N);
+  st.reward_scale = 1.0 / std::sqrt(reward_norm_.var() + 1e-8);
+  if (!def_.normalize_reward) st.reward_scale = 1.0;
+  return st;
+}
+
+PpoStats Ppo::train(const PpoBatch& b) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int B = b.B, od = policy_.obs_dim(), A = policy_.act_dim();
+  const int M = std::min(def_.minibatch, B);
+  mb_obs_.resize(size_t(M) * od);
+  mb_act_.resize(size_t(M) * A);
+  dmean_.resize(size_t(M) * A);
+  for (auto* v : {&mb_logp_, &mb_val_, &mb_adv_, &mb_ret_, &dvalue_}) v->resize(M);
+  mb_demo_.resize(M);
+  perm_.resize(B);
+  PpoStats acc;
+  // Explained variance of the value targets by V_old, over the whole batch.
+  {
+    double sr = 0, se = 0;
+    for (int i = 0; i < B; ++i) sr += b.ret[i], se += double(b.ret[i]) - double(b.values[i]);
+    const double mr = sr / B, me = se / B;
+    double vr = 0, ve = 0;
+    for (int i = 0; i < B; ++i) {
+      const double e = double(b.ret[i]) - double(b.values[i]) - me;
+      vr += (double(b.ret[i]) - mr) * (double(b.ret[i]) - mr);
+      ve += e * e;
+    }
+    acc.explained_variance = vr > 0 ? 1.0 - ve / vr : 0.0;
+  }
+  for (int e = 0; e < def_.epochs; ++e) {
+    // One permutation per epoch (Fisher-Yates from the learner's stream), cut into disjoint
+    // minibatches; a short last minibatch is dropped only if the batch does not divide.
+    for (int i = 0; i < B; ++i) perm_[i] = i;
+    for (int i = B - 1; i > 0; --i) std::swap(perm_[i], perm_[rng_.uniform_int(0, i)]);
+    double kl_epoch = 0;
+    int steps = 0;
+    for (int s = 0; s + M <= B; s += M) {
+      minibatch_step(b, perm_.data() + s, M, acc, kl_epoch);
+      ++steps;
+    }
+    acc.epochs = e + 1;
+    if (def_.target_kl > 0 && steps > 0 && kl_epoch / steps > def_.target_kl) break;
+  }
+  const double n = std::max(acc.minibatch_steps, 1);
+  for (double* v :
+       {&acc.policy_loss, &acc.value_loss, &acc.entropy, &acc.total_loss, &acc.approx_kl,
+        &acc.clip_frac, &acc.grad_norm, &acc.demo_rho_mean, &acc.demo_clipped, &acc.demo_ess,
+        &acc.demo_logp, &acc.demo_z, &acc.demo_loss_share})
+    *v /= n;
+  acc.lr = def_.lr;
+  acc.ent_coef = def_.ent_coef;
+  acc.log_std.assign(policy_.log_std(), policy_.log_std() + A);
+  acc.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  acc.samples_per_s = acc.seconds > 0 ? double(acc.epochs) * B / acc.seconds : 0.0;
+  ++iteration_;
+  return acc;
+}
+
+void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc,
+                         double& kl_epoch) {
+  const int od = policy_.obs_dim(), A = policy_.act_dim();
+  for (int j = 0; j < M; ++j) {
+    const int k = idx[j];
+    std::memcpy(&mb_obs_[size_t(j) * od], b.obs + size_t(k) * od, sizeof(float) * od);
+    std::memcpy(&mb_act_[size_t(j) * A], b.act + size_t(k) * A, sizeof(float) * A);
+    mb_logp_[j] = b.logp[k];
+    mb_val_[j] = b.values[k];
+    mb_adv_[j] = b.adv[k];
+    mb_ret_[j] = b.ret[k];
+    mb_demo_[j] = b.demo ? b.demo[k] : 0;
+  }
+  policy_.forward(mb_obs_.data(), M);
+  PolicyBatch<float> pb;
+  pb.M = M;
+  pb.A = A;
+  pb.mean = policy_.mean();
+  pb.log_std = policy_.log_std();
+  pb.act = mb_act_.data();
+  pb.logp_b = mb_logp_.data();
+  pb.adv = mb_adv_.data();
+  pb.demo = b.demo ? mb_demo_.data() : nullptr;
+  PolicyLossDef ld;
+  ld.clip = def_.clip;
+  ld.ent_coef = def_.ent_coef;
+  ld.normalize_adv = def_.normalize_adv;
+  ld.demo = def_.demo_term;
+  ld.norm = def_.is_norm;
+  ld.logz_weight = def_.logz_weight;
+  ld.rho_bar = def_.rho_bar;
+  PolicyLossStats ps;
+  const double lp = policy_loss(pb, ld, work_, dmean_.data(), policy_.log_std_grad(), &ps);
+  const double clip_v = def_.value_loss == ValueLoss::clipped_only ? def_.vf_clip : def_.clip;
+  const double lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss,
+                               clip_v, def_.vf_coef, dvalue_.data());
+  policy_.backward(mb_obs_.data(), M, dmean_.data(), dvalue_.data());
+  const double norm = global_norm();
+  adam_step(clip_factor(norm, def_.max_grad_norm));
+
+  acc.policy_loss += ps.loss;
+  acc.value_loss += lv;
+  acc.entropy += ps.entropy;
+  acc.total_loss += lp + def_.vf_coef * lv;
+  acc.approx_kl += ps.approx_kl;
+  acc.clip_frac += ps.clip_frac;
+  acc.grad_norm += norm;
+  acc.demo_rho_mean += ps.demo_rho_mean;
+  acc.demo_rho_max = std::max(acc.demo_rho_max, ps.demo_rho_max);
+  acc.demo_clipped += ps.demo_clipped;
+  acc.demo_ess += ps.demo_ess;
+  acc.demo_logp += ps.demo_logp;
+  acc.demo_z += ps.z;
+  const double denom = std::abs(ps.agent_part) + std::abs(ps.demo_part);
+  acc.demo_loss_share += denom > 0 ? std::abs(ps.demo_part) / denom : 0.0;
+  acc.ratio_limited += ps.ratio_limited;
+  ++acc.minibatch_steps;
+  kl_epoch += ps.approx_kl;
+}
+
+double Ppo::global_norm() {
+  const float* g = policy_.grads().data();
+  const size_t n = policy_.grads().size(), nb = partial_.size();
+  auto blocks = [&](int begin, int end) {
+    for (int k = begin; k < end; ++k)
+      partial_[k] = sum_squares(g, size_t(k) * kParamBlock, std::min(n, (k + 1) * kParamBlock));
+  };
+  if (pool_ && pool_->size() > 1 && nb > 1) {
+    pool_->parallel_for(static_cast<int>(nb), 1, [&](int, int b, int e) { blocks(b, e); });
+  } else {
+    blocks(0, static_cast<int>(nb));
+  }
+  double s = 0;
+  for (double p : partial_) s += p;
+  return std::sqrt(s);
+}
+
+void Ppo::adam_step(double factor) {
+  AdamDef ad;
+  ad.lr = def_.lr;
+  ad.eps = def_.adam_eps;
+  adam_.begin_step(ad);
+  float* theta = policy_.params().data();
+  const float* g = policy_.grads().data();
+  const size_t n = policy_.params().size(), nb = partial_.size();
+  auto blocks = [&](int begin, int end) {
+    for (int k = begin; k < end; ++k)
+      adam_.update(theta, g, factor, size_t(k) * kParamBlock, std::min(n, (k + 1) * kParamBlock));
+  };
+  if (pool_ && pool_->size() > 1 && nb > 1) {
+    pool_->parallel_for(static_cast<int>(nb), 1, [&](int, int b, int e) { blocks(b, e); });
+  } else {
+    blocks(0, static_cast<int>(nb));
+  }
+}
+
+std::vector<uint8_t> Ppo::save(const std::map<std::string, std::vector<uint8_t>>& extras) const {
+  ByteWriter w;
+  w.put<uint32_t>(kPpoMagic);
+  w.put<uint32_t>(kPpoVersion);
+  write_ppo_def(w, def_);
+  w.put<int32_t>(n_envs_);
+  w.put_vector(policy_.params());
+  w.put_vector(adam_.m());
+  w.put_vector(adam_.v());
+  w.put<int64_t>(adam_.steps());
+  policy_.obs_normalizer().save(w);
+  reward_norm_.save(w);
+  w.put<Rng>(rng_);
+  w.put<int64_t>(iteration_);
+  w.put<uint64_t>(extras.size());
+  for (const auto& [k, v] : extras) {
+    w.put_string(k);
+    w.put_vector(v);
+  }
+  return w.take();
+}
+
+std::unique_ptr<Ppo> Ppo::load(const std::vector<uint8_t>& bytes, ThreadPool* pool,
+                               std::map<std::string, std::vector<uint8_t>>* extras) {
+  ByteReader r(bytes, "PPO checkpoint");
+  if (r.get<uint32_t>() != kPpoMagic) throw std::runtime_error("not a taskphase PPO checkpoint");
+  const uint32_t version = r.get<uint32_t>();
+  if (version != kPpoVersion)
+    throw std::runtime_error("PPO checkpoint version " + std::to_string(version) +
+                             " is not supported (expected " + std::to_string(kPpoVersion) + ")");
+  const PpoDef def = read_ppo_def(r);
+  const int n_envs = r.get<int32_t>();
+  auto ppo = std::make_unique<Ppo>(def, n_envs, pool);
+  auto params = r.get_vector<float>();
+  auto m = r.get_vector<float>();
+  auto v = r.get_vector<float>();
+  if (params.size() != ppo->policy_.params().size() || m.size() != params.size() ||
+      v.size() != params.size())
+    throw std::runtime_error("PPO checkpoint: parameter count does not match its network");
+  ppo->policy_.params() = std::move(params);
+  ppo->adam_.m() = std::move(m);
+  ppo->adam_.v() = std::move(v);
+  ppo->adam_.set_steps(r.get<int64_t>());
+  ppo->policy_.obs_normalizer().load(r);
+  ppo->reward_norm_.load(r);
+  ppo->rng_ = r.get<Rng>();
+  ppo->iteration_ = r.get<int64_t>();
+  const uint64_t ne = r.get<uint64_t>();
+  for (uint64_t k = 0; k < ne; ++k) {
+    std::string key = r.get_string();
+    auto val = r.get_vector<uint8_t>();
+    if (extras) (*extras)[key] = std::move(val);
+  }
+  r.expect_done();
+  return ppo;
+}
+
+void Ppo::save_file(const std::string& path,
+                    const std::map<std::string, std::vector<uint8_t>>& extras) const {
+  const auto bytes = save(extras);
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error("cannot write checkpoint '" + path + "'");
+    f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+    if (!f) throw std::runtime_error("writing checkpoint '" + path + "' failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw std::runtime_error("cannot move checkpoint into place at '" + path + "'");
+}
+
+std::vector<uint8_t> Ppo::read_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot open checkpoint '" + path + "'");
+  return std::vector<uint8_t>(std::istreambuf_iterator<char>(f), {});
+}
+
+}  // namespace tp

@@ -1,0 +1,247 @@
+// PPO timing workloads measured exactly as the PyTorch peer measures them (same shapes and steps).
+#include "learners/ppo_bench.h"
+
+#include <sys/resource.h>
+#include <sys/times.h>
+#include <unistd.h>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "batch/thread_pool.h"
+#include "engine/core/rng.h"
+#include "learners/ppo.h"
+
+namespace tp {
+
+const char* build_isa() {
+#if defined(__AVX512F__)
+  return "avx512";
+#elif defined(__AVX2__) && defined(__FMA__)
+  return "avx2+fma";
+#elif defined(__AVX2__)
+  return "avx2";
+#elif defined(__AVX__)
+  return "avx";
+#else
+  return "sse2";
+#endif
+}
+
+namespace {
+
+// CPU (in cores) used by other processes while a section runs: total busy time from /proc/stat
+// minus this process's own user+system time (the peer script's method).
+class LoadMeter {
+ public:
+  void start() {
+    t0_ = now();
+    read_stat(busy0_);
+    own0_ = own();
+  }
+  double stop() const {
+    const double dt = now() - t0_;
+    double busy1;
+    read_stat(busy1);
+    const double other = (busy1 - busy0_) - (own() - own0_);
+    return dt > 0 ? std::max(0.0, other / dt) : 0.0;
+  }
+
+ private:
+  static double now() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+  static void read_stat(double& busy) {
+    std::ifstream f("/proc/stat");
+    std::string cpu;
+    long long v[8] = {0};
+    f >> cpu;
+    for (auto& x : v) f >> x;
+    long long total = 0;
+    for (auto x : v) total += x;
+    busy = double(total - v[3] - v[4]) / double(sysconf(_SC_CLK_TCK));
+  }
+  static double own() {
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    return ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
+           ru.ru_stime.tv_usec * 1e-6;
+  }
+  double t0_ = 0, busy0_ = 0, own0_ = 0;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+struct Workload {
+  std::string tag;
+  int obs, act;
+  std::vector<int> hidden;
+  int batch, mb, epochs;
+  double lr, clip, ent;
+  bool fwd, upd;
+  int reps_upd;
+};
+
+void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& pool, std::FILE* out) {
+  PpoDef d;
+  d.net.obs_dim = w.obs;
+  d.net.act_dim = w.act;
+  d.net.hidden = w.hidden;
+  d.net.shared = opt.shared;
+  d.net.normalize_obs = false;
+  d.net.seed = opt.seed;
+  d.seed = opt.seed;
+  d.lr = w.lr;
+  d.clip = w.clip;
+  d.ent_coef = w.ent;
+  d.vf_coef = 0.5;
+  d.max_grad_norm = 0.5;
+  d.adam_eps = 1e-5;
+  d.epochs = w.epochs;
+  d.minibatch = w.mb;
+  d.value_loss = ValueLoss::clipped;
+  d.normalize_reward = false;
+  Ppo ppo(d, 1, &pool);
+  ActorCritic& pi = ppo.policy();
+  const std::string suffix = opt.shared ? "_shared" : "";
+  const double fwd_flops = pi.forward_flops(), fb_flops = pi.train_flops();
+  std::fprintf(out,
+               "# net %s: obs=%d act=%d params=%zu gemm_flop_per_sample fwd=%.0f fwd+bwd=%.0f "
+               "(arch=%s)\n",
+               w.tag.c_str(), w.obs, w.act, pi.params().size(), fwd_flops, fb_flops,
+               opt.shared ? "shared" : "separate");
+  std::fflush(out);
+
+  // Synthetic batch: obs ~ N(0, 1), actions from the initial policy, adv ~ N(0, 1),
+  // returns = value + adv.
+  const int B = w.batch;
+  Rng rng = Rng::stream(opt.seed, uint64_t(B), 1);
+  std::vector<float> obs(size_t(B) * w.obs), noise(size_t(B) * w.act), act(size_t(B) * w.act),
+      logp(B), val(B), adv(B), ret(B);
+  for (auto& x : obs) x = float(rng.normal());
+  for (auto& x : noise) x = float(rng.normal());
+  pi.act(obs.data(), B, noise.data(), false, act.data(), logp.data(), val.data());
+  for (int i = 0; i < B; ++i) {
+    adv[i] = float(rng.normal());
+    ret[i] = val[i] + adv[i];
+  }
+  LoadMeter meter;
+  if (w.fwd) {
+    // Noise is drawn inside the timed region, as torch.randn_like is in the peer.
+    Rng nrng = Rng::stream(opt.seed, 7, 7);
+    std::vector<float> a2(act.size()), lp2(B), v2(B);
+    auto once = [&] {
+      for (auto& x : noise) x = float(nrng.normal());
+      pi.act(obs.data(), B, noise.data(), false, a2.data(), lp2.data(), v2.data());
+    };
+    auto t = std::chrono::steady_clock::now();
+    once();
+    const double first = seconds_since(t);
+    const int reps = std::max(opt.reps_fwd, int(std::ceil(1.0 / std::max(first, 1e-4))));
+    std::vector<double> times;
+    meter.start();
+    for (int r = 0; r < reps; ++r) {
+      t = std::chrono::steady_clock::now();
+      once();
+      times.push_back(seconds_since(t));
+    }
+    const double load = meter.stop();
+    const double med = median(times), best = *std::min_element(times.begin(), times.end());
+    std::fprintf(out,
+                 "taskphase_fwd_%s_b%d%s samples_per_s=%.6g ms_per_batch=%.6g "
+                 "best_samples_per_s=%.6g gflop_per_s=%.6g other_load_cores=%.6g reps=%d\n",
+                 w.tag.c_str(), B, suffix.c_str(), B / med, med * 1e3, B / best,
+                 fwd_flops * B / med / 1e9, load, reps);
+    std::fflush(out);
+  }
+  if (w.upd) {
+    PpoBatch b;
+    b.B = B;
+    b.obs = obs.data();
+    b.act = act.data();
+    b.logp = logp.data();
+    b.values = val.data();
+    b.adv = adv.data();
+    b.ret = ret.data();
+    const PpoStats warm = ppo.train(b);  // untimed warm-up; its result is the checksum
+    const double chk = pi.checksum();
+    std::vector<double> times;
+    meter.start();
+    for (int r = 0; r < w.reps_upd; ++r) {
+      auto t = std::chrono::steady_clock::now();
+      ppo.train(b);
+      times.push_back(seconds_since(t));
+    }
+    const double load = meter.stop();
+    const double med = median(times), best = *std::min_element(times.begin(), times.end());
+    const double processed = double(w.epochs) * B;
+    std::fprintf(out,
+                 "taskphase_ppo_update_%s_b%d_mb%d_e%d%s samples_per_s=%.6g s_per_update=%.6g "
+                 "best_samples_per_s=%.6g gflop_per_s=%.6g minibatch_steps_per_s=%.6g "
+                 "other_load_cores=%.6g reps=%d checksum=%.10e warmup_loss=%.6e\n",
+                 w.tag.c_str(), B, w.mb, w.epochs, suffix.c_str(), processed / med, med,
+                 processed / best, fb_flops * processed / med / 1e9, processed / w.mb / med, load,
+                 w.reps_upd, chk, warm.total_loss);
+    std::fflush(out);
+  }
+}
+
+}  // namespace
+
+void run_ppo_bench(const PpoBenchOptions& opt, std::FILE* out) {
+  ThreadPool pool(opt.threads);
+  std::fprintf(out,
+               "# taskphase_ppo_bench threads=%d isa=%s eigen=%d.%d.%d simd=%s float32 "
+               "lanes=actor|critic malloc=mallopt thp=madvise\n",
+               opt.threads, build_isa(), EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
+               EIGEN_MINOR_VERSION, Eigen::SimdInstructionSetsInUse());
+  std::fflush(out);
+  std::vector<Workload> ws;
+  if (opt.tank_forward || opt.tank_update)
+    ws.push_back({"512x512",
+                  64,
+                  3,
+                  {512, 512},
+                  20480,
+                  2048,
+                  4,
+                  3e-5,
+                  0.3,
+                  0.005,
+                  opt.tank_forward,
+                  opt.tank_update,
+                  opt.reps_update});
+  if (opt.arm)
+    ws.push_back({"256x256x256",
+                  28,
+                  4,
+                  {256, 256, 256},
+                  1024,
+                  256,
+                  10,
+                  3e-4,
+                  0.2,
+                  0.0,
+                  true,
+                  true,
+                  opt.reps_fetch});
+  for (const auto& w : ws) run_workload(w, opt, pool, out);
+}
+
+}  // namespace tp

@@ -1,0 +1,26 @@
+// The PPO timing workloads shared with the PyTorch peer benchmark (learners.md §9.5).
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+
+namespace tp {
+
+struct PpoBenchOptions {
+  int threads = 2;
+  bool shared = false;  // --arch shared: line names end in _shared
+  uint64_t seed = 12345;
+  int reps_fwd = 7, reps_update = 3, reps_fetch = 7;
+  bool tank_forward = true, tank_update = true, arm = true;
+};
+
+// Runs the workloads and prints one `name key=value ...` line per measurement to `out`:
+// taskphase_fwd_512x512_b20480, taskphase_ppo_update_512x512_b20480_mb2048_e4,
+// taskphase_fwd_256x256x256_b1024, taskphase_ppo_update_256x256x256_b1024_mb256_e10.
+void run_ppo_bench(const PpoBenchOptions& opt, std::FILE* out);
+
+// The instruction set this build targets ("avx512", "avx2", "sse2", ...).
+const char* build_isa();
+
+}  // namespace tp

@@ -1,0 +1,289 @@
+// PPO's minibatch loss head in closed form: clipped surrogate, demonstrator term, value losses.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "learners/gaussian.h"
+
+namespace tp {
+
+// How demonstrator-controlled steps (d_t = 1) enter the policy loss (learners.md §5.3,
+// phasing.md §2.5). Agent steps always use PPO-clip against their own behaviour log-prob.
+//   sn_clip   the authors' term: PPO-clip on r = pi/mu, summed over D and divided by the
+//             self-normaliser Z, plus w * ln Z; agent steps are averaged over |M| (default)
+//   ppo_clip  r = pi/mu used like any PPO ratio; everything averaged over |M| (plain PPO on the
+//             mixed stream)
+//   truncated -A * min(r, rho_bar) * log pi with the weight held constant, averaged over |M|
+//   ignore    demonstrator steps get no policy gradient (the "no IS term" ablation)
+enum class DemoTerm { sn_clip, ppo_clip, truncated, ignore };
+// Z of sn_clip: demo_only = sum over D of max(r, 1 - eps) (intended); code = that plus
+// (1 - eps) per agent step (the released code's artefact); all = max(r, 1 - eps) over all of M.
+enum class IsNorm { demo_only, code, all };
+// half_mse  1/2 avg (V - R)^2 (default);  clipped  CleanRL/PPO2: 1/2 avg max((V-R)^2, (Vc-R)^2)
+// with Vc = V_old + clamp(V - V_old, -eps, eps);  mse  SB3 default avg (V - R)^2;
+// clipped_only  SB3 with clip_range_vf: avg (Vc - R)^2.
+enum class ValueLoss { half_mse, clipped, mse, clipped_only };
+
+DemoTerm demo_term_from_name(const std::string& s);
+IsNorm is_norm_from_name(const std::string& s);
+ValueLoss value_loss_from_name(const std::string& s);
+const char* demo_term_name(DemoTerm d);
+const char* is_norm_name(IsNorm n);
+const char* value_loss_name(ValueLoss v);
+
+struct PolicyLossDef {
+  double clip = 0.2;
+  double ent_coef = 0.0;
+  bool normalize_adv = true;
+  DemoTerm demo = DemoTerm::sn_clip;
+  IsNorm norm = IsNorm::demo_only;
+  double logz_weight = 1e-3;
+  double rho_bar = 1.0;
+  double log_ratio_limit = 20.0;  // |log pi - log b| is clamped here before exp (no inf/NaN)
+};
+
+// Statistics of one minibatch (means over the samples they concern).
+struct PolicyLossStats {
+  double loss = 0;  // L_pi (agent part + demonstrator part), without the entropy term
+  double agent_part = 0, demo_part = 0;
+  double entropy = 0;
+  double approx_kl = 0;  // avg over agent steps of (r - 1) - log r
+  double clip_frac = 0;  // share of agent steps with |r - 1| > eps
+  int agent = 0, demo = 0;
+  double demo_rho_mean = 0, demo_rho_max = 0, demo_clipped = 0, demo_ess = 0, demo_logp = 0;
+  double z = 0;
+  int ratio_limited = 0;
+};
+
+template <class S>
+struct PolicyBatch {
+  int M = 0, A = 0;
+  const S* mean = nullptr;        // A x M, column j = sample j
+  const S* log_std = nullptr;     // A
+  const S* act = nullptr;         // A x M, raw (unclipped) actions
+  const S* logp_b = nullptr;      // M behaviour log-probs (log pi_old or log mu)
+  const S* adv = nullptr;         // M raw advantages (normalised here, per minibatch)
+  const uint8_t* demo = nullptr;  // M flags, null = no demonstrator steps
+};
+
+// Per-sample intermediates, kept so tests can compare them with hand-computed values.
+struct PolicyLossWork {
+  std::vector<double> logp, ratio, advn, ell, dlogp;
+  void resize(int M) {
+    logp.resize(M), ratio.resize(M), advn.resize(M), ell.resize(M), dlogp.resize(M);
+  }
+};
+
+// Returns L_pi - ent_coef * H. Writes dmean (A x M) and dlog_std (A) of that quantity.
+template <class S>
+double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLossWork& w, S* dmean,
+                   S* dlog_std, PolicyLossStats* stats) {
+  const int M = b.M, A = b.A;
+  w.resize(M);
+  PolicyLossStats st;
+  // Advantage normalisation over the whole minibatch with the n-1 std (skipped for M = 1).
+  double mu = 0;
+  for (int i = 0; i < M; ++i) mu += double(b.adv[i]);
+  mu /= M;
+  double sd = 1.0, shift = 0.0;
+  if (def.normalize_adv && M > 1) {
+    double ss = 0;
+    for (int i = 0; i < M; ++i) ss += (double(b.adv[i]) - mu) * (double(b.adv[i]) - mu);
+    sd = std::sqrt(ss / (M - 1)) + 1e-8;
+    shift = mu;
+  }
+  const double eps = def.clip;
+  for (int i = 0; i < M; ++i) {
+    w.advn[i] = (double(b.adv[i]) - shift) / sd;
+    w.logp[i] = gaussian_logp(A, b.act + size_t(i) * A, b.mean + size_t(i) * A, b.log_std);
+    double d = w.logp[i] - double(b.logp_b[i]);
+    const bool limited = std::abs(d) > def.log_ratio_limit;
+    if (limited) {
+      d = std::clamp(d, -def.log_ratio_limit, def.log_ratio_limit);
+      ++st.ratio_limited;
+    }
+    w.ratio[i] = std::exp(d);
+    const double r = w.ratio[i], a = w.advn[i];
+    const double rc = std::clamp(r, 1.0 - eps, 1.0 + eps);
+    w.ell[i] = std::max(-a * r, -a * rc);
+    w.dlogp[i] = limited ? -1.0 : 0.0;  // marker: no gradient through a limited ratio
+  }
+  // dell/dr: -A where the unclipped branch is the active one, else 0.
+  auto dell_dr = [&](int i) {
+    const double r = w.ratio[i], a = w.advn[i];
+    const bool active = a > 0 ? r < 1.0 + eps : (a < 0 ? r > 1.0 - eps : false);
+    return active ? -a : 0.0;
+  };
+  const bool has_demo = b.demo != nullptr && def.demo != DemoTerm::ppo_clip;
+  auto is_demo = [&](int i) { return has_demo && b.demo[i] != 0; };
+
+  // Agent steps (and, for ppo_clip, every step): plain PPO-clip averaged over |M|.
+  double agent_sum = 0;
+  for (int i = 0; i < M; ++i) {
+    if (is_demo(i)) continue;
+    agent_sum += w.ell[i];
+    const double r = w.ratio[i];
+    st.approx_kl += (r - 1.0) - std::log(r);
+    st.clip_frac += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
+    ++st.agent;
+  }
+  st.agent_part = agent_sum / M;
+  if (st.agent > 0) st.approx_kl /= st.agent, st.clip_frac /= st.agent;
+  std::vector<double>& g = w.dlogp;  // dL/dlogp, filled below
+  for (int i = 0; i < M; ++i) {
+    const bool limited = g[i] < 0;
+    g[i] = 0.0;
+    if (limited || is_demo(i)) continue;
+    g[i] = dell_dr(i) / M * w.ratio[i];
+  }
+  // Demonstrator steps.
+  int nd = 0;
+  if (has_demo) {
+    for (int i = 0; i < M; ++i) nd += b.demo[i] != 0;
+    st.demo = nd;
+  }
+  if (nd > 0) {
+    double sw = 0, sw2 = 0, rho_sum = 0, lp_sum = 0;
+    for (int i = 0; i < M; ++i) {
+      if (!b.demo[i]) continue;
+      const double r = w.ratio[i];
+      rho_sum += r;
+      lp_sum += w.logp[i];
+      st.demo_rho_max = std::max(st.demo_rho_max, r);
+      double wt =
+          def.demo == DemoTerm::truncated ? std::min(r, def.rho_bar) : std::max(r, 1.0 - eps);
+      if (def.demo == DemoTerm::truncated) {
+        st.demo_clipped += r > def.rho_bar ? 1.0 : 0.0;
+      } else {
+        st.demo_clipped += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
+      }
+      sw += wt;
+      sw2 += wt * wt;
+    }
+    st.demo_rho_mean = rho_sum / nd;
+    st.demo_clipped /= nd;
+    st.demo_logp = lp_sum / nd;
+    st.demo_ess = sw2 > 0 ? sw * sw / sw2 : 0.0;
+    if (def.demo == DemoTerm::sn_clip) {
+      double z = 0, sum = 0;
+      for (int i = 0; i < M; ++i) {
+        const bool d = b.demo[i] != 0;
+        if (d) sum += w.ell[i];
+        if (d || def.norm == IsNorm::all) z += std::max(w.ratio[i], 1.0 - eps);
+      }
+      if (def.norm == IsNorm::code) z += (1.0 - eps) * (M - nd);
+      st.z = z;
+      st.demo_part = sum / z + def.logz_weight * std::log(z);
+      const double dz = def.logz_weight / z - sum / (z * z);  // dL_demo/dZ
+      for (int i = 0; i < M; ++i) {
+        const bool d = b.demo[i] != 0;
+        const bool in_z = d || def.norm == IsNorm::all;
+        if (!in_z) continue;
+        const double r = w.ratio[i];
+        if (std::abs(w.logp[i] - double(b.logp_b[i])) > def.log_ratio_limit) continue;
+        double gr = in_z && r > 1.0 - eps ? dz : 0.0;
+        if (d) gr += dell_dr(i) / z;
+        g[i] += gr * r;
+      }
+    } else if (def.demo == DemoTerm::truncated) {
+      double sum = 0;
+      for (int i = 0; i < M; ++i) {
+        if (!b.demo[i]) continue;
+        const double c = std::min(w.ratio[i], def.rho_bar);
+        sum += -w.advn[i] * c * w.logp[i];
+        g[i] = -w.advn[i] * c / M;
+      }
+      st.demo_part = sum / M;
+    }
+  }
+  st.loss = st.agent_part + st.demo_part;
+  st.entropy = gaussian_entropy(A, b.log_std);
+  // Back to the Gaussian's parameters: dlogp/dmean_j = z_j / sigma_j, dlogp/dlog_std_j = z_j^2 - 1.
+  for (int j = 0; j < A; ++j) {
+    const double inv_sigma = std::exp(-double(b.log_std[j]));
+    double gls = 0;
+    for (int i = 0; i < M; ++i) {
+      const size_t k = size_t(i) * A + j;
+      const double z = (double(b.act[k]) - double(b.mean[k])) * inv_sigma;
+      dmean[k] = S(g[i] * z * inv_sigma);
+      gls += g[i] * (z * z - 1.0);
+    }
+    dlog_std[j] = S(gls - def.ent_coef);
+  }
+  if (stats) *stats = st;
+  return st.loss - def.ent_coef * st.entropy;
+}
+
+// Returns the value loss L_v (without vf_coef) and writes dv = vf_coef * dL_v/dV.
+template <class S>
+double value_loss(int M, const S* v, const S* v_old, const S* ret, ValueLoss kind, double clip,
+                  double vf_coef, S* dv) {
+  double sum = 0;
+  for (int i = 0; i < M; ++i) {
+    const double V = v[i], R = ret[i], Vo = v_old[i];
+    const double u = V - R;
+    const double dvo = V - Vo;
+    const bool clamped = dvo < -clip || dvo > clip;
+    const double c = Vo + std::clamp(dvo, -clip, clip) - R;
+    double l = 0, g = 0;
+    switch (kind) {
+      case ValueLoss::half_mse:
+        l = 0.5 * u * u, g = u;
+        break;
+      case ValueLoss::mse:
+        l = u * u, g = 2.0 * u;
+        break;
+      case ValueLoss::clipped:
+        if (u * u >= c * c) {
+          l = 0.5 * u * u, g = u;
+        } else {
+          l = 0.5 * c * c, g = clamped ? 0.0 : c;
+        }
+        break;
+      case ValueLoss::clipped_only:
+        l = c * c, g = clamped ? 0.0 : 2.0 * c;
+        break;
+    }
+    sum += l;
+    dv[i] = S(vf_coef * g / M);
+  }
+  return sum / M;
+}
+
+// Behaviour cloning. mse: avg_i ||mean_i - a_i||^2 (log-std untouched); nll: -avg_i log
+// pi(a_i|s_i).
+enum class BcLoss { mse, nll };
+template <class S>
+double bc_loss(int M, int A, const S* mean, const S* log_std, const S* act, BcLoss kind, S* dmean,
+               S* dlog_std) {
+  double sum = 0;
+  if (kind == BcLoss::mse) {
+    for (size_t k = 0; k < size_t(M) * A; ++k) {
+      const double e = double(mean[k]) - double(act[k]);
+      sum += e * e;
+      dmean[k] = S(2.0 * e / M);
+    }
+    for (int j = 0; j < A; ++j) dlog_std[j] = S(0);
+    return sum / M;
+  }
+  for (int i = 0; i < M; ++i)
+    sum -= gaussian_logp(A, act + size_t(i) * A, mean + size_t(i) * A, log_std);
+  for (int j = 0; j < A; ++j) {
+    const double inv_sigma = std::exp(-double(log_std[j]));
+    double gls = 0;
+    for (int i = 0; i < M; ++i) {
+      const size_t k = size_t(i) * A + j;
+      const double z = (double(act[k]) - double(mean[k])) * inv_sigma;
+      dmean[k] = S(-z * inv_sigma / M);
+      gls -= (z * z - 1.0) / M;
+    }
+    dlog_std[j] = S(gls);
+  }
+  return sum / M;
+}
+
+}  // namespace tp
