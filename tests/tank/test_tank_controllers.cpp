@@ -1,0 +1,212 @@
+// The red opponent and the blue demonstrator in constructed situations (spec §11, §12).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "tests/tank/tank_test_util.h"
+
+namespace tp::tank {
+namespace {
+
+using namespace testing;
+
+struct Scene {
+  std::unique_ptr<TankDomain> d;
+  TankSnapshot s;
+  explicit Scene(bool opponent = true) {
+    TankOptions o;
+    o.opponent = opponent;
+    d = make_tank(1, o);
+    d->reset(0, 5, nullptr);
+    s = d->snapshot(0);
+  }
+  std::array<float, 3> demo() {
+    d->restore(0, s);
+    std::array<float, 3> a;
+    d->demonstrate(0, 1, a.data());
+    return a;
+  }
+};
+
+double angle_to(double dx, double dy) {
+  return std::atan2(dy, dx) * 180.0 / M_PI;
+}
+
+TEST(TankDemonstrator, DeadBlueDoesNothing) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], -50.0, -50.0, 0.0);
+  sc.s.tank[kBlue].dead = 1;
+  EXPECT_EQ(sc.demo(), (std::array<float, 3>{-1.0f, 0.0f, -1.0f}));
+}
+
+TEST(TankDemonstrator, CarrierHeadsHomeWithoutFiring) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 400.0, 400.0, 0.0);
+  pose(sc.s.tank[kRed], 450.0, 420.0, 0.0);  // an enemy in fire range is ignored
+  sc.s.tank[kBlue].carrying = 1;
+  sc.s.flag[kRed].carrier = kBlue;
+  const auto a = sc.demo();
+  EXPECT_EQ(a[0], 1.0f);   // full speed
+  EXPECT_EQ(a[1], -1.0f);  // home (60, 60) is at -135 degrees: full left turn
+  EXPECT_EQ(a[2], -1.0f);
+}
+
+TEST(TankDemonstrator, EnemyInFireRangeIsChasedAndFiredAtEvenWhileReloading) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 400.0, 400.0, 20.0);
+  pose(sc.s.tank[kRed], 500.0, 450.0, 0.0);
+  sc.s.tank[kBlue].reload = 40;
+  const auto a = sc.demo();
+  EXPECT_EQ(a[0], 1.0f);
+  const double theta = std::round((angle_to(100.0, 50.0) - 20.0) * 100.0) / 100.0;
+  EXPECT_FLOAT_EQ(a[1], static_cast<float>(theta / 7.0));
+  EXPECT_EQ(a[2], 1.0f);
+}
+
+TEST(TankDemonstrator, EnemyInSightButOutOfRangeIsChasedWithoutFire) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 100.0, 400.0, 0.0);
+  pose(sc.s.tank[kRed], 500.0, 200.0, 0.0);  // 447 px away
+  const auto a = sc.demo();
+  EXPECT_EQ(a[1], -1.0f);  // red is up and to the right: turn left (negative)
+  EXPECT_EQ(a[2], -1.0f);
+}
+
+TEST(TankDemonstrator, WithoutEnemyInSightItGoesForTheRedFlag) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 100.0, 100.0, 45.0);
+  pose(sc.s.tank[kRed], 100.0, 750.0, 0.0);  // 650 px: out of sight
+  const auto a = sc.demo();
+  EXPECT_EQ(a[0], 1.0f);
+  EXPECT_EQ(a[1], 0.0f);  // the flag at (740, 740) lies exactly at 45 degrees
+  EXPECT_EQ(a[2], -1.0f);
+}
+
+TEST(TankDemonstrator, DeadEnemyIsIgnoredAndAxisAlignedTargetsGiveZeroTurn) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 740.0, 300.0, 10.0);
+  pose(sc.s.tank[kRed], -50.0, -50.0, 0.0);
+  sc.s.tank[kRed].dead = 1;
+  const auto a = sc.demo();
+  EXPECT_EQ(a[1], 0.0f);  // |dx| <= 1: no turn (red's autopilot would keep its last turn)
+  EXPECT_EQ(a[0], 1.0f);
+}
+
+TEST(TankDemonstrator, SlowsDownInsideTheAutopilotZone) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 740.0 - 12.0, 740.0 - 16.0, 0.0);  // 20 px from the red flag
+  pose(sc.s.tank[kRed], -50.0, -50.0, 0.0);
+  sc.s.tank[kRed].dead = 1;
+  const auto a = sc.demo();
+  const double speed = std::round(4.0 * 20.0 / 47.58985852801316 * 100.0) / 100.0;
+  EXPECT_FLOAT_EQ(a[0], static_cast<float>(2.0 * speed / 4.0 - 1.0));
+}
+
+TEST(TankRedAI, FiresWithoutAimingWhenBlueIsWithin300) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 400.0, 650.0, 0.0);
+  pose(sc.s.tank[kRed], 400.0, 400.0, 270.0);  // facing away from blue (250 px below)
+  sc.d->restore(0, sc.s);
+  step1(*sc.d, kIdle);
+  const TankSnapshot s = sc.d->snapshot(0);
+  ASSERT_EQ(s.tank[kRed].shots, 1);
+  ASSERT_EQ(s.bullet_count, 1);
+  EXPECT_EQ(s.bullet[0].owner, kRed);
+  EXPECT_LT(s.bullet[0].y, 400.0 - 53.0);  // flies off along red's own heading
+}
+
+TEST(TankRedAI, OpponentFireParameterAndOpponentOff) {
+  for (int mode = 0; mode < 2; ++mode) {
+    Scene sc(mode == 0);
+    pose(sc.s.tank[kBlue], 420.0, 650.0, 0.0);
+    pose(sc.s.tank[kRed], 400.0, 400.0, 270.0);
+    sc.d->restore(0, sc.s);  // snapshots carry the runtime parameters, so set them afterwards
+    if (mode == 0) sc.d->set_param(0, "opponent_fire", 0);
+    step_n(*sc.d, kIdle, 5);
+    const TankSnapshot s = sc.d->snapshot(0);
+    EXPECT_EQ(s.tank[kRed].shots, 0);
+    if (mode == 1) {  // idle: never moves
+      EXPECT_EQ(s.tank[kRed].x, 400.0);
+      EXPECT_EQ(s.tank[kRed].y, 400.0);
+    } else {
+      EXPECT_NE(s.tank[kRed].heading, 270.0);  // still turns toward blue
+    }
+  }
+}
+
+TEST(TankRedAI, SteersAtBluesPostMovePosition) {
+  Scene sc;
+  pose(sc.s.tank[kRed], 400.0, 400.0, 0.0);
+  pose(sc.s.tank[kBlue], 450.0, 402.0, 270.0);  // blue drives up by 4 px in this step
+  sc.d->restore(0, sc.s);
+  sc.d->set_param(0, "opponent_fire", 0);
+  step1(*sc.d, kAhead);
+  const TankSnapshot s = sc.d->snapshot(0);
+  ASSERT_NEAR(s.tank[kBlue].y, 398.0, 1e-9);
+  const double expected = std::round(angle_to(50.0, -2.0) * 100.0) / 100.0;  // -2.29 degrees
+  EXPECT_DOUBLE_EQ(s.tank[kRed].turn, expected);
+  // The range test used the pre-move position; red slows inside its 47.6 px zone.
+  EXPECT_DOUBLE_EQ(s.tank[kRed].speed, 4.0);
+}
+
+TEST(TankRedAI, KeepsItsPreviousTurnWhenAxisAlignedWithItsDestination) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], -50.0, -50.0, 0.0);
+  sc.s.tank[kBlue].dead = 1;
+  pose(sc.s.tank[kRed], 400.0, 700.0, 0.0);
+  sc.s.tank[kRed].turn = 5.0;
+  sc.s.flag[kBlue].x = 400.0;  // dropped straight above red
+  sc.s.flag[kBlue].y = 100.0;
+  sc.d->restore(0, sc.s);
+  step1(*sc.d, kIdle);
+  const TankSnapshot s = sc.d->snapshot(0);
+  EXPECT_EQ(s.tank[kRed].turn, 5.0);
+  EXPECT_EQ(s.tank[kRed].heading, 5.0);
+}
+
+TEST(TankRedAI, CarrierReturnsToItsBaseAndSlowsNearTheDestination) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 100.0, 100.0, 0.0);
+  pose(sc.s.tank[kRed], 300.0, 700.0, 0.0);
+  sc.s.tank[kRed].carrying = 1;
+  sc.s.flag[kBlue].carrier = kRed;
+  sc.d->restore(0, sc.s);
+  step1(*sc.d, kIdle);
+  TankSnapshot s = sc.d->snapshot(0);
+  EXPECT_DOUBLE_EQ(s.tank[kRed].turn, std::round(angle_to(440.0, 40.0) * 100.0) / 100.0);
+  // A destination 20 px away: speed round2(4 * 20 / 47.59).
+  s.tank[kRed].carrying = 0;
+  s.flag[kBlue].carrier = kNoCarrier;
+  pose(s.tank[kRed], 400.0, 400.0, 0.0);
+  s.flag[kBlue].x = 412.0;
+  s.flag[kBlue].y = 416.0;
+  pose(s.tank[kBlue], -50.0, -50.0, 0.0);
+  s.tank[kBlue].dead = 1;
+  sc.d->restore(0, s);
+  step1(*sc.d, kIdle);
+  s = sc.d->snapshot(0);
+  EXPECT_DOUBLE_EQ(s.tank[kRed].speed, std::round(4.0 * 20.0 / 47.58985852801316 * 100.0) / 100.0);
+}
+
+TEST(TankDemonstrator, MirrorMatchIsAnEvenDuel) {
+  // The demonstrator mirrors red, so a full episode is an even exchange of kills.
+  TankOptions o;
+  auto d = make_tank(1, o);
+  d->reset(0, 1, nullptr);
+  std::vector<float> obs(136);
+  float a[3], r;
+  uint8_t term, trunc;
+  for (int t = 0; t < 20480; ++t) {
+    d->demonstrate(0, 1, a);
+    d->step(0, 1, a, obs.data(), &r, &term, &trunc);
+  }
+  const TankSnapshot s = d->snapshot(0);
+  EXPECT_GT(s.tank[kBlue].deaths, 40);
+  EXPECT_GT(s.tank[kRed].deaths, 40);
+  EXPECT_LE(std::abs(s.tank[kBlue].deaths - s.tank[kRed].deaths), 10);
+  EXPECT_EQ(s.tank[kBlue].captures - s.tank[kRed].captures, 0);
+  EXPECT_EQ(trunc, 1);
+}
+
+}  // namespace
+}  // namespace tp::tank
