@@ -108,6 +108,7 @@ void print_table(const store::ResultSet& rs) {
       if (c) out += "  ";
       out += (numeric[c] && !header) ? pad + line[c] : line[c] + (c + 1 < line.size() ? pad : "");
     }
+    out.erase(out.find_last_not_of(' ') + 1);
     std::printf("%s\n", out.c_str());
   };
   emit(rs.columns, true);

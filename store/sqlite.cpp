@@ -24,7 +24,13 @@ Database::Database(const std::string& path, bool readonly) : path_(path) {
   }
   sqlite3_extended_result_codes(db_, 1);
   sqlite3_busy_timeout(db_, 10000);
-  if (!readonly) exec("PRAGMA journal_mode=WAL");
+  if (!readonly) {
+    exec("PRAGMA journal_mode=WAL");
+    // In WAL mode NORMAL keeps the database consistent and every committed transaction survives
+    // a crash of the process (SIGKILL included); only a power loss may drop the last commits.
+    // FULL would fsync on every logged iteration.
+    exec("PRAGMA synchronous=NORMAL");
+  }
   exec("PRAGMA foreign_keys=ON");
 }
 
