@@ -40,8 +40,7 @@ void VecEnv::reset(uint64_t seed) {
       ep_index_[i] = 0;
       ep_len_[i] = 0;
       ep_return_[i] = 0.0;
-      domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), 0),
-                     &obs_[size_t(i) * obs_dim_]);
+      domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), 0), obs_.data());
     }
   });
   std::fill(reward_.begin(), reward_.end(), 0.0f);
@@ -65,7 +64,7 @@ void VecEnv::reset(const std::vector<int>& ids, const std::vector<uint64_t>& see
     ep_len_[i] = 0;
     ep_return_[i] = 0.0;
     terminated_[i] = truncated_[i] = 0;
-    domain_->reset(i, seeds[k], &obs_[size_t(i) * obs_dim_]);
+    domain_->reset(i, seeds[k], obs_.data());
   }
 }
 
@@ -96,7 +95,7 @@ void VecEnv::step(const float* actions) {
       ++ep_index_[i];
       ep_len_[i] = 0;
       ep_return_[i] = 0.0;
-      domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), ep_index_[i]), row);
+      domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), ep_index_[i]), obs_.data());
     }
   });
   // Workers own ascending contiguous ranges, so concatenating in worker order keeps the records

@@ -61,8 +61,8 @@ class Domain {
   // chunk is short.
   virtual int chunk() const { return 1; }
 
-  // Starts a new episode on instance i from `seed` and writes its first observation to `obs`,
-  // which points at instance i's own row (obs_dim floats), unlike step()'s base pointers.
+  // Starts a new episode on instance i from `seed` and writes its first observation into row i
+  // of `obs` (the base of the full [N x obs_dim] array, as for step()).
   virtual void reset(int i, uint64_t seed, float* obs) = 0;
 
   // Advances instances [begin, end) by one step. Actions arrive as given by the caller (possibly

@@ -32,7 +32,7 @@ class WalkDomain : public Domain {
     rng_[i] = Rng(seed);
     x_[i] = rng_[i].uniform(-1.0, 1.0);
     t_[i] = 0;
-    write(i, obs - 2 * i);  // reset() gets instance i's row; write() takes the array base
+    write(i, obs);
   }
   void step(int b, int e, const float* act, float* obs, float* reward, uint8_t* term,
             uint8_t* trunc) override {
