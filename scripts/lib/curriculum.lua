@@ -119,9 +119,16 @@ function M.run(o)
     local train_score = M.episode_score(episodes)
     if train_score then metrics.train_score = train_score end
 
+    local logged = {}
+    for _, ep in ipairs(episodes) do logged[#logged + 1] = ep end
     if loop.iter % eval_every == 0 or loop.env_steps >= o.budget then
-      local ev = M.evaluate(env, agent, o.eval_episodes or 8, o.eval_seed or 1000003)
+      local ev, eval_eps = M.evaluate(env, agent, o.eval_episodes or 8, o.eval_seed or 1000003)
       for k, v in pairs(ev) do metrics[k] = v end
+      -- Evaluation episodes are stored beside the training ones, marked eval = 1 in `info`.
+      for _, ep in ipairs(eval_eps) do
+        ep.eval = 1
+        logged[#logged + 1] = ep
+      end
     end
 
     local raised = schedule:update(episodes, stats)
@@ -132,7 +139,7 @@ function M.run(o)
       metrics.annealed = 1
     end
     if run then
-      run:log(loop.iter, metrics, { env_steps = loop.env_steps, wall_s = loop.wall_s }, episodes)
+      run:log(loop.iter, metrics, { env_steps = loop.env_steps, episodes = logged })
       if raised then run:phase(schedule:value(), loop.iter + 1) end
       if loop.iter % ckpt_every == 0 or loop.env_steps >= o.budget then
         run:checkpoint(loop.iter, checkpoint.pack {

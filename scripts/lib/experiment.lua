@@ -1,0 +1,115 @@
+-- One experiment run from command-line arguments: build env, learner and curriculum, log to SQLite.
+--
+-- Used by scripts/temporal.lua, reward.lua and ppo.lua. Arguments (key=value after the script):
+--   domain=tank|pickplace|slide  seed=N  preset=quick|paper  db=PATH
+--   budget=ENV_STEPS  steps=ROLLOUT_STEPS  n=INSTANCES  threads=T  eval_every=I  eval_episodes=K
+--   mixer=random_step|random_block|fixed_step  block=M  name=RUN_NAME  experiment=NAME
+--   resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)
+
+local curriculum = require("lib.curriculum")
+local checkpoint = require("lib.checkpoint")
+local presets = require("lib.presets")
+
+local M = {}
+
+local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
+  n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
+  name = true, experiment = true, resume = true, quiet = true }
+
+local function copy(t)
+  local out = {}
+  for k, v in pairs(t or {}) do out[k] = type(v) == "table" and copy(v) or v end
+  return out
+end
+
+local function positive_int(args, key, default)
+  local v = args[key]
+  if v == nil then return default end
+  if math.type(v) ~= "integer" or v < 1 then
+    error(("argument %s=%s must be a positive integer"):format(key, tostring(v)), 3)
+  end
+  return v
+end
+
+-- Runs `method` with the script arguments `args`; returns the run id and the final metrics.
+function M.main(method, args)
+  args = args or {}
+  for k in pairs(args) do
+    if type(k) == "string" and not KNOWN[k] then
+      local names = {}
+      for name in pairs(KNOWN) do names[#names + 1] = name end
+      table.sort(names)
+      error(("unknown argument '%s'; known: %s"):format(k, table.concat(names, ", ")), 2)
+    end
+  end
+  local domain = args.domain or "tank"
+  local preset = args.preset or "quick"
+  local seed = args.seed or 1
+  if math.type(seed) ~= "integer" or seed < 0 then error("argument seed must be an integer >= 0", 2) end
+  local p = presets.get(method, domain, preset)
+  local n = positive_int(args, "n", p.n)
+  local steps = positive_int(args, "steps", p.steps)
+  if steps % n ~= 0 then
+    error(("steps=%d must be a multiple of n=%d (each instance runs steps/n per rollout)"):format(steps, n), 2)
+  end
+  local budget = positive_int(args, "budget", p.budget)
+  local threads = positive_int(args, "threads", 2)
+  local db_path = args.db or "results.db"
+
+  local env_opts = copy(p.env)
+  env_opts.n, env_opts.seed, env_opts.threads = n, seed, threads
+  local env = taskphase.make(domain, env_opts)
+  local ppo_opts = copy(p.ppo)
+  ppo_opts.seed = seed
+  local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
+    steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl),
+    mixer = args.mixer or "random_step", block = args.block }
+
+  local db = taskphase.store.open(db_path)
+  local run, resume_state, agent, airl
+  if args.resume then
+    run = db:resume(args.resume)
+    local iter, blob = run:latest_checkpoint()
+    if not iter then error(("run %d has no checkpoint to resume from"):format(args.resume), 2) end
+    resume_state = checkpoint.unpack(blob)
+    agent = taskphase.load(resume_state.agent, env)
+    env:load_state(resume_state.env)
+    if method == "reward" then
+      airl = taskphase.airl(env, copy(p.airl))
+      airl:load(resume_state.airl)
+    end
+    print(("resuming run %d from iteration %d"):format(run.id, iter))
+  else
+    run = db:new_run {
+      name = args.name or ("%s-%s-%s-s%d"):format(method, domain, preset, seed),
+      domain = domain, algorithm = method, seed = seed, experiment = args.experiment, config = config,
+    }
+    agent = taskphase.ppo(env, ppo_opts)
+    if method == "reward" then
+      local airl_opts = copy(p.airl)
+      airl_opts.seed = seed
+      airl = taskphase.airl(env, airl_opts)
+    end
+    -- The demonstrator's level, measured on the same evaluation episodes as the agent.
+    local demo = curriculum.evaluate(env, "demonstrator", args.eval_episodes or p.eval_episodes, 1000003)
+    run:log(0, { demo_level = demo.eval_score }, { env_steps = 0 })
+  end
+
+  local final, loop = curriculum.run {
+    method = method, env = env, agent = agent, airl = airl, schedule = p.schedule(), run = run,
+    steps = steps, budget = budget, mixer = args.mixer or "random_step", block = args.block,
+    anneal = p.anneal, eval_every = positive_int(args, "eval_every", p.eval_every),
+    eval_episodes = positive_int(args, "eval_episodes", p.eval_episodes), eval_seed = 1000003,
+    checkpoint_every = p.checkpoint_every, resume = resume_state,
+    label = ("%s %s s%d"):format(method, domain, seed),
+  }
+  run:finish()
+  if not args.quiet then
+    print(("run %d finished: %d iterations, %d env steps, final eval_score %s, beta %s"):format(
+      run.id, loop.iter, loop.env_steps, tostring(final.eval_score), tostring(final.beta)))
+    print(("results: %s (run id %d)"):format(db_path, run.id))
+  end
+  return run.id, final
+end
+
+return M

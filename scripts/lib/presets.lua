@@ -1,0 +1,112 @@
+-- Hyperparameters per (method, domain, preset): `paper` follows the appendix, `quick` fits a 2-core machine.
+--
+-- Sources: phasing.md §2.6-2.8 (temporal), §3.4-3.5 (reward), learners.md §1. Where the appendix
+-- and the authors' code differ, the appendix value is used (noted inline). `quick` keeps the
+-- structure of `paper` (same schedule rules, same losses) and shrinks what costs time: shorter
+-- tank episodes and windows, smaller networks, and a larger learning rate to match.
+
+local schedules = require("lib.schedules")
+
+local M = {}
+
+local ARM = { pickplace = true, slide = true }
+
+-- Each preset returns {env = domain options, n = instances, ppo = learner options, steps = rollout
+-- steps per iteration, budget = env steps, schedule = function() -> schedule, eval_every,
+-- eval_episodes, checkpoint_every, anneal, airl = AIRL options}.
+local function tank(method, preset)
+  local p = {}
+  if preset == "paper" then
+    p.env = {}  -- 20480-step episodes, ±1 per capture
+    p.n = 1     -- one environment, one whole episode per rollout, as in the code
+    p.steps = 20480
+    p.budget = 30000 * 20480  -- the appendix's curves span up to 30,000 episodes
+    p.eval_every, p.eval_episodes = 50, 8
+  else
+    p.env = { episode_steps = 2048 }
+    p.n = 16
+    p.steps = 16 * 512
+    p.budget = 3000000
+    p.eval_every, p.eval_episodes = 20, 8
+  end
+  p.checkpoint_every = 10
+  if method == "temporal" or method == "ppo" then
+    -- Table A.1; shared tanh trunk as in the code; lambda 0.94 and ent 0.005 as stated (the code's
+    -- construction order gave 0.95 / 0.01 by accident).
+    p.ppo = { hidden = { 512, 512 }, shared = true, gamma = 0.99, lam = 0.94, lr = 3e-5, clip = 0.3,
+      ent_coef = 0.005, epochs = 3, minibatch = 2048 }
+    if preset ~= "paper" then
+      p.ppo.hidden, p.ppo.lr, p.ppo.minibatch = { 128, 128 }, 3e-4, 1024
+    end
+    if method == "temporal" then
+      local window = preset == "paper" and 50 or 10
+      p.schedule = function()
+        return schedules.threshold { alpha = 0.1, window = window, threshold = 0, unit = "episodes", metric = "score" }
+      end
+    else
+      p.schedule = function() return schedules.constant(1) end
+    end
+  else  -- reward phasing: Table A.2, fixed clock of 100 episodes, alpha 0.05
+    p.ppo = { hidden = { 512, 512 }, shared = true, gamma = 0.99, lam = 0.95, lr = 3e-4, clip = 0.2,
+      ent_coef = 0.005, epochs = 3, minibatch = 2048 }
+    local every = 100
+    if preset ~= "paper" then
+      p.ppo.hidden, p.ppo.minibatch = { 128, 128 }, 1024
+      every = 20
+    end
+    p.schedule = function() return schedules.fixed { alpha = 0.05, every = every, unit = "episodes" } end
+    p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.99, demos = preset == "paper" and 50 or 16 }
+  end
+  return p
+end
+
+local function arm(domain, method, preset)
+  local p = {}
+  p.env = {}
+  p.n = preset == "paper" and 1 or 16
+  p.steps = 1024
+  p.budget = preset == "paper" and 20000000 or 2000000
+  p.eval_every, p.eval_episodes = preset == "paper" and 50 or 20, 50
+  p.checkpoint_every = 25
+  -- Table A.1/A.2: (256,256,256) tanh, gamma 0.98, lambda 0.95, lr 3e-4, clip 0.2, ent 0.005,
+  -- 4 minibatches of 256, 3 epochs (code).
+  p.ppo = { hidden = { 256, 256, 256 }, gamma = 0.98, lam = 0.95, lr = 3e-4, clip = 0.2,
+    ent_coef = 0.005, epochs = 3, minibatch = 256 }
+  if preset ~= "paper" then p.ppo.hidden = { 128, 128 } end
+  if method == "temporal" then
+    -- alpha 0.015 for both tasks (appendix; the slide code used 0.05); thresholds 0.2 / 0.1 on the
+    -- mean per-step reward of the last 50 rollouts, first raise unconditional, beta0 = 0.1.
+    local thr = domain == "pickplace" and 0.2 or 0.1
+    p.schedule = function()
+      return schedules.threshold { alpha = 0.015, beta0 = 0.1, window = 50, threshold = thr,
+        unit = "rollouts", metric = "mean_reward" }
+    end
+  elseif method == "reward" then
+    -- Every 200 updates; alpha 0.015, then 0.001 after 75 % (appendix text; the code used 0.01);
+    -- anneal lr to 7e-5, entropy to 0.001 and the discriminator lr to 7e-5 after 75 %.
+    local every = preset == "paper" and 200 or 20
+    local late = preset == "paper" and 0.001 or 0.01
+    p.schedule = function()
+      return schedules.fixed { alpha = 0.015, every = every, unit = "iterations", late = { after = 0.75, alpha = late } }
+    end
+    p.anneal = { after = 0.75, lr = 7e-5, ent_coef = 0.001, disc_lr = 7e-5 }
+    p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.98, demos = 1024 }  -- 51,200 transitions
+  else
+    p.schedule = function() return schedules.constant(1) end
+  end
+  return p
+end
+
+function M.get(method, domain, preset)
+  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" then
+    error(("unknown method '%s'; choose temporal | reward | ppo"):format(tostring(method)), 2)
+  end
+  if preset ~= "quick" and preset ~= "paper" then
+    error(("preset = '%s' is not allowed; choose quick | paper"):format(tostring(preset)), 2)
+  end
+  if domain == "tank" then return tank(method, preset) end
+  if ARM[domain] then return arm(domain, method, preset) end
+  error(("domain = '%s' is not allowed; choose tank | pickplace | slide"):format(tostring(domain)), 2)
+end
+
+return M

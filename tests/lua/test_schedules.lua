@@ -1,0 +1,129 @@
+-- The phase schedules step beta exactly as specified (phasing.md §2.6, §2.7, §3.4).
+local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
+package.path = here .. "/?.lua;" .. here .. "/../../scripts/?.lua;" .. package.path
+
+local t = require("harness")
+local betalib = require("lib.beta")
+local schedules = require("lib.schedules")
+local checkpoint = require("lib.checkpoint")
+
+local function episodes(n, score)
+  local out = {}
+  for i = 1, n do out[i] = { score = score } end
+  return out
+end
+
+t.test("beta sums are exact: ten steps of 0.1 reach 1", function()
+  local b = betalib.new(0)
+  for _ = 1, 10 do b:raise(0.1) end
+  t.eq(b:value(), 1.0, "beta")
+  t.eq(b:done(), true, "done")
+  t.eq(b:raise(0.1), false, "capped at 1")
+end)
+
+t.test("beta rejects bad values by name", function()
+  t.raises(function() betalib.new(1.5) end, "beta0")
+  t.raises(function() betalib.new(0):raise(0.0000001) end, "alpha")
+end)
+
+t.test("tank threshold: first check passes at once, then every 50 episodes", function()
+  local s = schedules.threshold { alpha = 0.1, window = 50, threshold = 0 }
+  t.eq(s:update({}, {}), true, "check at E = 0")
+  t.near(s:value(), 0.1, 1e-12, "beta after the first check")
+  t.eq(s:update(episodes(49, 1), {}), false, "no check before 50 episodes")
+  t.eq(s:update(episodes(1, 1), {}), true, "check at 50 passes (mean 1 >= 0)")
+  t.near(s:value(), 0.2, 1e-12, "beta")
+end)
+
+t.test("tank threshold: a failed check leaves beta and resets the window", function()
+  local s = schedules.threshold { alpha = 0.1, window = 10, threshold = 0 }
+  s:update({}, {})
+  t.eq(s:update(episodes(10, -1), {}), false, "mean -1 < 0 fails")
+  t.near(s:value(), 0.1, 1e-12, "beta unchanged")
+  -- The window restarted: 9 good episodes are not a check yet, the 10th is.
+  t.eq(s:update(episodes(9, 2), {}), false, "window restarted")
+  t.eq(s:update(episodes(1, 2), {}), true, "passes")
+  t.near(s:value(), 0.2, 1e-12, "beta")
+end)
+
+t.test("threshold reaches exactly 1 and stops", function()
+  local s = schedules.threshold { alpha = 0.1, window = 1, threshold = 0 }
+  s:update({}, {})
+  for _ = 1, 20 do s:update(episodes(1, 0), {}) end
+  t.eq(s:value(), 1.0, "beta")
+end)
+
+t.test("running_mean mode compares with max(threshold, running mean of window means)", function()
+  local s = schedules.threshold { alpha = 0.1, window = 2, threshold = 0, mode = "running_mean" }
+  s:update({}, {})                                   -- prev = 0, n = 2
+  t.eq(s:update(episodes(2, 4), {}), true, "4 >= 0")  -- prev = 0 + (4 - 0)/2 = 2
+  t.eq(s:update(episodes(2, 1), {}), false, "1 < 2")  -- prev = 2 + (1 - 2)/3
+  t.eq(s:update(episodes(2, 3), {}), true, "3 >= 1.67")
+end)
+
+t.test("arm threshold: first raise after 51 rollouts, then a minimum interval of 51", function()
+  local s = schedules.threshold { alpha = 0.015, beta0 = 0.1, window = 50, threshold = 0.2,
+    unit = "rollouts", metric = "mean_reward" }
+  local raised_at = {}
+  for k = 0, 200 do
+    if s:update({}, { mean_reward = (k < 60) and 0.0 or 0.5 }) then raised_at[#raised_at + 1] = k end
+  end
+  t.eq(raised_at[1], 50, "unconditional first raise at k = 50")
+  t.eq(raised_at[2], 101, "next after more than 50 rollouts, once the mean passes")
+  t.eq(raised_at[3], 152, "then every 51")
+  t.near(s:value(), 0.1 + 3 * 0.015, 1e-12, "beta: three raises by k = 200")
+end)
+
+t.test("arm threshold: mean below threshold holds beta", function()
+  local s = schedules.threshold { alpha = 0.015, beta0 = 0.1, window = 50, threshold = 0.2,
+    unit = "rollouts", metric = "mean_reward" }
+  for _ = 0, 50 do s:update({}, { mean_reward = 0.1 }) end
+  t.near(s:value(), 0.115, 1e-12, "first raise")
+  for _ = 1, 200 do s:update({}, { mean_reward = 0.1 }) end
+  t.near(s:value(), 0.115, 1e-12, "held below threshold")
+end)
+
+t.test("fixed clock with a smaller late alpha", function()
+  local s = schedules.fixed { alpha = 0.25, every = 3, unit = "iterations", late = { after = 0.75, alpha = 0.125 } }
+  local values = {}
+  for _ = 1, 15 do
+    s:update({})
+    values[#values + 1] = s:value()
+  end
+  t.eq(values[2], 0.0, "no raise before 3 iterations")
+  t.eq(values[3], 0.25, "raise at 3")
+  t.eq(values[9], 0.75, "raise at 9")
+  t.eq(values[12], 0.875, "late alpha after 0.75")
+  t.eq(values[15], 1.0, "reaches 1 exactly")
+end)
+
+t.test("fixed clock counted in episodes", function()
+  local s = schedules.fixed { alpha = 0.05, every = 100, unit = "episodes" }
+  s:update(episodes(99, 0))
+  t.eq(s:value(), 0.0, "99 episodes")
+  s:update(episodes(150, 0))
+  t.near(s:value(), 0.1, 1e-12, "249 episodes: two raises")
+end)
+
+t.test("schedules reject unknown options by name", function()
+  t.raises(function() schedules.threshold { alpah = 0.1 } end, "alpah")
+  t.raises(function() schedules.fixed { every = 0 } end, "every")
+  t.raises(function() schedules.threshold { unit = "weeks" } end, "unit")
+end)
+
+t.test("schedule state survives a checkpoint round trip", function()
+  local s = schedules.threshold { alpha = 0.1, window = 5, threshold = 0 }
+  s:update({}, {})
+  s:update(episodes(3, 1), {})
+  local blob = checkpoint.pack { loop = { iter = 7, env_steps = 123 }, schedule = s:state(), agent = "A\0B", env = "E" }
+  local back = checkpoint.unpack(blob)
+  local s2 = schedules.threshold { alpha = 0.1, window = 5, threshold = 0 }
+  s2:restore(back.schedule)
+  t.eq(back.loop.iter, 7, "loop state")
+  t.eq(back.agent, "A\0B", "binary agent bytes")
+  t.eq(s2:update(episodes(2, 1), {}), true, "the restored window completes after 2 more episodes")
+  t.near(s2:value(), 0.2, 1e-12, "beta")
+  t.raises(function() checkpoint.unpack("garbage") end, "checkpoint")
+end)
+
+t.finish()
