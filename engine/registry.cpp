@@ -2,6 +2,7 @@
 #include <functional>
 #include <map>
 
+#include "engine/arm/arm_domain.h"
 #include "engine/core/domain.h"
 #include "engine/tank/tank_domain.h"
 
@@ -14,6 +15,8 @@ const std::map<std::string, Factory>& factories() {
   static const std::map<std::string, Factory> table = {
       // Each domain adds one line here: {"name", make_name_domain}.
       {"tank", tank::make_tank_domain},
+      {"pickplace", arm::make_pickplace_domain},
+      {"slide", arm::make_slide_domain},
   };
   return table;
 }

@@ -1,0 +1,391 @@
+// The per-instance Bullet world of an arm task: building, the gripper drive and exact snapshots.
+#include "engine/arm/arm_world.h"
+
+#include <btBulletDynamicsCommon.h>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+
+namespace tp::arm {
+namespace {
+
+// Collision groups: the gripper's parts never collide with each other (spec §6.2).
+constexpr int kGroupStatic = 1, kGroupObject = 2, kGroupGripper = 4;
+
+// MuJoCo combines two surfaces' friction coefficients by element-wise maximum (spec §6.3); Bullet
+// multiplies them. Bodies flagged with CF_CUSTOM_MATERIAL_CALLBACK get the maximum rule here.
+bool max_friction_callback(btManifoldPoint& cp, const btCollisionObjectWrapper* w0, int, int,
+                           const btCollisionObjectWrapper* w1, int, int) {
+  const btCollisionObject* a = w0->getCollisionObject();
+  const btCollisionObject* b = w1->getCollisionObject();
+  cp.m_combinedFriction = std::max(a->getFriction(), b->getFriction());
+  cp.m_combinedSpinningFriction = std::max(a->getSpinningFriction(), b->getSpinningFriction());
+  cp.m_combinedRollingFriction = std::max(a->getRollingFriction(), b->getRollingFriction());
+  return true;
+}
+
+void install_friction_callback() {
+  // gContactAddedCallback is process-wide; install it once, before any world steps.
+  static std::once_flag once;
+  std::call_once(once, [] { gContactAddedCallback = &max_friction_callback; });
+}
+
+btVector3 bt(const Vec3& v) {
+  return btVector3(btScalar(v[0]), btScalar(v[1]), btScalar(v[2]));
+}
+
+}  // namespace
+
+ArmShapes::ArmShapes(const ArmModel& m) {
+  const btScalar margin = btScalar(m.collision_margin);
+  table = std::make_unique<btBoxShape>(bt(m.table_half));
+  table->setMargin(margin);
+  floor = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(m.floor_z));
+  if (m.object_shape == ObjectShape::kBox) {
+    object = std::make_unique<btBoxShape>(bt(m.object_half));
+  } else {
+    object = std::make_unique<btCylinderShapeZ>(bt(m.object_half));
+  }
+  object->setMargin(margin);
+  palm = std::make_unique<btBoxShape>(bt(m.palm_half));
+  palm->setMargin(margin);
+  finger = std::make_unique<btBoxShape>(bt(m.finger_half));
+  finger->setMargin(margin);
+  // Slide: a rigid closed jaw, palm and both fingers as one body whose origin is the palm centre.
+  auto compound = std::make_unique<btCompoundShape>(false, 3);
+  compound->addChildShape(btTransform::getIdentity(), palm.get());
+  const double dz = m.finger_offset_z - m.palm_offset_z;
+  for (int side : {+1, -1}) {
+    btTransform t = btTransform::getIdentity();
+    t.setOrigin(btVector3(0, btScalar(side * m.finger_base_y), btScalar(dz)));
+    compound->addChildShape(t, finger.get());
+  }
+  gripper_compound = std::move(compound);
+}
+
+ArmShapes::~ArmShapes() = default;
+
+ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombine friction)
+    : model_(model) {
+  install_friction_callback();
+  // Small pools: a world has a handful of contact pairs, and the default 4096-entry pools cost
+  // about 4 MB per world.
+  btDefaultCollisionConstructionInfo info;
+  info.m_defaultMaxPersistentManifoldPoolSize = 32;
+  info.m_defaultMaxCollisionAlgorithmPoolSize = 64;
+  collision_config_ = std::make_unique<btDefaultCollisionConfiguration>(info);
+  // Several contact points per call for the puck, so a resting cylinder is stable from the first
+  // substep after the contact cache is rebuilt.
+  collision_config_->setConvexConvexMultipointIterations(3, 3);
+  dispatcher_ = std::make_unique<btCollisionDispatcher>(collision_config_.get());
+  broadphase_ = std::make_unique<btSimpleBroadphase>(8);
+  solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
+  world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
+                                                     solver_.get(), collision_config_.get());
+  world_->setGravity(btVector3(0, 0, btScalar(-9.81)));
+  btContactSolverInfo& si = world_->getSolverInfo();
+  si.m_numIterations = model.solver_iterations;
+  // Without two friction directions a held cube creeps down between the fingers.
+  si.m_solverMode |= SOLVER_USE_2_FRICTION_DIRECTIONS;
+  si.m_splitImpulse = true;
+
+  const bool custom = friction == FrictionCombine::kMax;
+  auto material = [&](btRigidBody* b) {
+    if (custom) {
+      b->setCollisionFlags(b->getCollisionFlags() | btCollisionObject::CF_CUSTOM_MATERIAL_CALLBACK);
+    }
+  };
+  table_.reset(make_body(0.0, shapes.table.get(), model.table_center, model.table_friction));
+  floor_.reset(make_body(0.0, shapes.floor.get(), {0, 0, 0}, model.table_friction));
+  material(table_.get());
+  material(floor_.get());
+  world_->addRigidBody(table_.get(), kGroupStatic, kGroupObject | kGroupGripper);
+  world_->addRigidBody(floor_.get(), kGroupStatic, kGroupObject | kGroupGripper);
+
+  const Vec3& g = model.gripper_start;
+  const Vec3 palm_pos{g[0], g[1], g[2] + model.palm_offset_z};
+  const Vec3 palm_friction{model.finger_friction[0], model.object_friction[1],
+                           model.object_friction[2]};
+  if (model.fingers_actuated) {
+    bodies_[0].reset(make_body(model.palm_mass, shapes.palm.get(), palm_pos, palm_friction));
+  } else {
+    bodies_[0].reset(
+        make_body(model.palm_mass, shapes.gripper_compound.get(), palm_pos, model.finger_friction));
+  }
+  const Vec3 obj{model.object_settle_xy[0], model.object_settle_xy[1],
+                 model.table_top() + model.object_half[2]};
+  bodies_[1].reset(make_body(model.object_mass, shapes.object.get(), obj, model.object_friction));
+  bodies_[1]->setDamping(btScalar(model.object_damping[0]), btScalar(model.object_damping[1]));
+  if (model.object_upright) bodies_[1]->setAngularFactor(btVector3(0, 0, 1));
+  num_bodies_ = 2;
+  if (model.fingers_actuated) {
+    for (int k = 0; k < 2; ++k) {
+      const double side = k == 0 ? +1.0 : -1.0;  // right finger toward +y
+      const Vec3 p{g[0], g[1] + side * model.finger_base_y, g[2] + model.finger_offset_z};
+      bodies_[2 + k].reset(
+          make_body(model.finger_mass, shapes.finger.get(), p, model.finger_friction));
+    }
+    num_bodies_ = 4;
+  }
+  for (int k = 0; k < num_bodies_; ++k) {
+    btRigidBody* b = bodies_[k].get();
+    material(b);
+    b->setActivationState(DISABLE_DEACTIVATION);
+    if (k != 1) {
+      // The gripper carries its own weight (the original arm's mocap weld does).
+      b->setFlags(b->getFlags() | BT_DISABLE_WORLD_GRAVITY);
+      b->setGravity(btVector3(0, 0, 0));
+    }
+  }
+  // The gripper never rotates: its orientation is locked pointing down (spec §3.2), and the
+  // fingers stay parallel to it (the slider's angular rows then carry nothing).
+  bodies_[0]->setAngularFactor(btVector3(0, 0, 0));
+  for (int k = 2; k < num_bodies_; ++k) bodies_[k]->setAngularFactor(btVector3(0, 0, 0));
+  add_bodies();
+
+  if (model.fingers_actuated) {
+    // Each finger slides along world y on a prismatic joint (slider axis = frame x axis) whose
+    // position is the finger joint q, limited to [0, q_max]; rotation about the axis is locked.
+    for (int k = 0; k < 2; ++k) {
+      const double side = k == 0 ? +1.0 : -1.0;
+      btTransform in_palm, in_finger;
+      btQuaternion x_to_y(btVector3(0, 0, 1), btScalar(side * M_PI / 2));
+      in_palm.setRotation(x_to_y);
+      in_palm.setOrigin(btVector3(0, btScalar(side * model.finger_base_y),
+                                  btScalar(model.finger_offset_z - model.palm_offset_z)));
+      in_finger.setRotation(x_to_y);
+      in_finger.setOrigin(btVector3(0, 0, 0));
+      auto joint = std::make_unique<btSliderConstraint>(*bodies_[0], *bodies_[2 + k], in_palm,
+                                                        in_finger, true);
+      joint->setLowerLinLimit(0);
+      joint->setUpperLinLimit(btScalar(model.finger_q_max));
+      joint->setLowerAngLimit(0);
+      joint->setUpperAngLimit(0);
+      // Stiff limits (the original's are near-rigid): full error correction, no softness.
+      joint->setParam(BT_CONSTRAINT_STOP_ERP, btScalar(0.8), 0);
+      joint->setParam(BT_CONSTRAINT_STOP_CFM, btScalar(0), 0);
+      world_->addConstraint(joint.get(), true);
+      finger_joints_[k] = std::move(joint);
+    }
+  }
+  const Vec3 start = model.gripper_start;
+  target_ = {start[0], start[1], start[2]};
+}
+
+ArmWorld::~ArmWorld() {
+  for (auto& j : finger_joints_) {
+    if (j) world_->removeConstraint(j.get());
+  }
+  remove_bodies();
+  world_->removeRigidBody(floor_.get());
+  world_->removeRigidBody(table_.get());
+}
+
+btRigidBody* ArmWorld::make_body(double mass, btCollisionShape* shape, const Vec3& pos,
+                                 const Vec3& friction) {
+  btVector3 inertia(0, 0, 0);
+  if (mass > 0) shape->calculateLocalInertia(btScalar(mass), inertia);
+  btRigidBody::btRigidBodyConstructionInfo ci(btScalar(mass), nullptr, shape, inertia);
+  ci.m_startWorldTransform.setOrigin(bt(pos));
+  ci.m_friction = btScalar(friction[0]);
+  ci.m_spinningFriction = btScalar(friction[1]);
+  ci.m_rollingFriction = btScalar(friction[2]);
+  ci.m_restitution = 0;
+  return new btRigidBody(ci);
+}
+
+void ArmWorld::add_bodies() {
+  for (int k = 0; k < num_bodies_; ++k) {
+    const bool object = k == 1;
+    world_->addRigidBody(
+        bodies_[k].get(), object ? kGroupObject : kGroupGripper,
+        object ? (kGroupStatic | kGroupObject | kGroupGripper) : (kGroupStatic | kGroupObject));
+  }
+}
+
+void ArmWorld::remove_bodies() {
+  for (int k = num_bodies_ - 1; k >= 0; --k) world_->removeRigidBody(bodies_[k].get());
+}
+
+// Bullet's contact caches (overlapping pairs, manifolds with warm-start impulses) depend on the
+// history of the world. Dropping them at every env step makes the state between env steps exactly
+// the bodies' kinematic state, so snapshots are complete and small and a restored world continues
+// bit-identically. Within the step's substeps the caches work as usual.
+void ArmWorld::canonicalize() {
+  btOverlappingPairCache* pairs = world_->getBroadphase()->getOverlappingPairCache();
+  for (int k = 0; k < num_bodies_; ++k) {
+    pairs->cleanProxyFromPairs(bodies_[k]->getBroadphaseHandle(), dispatcher_.get());
+  }
+}
+
+void ArmWorld::substep() {
+  const ArmModel& m = model_;
+  btRigidBody* palm = bodies_[0].get();
+  const btVector3 p = palm->getCenterOfMassPosition();
+  const btVector3 v = palm->getLinearVelocity();
+  // Spring-damper toward the held target, per unit mass, applied to every gripper body so the
+  // joints only carry contact loads.
+  const double grip[3] = {p.x(), p.y(), p.z() - m.palm_offset_z};
+  double acc[3];
+  for (int k = 0; k < 3; ++k) acc[k] = m.drive_kp * (target_[k] - grip[k]) - m.drive_kd * v[k];
+  acc[2] -= m.gripper_sag_accel;
+  const btVector3 a{btScalar(acc[0]), btScalar(acc[1]), btScalar(acc[2])};
+  palm->applyCentralForce(a * btScalar(m.palm_mass));
+  if (m.fingers_actuated) {
+    for (int k = 0; k < 2; ++k) {
+      btRigidBody* f = bodies_[2 + k].get();
+      const double side = k == 0 ? +1.0 : -1.0;
+      const double q = side * (f->getCenterOfMassPosition().y() - p.y()) - m.finger_base_y;
+      const double qd = side * (f->getLinearVelocity().y() - v.y());
+      // Position servo without derivative term plus joint damping (spec §3.3).
+      const double force = m.finger_kp * (finger_ctrl_[k] - q) - m.finger_kd * qd;
+      const btVector3 fy(0, btScalar(side * force), 0);
+      f->applyCentralForce(a * btScalar(m.finger_mass) + fy);
+      palm->applyCentralForce(-fy);
+    }
+  }
+  world_->stepSimulation(btScalar(m.physics_dt), 0, btScalar(m.physics_dt));
+}
+
+void ArmWorld::step(const std::array<float, 4>& act) {
+  const ArmModel& m = model_;
+  canonicalize();
+  const WorldReadout r = read();
+  for (int k = 0; k < 3; ++k) {
+    const double t = r.grip[k] + m.action_scale * static_cast<double>(act[k]);
+    target_[k] = std::clamp(t, m.workspace_min[k], m.workspace_max[k]);
+  }
+  if (m.fingers_actuated) {
+    for (int k = 0; k < 2; ++k) {
+      finger_ctrl_[k] =
+          std::clamp(r.finger_q[k] + static_cast<double>(act[3]), 0.0, m.finger_ctrl_max);
+    }
+  }
+  for (int s = 0; s < m.substeps; ++s) substep();
+}
+
+void ArmWorld::settle(int n) {
+  canonicalize();
+  const WorldReadout r = read();
+  target_ = r.grip;
+  finger_ctrl_ = {0.0, 0.0};
+  for (int s = 0; s < n; ++s) substep();
+}
+
+void ArmWorld::place_object(double x, double y, double z) {
+  btRigidBody* o = bodies_[1].get();
+  btTransform t = btTransform::getIdentity();
+  t.setOrigin(btVector3(btScalar(x), btScalar(y), btScalar(z)));
+  o->setCenterOfMassTransform(t);
+  o->setLinearVelocity(btVector3(0, 0, 0));
+  o->setAngularVelocity(btVector3(0, 0, 0));
+  o->setInterpolationLinearVelocity(btVector3(0, 0, 0));
+  o->setInterpolationAngularVelocity(btVector3(0, 0, 0));
+}
+
+void ArmWorld::place_gripper(const Vec3& g) {
+  const ArmModel& m = model_;
+  auto put = [](btRigidBody* b, double x, double y, double z) {
+    btTransform t = btTransform::getIdentity();
+    t.setOrigin(btVector3(btScalar(x), btScalar(y), btScalar(z)));
+    b->setCenterOfMassTransform(t);
+    b->setLinearVelocity(btVector3(0, 0, 0));
+    b->setAngularVelocity(btVector3(0, 0, 0));
+  };
+  put(bodies_[0].get(), g[0], g[1], g[2] + m.palm_offset_z);
+  if (m.fingers_actuated) {
+    for (int k = 0; k < 2; ++k) {
+      const double side = k == 0 ? +1.0 : -1.0;
+      put(bodies_[2 + k].get(), g[0], g[1] + side * m.finger_base_y, g[2] + m.finger_offset_z);
+    }
+  }
+  target_ = {g[0], g[1], g[2]};
+}
+
+void ArmWorld::save(WorldState& out) const {
+  for (int k = 0; k < num_bodies_; ++k) {
+    const btRigidBody* b = bodies_[k].get();
+    BodyState& s = out.bodies[k];
+    const btMatrix3x3& basis = b->getWorldTransform().getBasis();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) s.basis[3 * r + c] = basis[r][c];
+    }
+    const btVector3 vecs[5] = {b->getWorldTransform().getOrigin(), b->getLinearVelocity(),
+                               b->getAngularVelocity(), b->getInterpolationLinearVelocity(),
+                               b->getInterpolationAngularVelocity()};
+    std::array<float, 3>* dst[5] = {&s.origin, &s.lin_vel, &s.ang_vel, &s.interp_lin_vel,
+                                    &s.interp_ang_vel};
+    for (int j = 0; j < 5; ++j) {
+      for (int c = 0; c < 3; ++c) (*dst[j])[c] = vecs[j][c];
+    }
+  }
+}
+
+void ArmWorld::load(const WorldState& in) {
+  for (int k = 0; k < num_bodies_; ++k) {
+    btRigidBody* b = bodies_[k].get();
+    const BodyState& s = in.bodies[k];
+    auto v = [](const std::array<float, 3>& a) { return btVector3(a[0], a[1], a[2]); };
+    btTransform t;
+    t.getBasis().setValue(s.basis[0], s.basis[1], s.basis[2], s.basis[3], s.basis[4], s.basis[5],
+                          s.basis[6], s.basis[7], s.basis[8]);
+    t.setOrigin(v(s.origin));
+    b->setCenterOfMassTransform(t);
+    b->setLinearVelocity(v(s.lin_vel));
+    b->setAngularVelocity(v(s.ang_vel));
+    b->setInterpolationLinearVelocity(v(s.interp_lin_vel));
+    b->setInterpolationAngularVelocity(v(s.interp_ang_vel));
+  }
+}
+
+WorldReadout ArmWorld::read() const {
+  const ArmModel& m = model_;
+  WorldReadout r{};
+  const btRigidBody* palm = bodies_[0].get();
+  const btVector3 p = palm->getCenterOfMassPosition();
+  const btVector3 v = palm->getLinearVelocity();
+  r.grip = {p.x(), p.y(), p.z() - m.palm_offset_z};
+  r.grip_vel = {v.x(), v.y(), v.z()};
+  const btRigidBody* o = bodies_[1].get();
+  const btTransform& ot = o->getWorldTransform();
+  const btVector3 op = ot.getOrigin(), ov = o->getLinearVelocity(), ow = o->getAngularVelocity();
+  r.obj = {op.x(), op.y(), op.z()};
+  r.obj_vel = {ov.x(), ov.y(), ov.z()};
+  r.obj_ang_vel = {ow.x(), ow.y(), ow.z()};
+  const btQuaternion q = ot.getRotation();
+  r.obj_quat = {q.w(), q.x(), q.y(), q.z()};
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) r.obj_rot[3 * i + j] = ot.getBasis()[i][j];
+  }
+  if (m.fingers_actuated) {
+    for (int k = 0; k < 2; ++k) {
+      const btRigidBody* f = bodies_[2 + k].get();
+      const double side = k == 0 ? +1.0 : -1.0;
+      r.finger_q[k] =
+          side * (static_cast<double>(f->getCenterOfMassPosition().y()) - p.y()) - m.finger_base_y;
+      r.finger_qd[k] = side * (static_cast<double>(f->getLinearVelocity().y()) - v.y());
+    }
+  }
+  return r;
+}
+
+bool ArmWorld::finite() const {
+  for (int k = 0; k < num_bodies_; ++k) {
+    const btRigidBody* b = bodies_[k].get();
+    const btVector3 vs[3] = {b->getWorldTransform().getOrigin(), b->getLinearVelocity(),
+                             b->getAngularVelocity()};
+    for (const btVector3& x : vs) {
+      if (!std::isfinite(x.x()) || !std::isfinite(x.y()) || !std::isfinite(x.z())) return false;
+    }
+    const btMatrix3x3& basis = b->getWorldTransform().getBasis();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) {
+        if (!std::isfinite(basis[r][c])) return false;
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace tp::arm
