@@ -13,7 +13,7 @@ add_library(tp_tank STATIC
   tank_controllers.cpp
 )
 target_include_directories(tp_tank PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(tp_tank PUBLIC tp_core box2d::box2d PkgConfig::CAIRO)
+target_link_libraries(tp_tank PUBLIC tp_core box2d::box2d PkgConfig::CAIRO mvec m)
 
 # Throughput and per-episode statistics harness (a plain executable, not a test).
 add_executable(tank_step_bench ${TP_SOURCE_DIR}/bench/tank_step_bench.cpp)

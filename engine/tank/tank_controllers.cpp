@@ -35,7 +35,7 @@ void TankDomain::red_decide(int i) {
     R.dest_blue[i] = 0;
     return;
   }
-  const double d = std::hypot(B.x[i] - R.x[i], B.y[i] - R.y[i]);
+  const double d = distance(B.x[i] - R.x[i], B.y[i] - R.y[i]);
   if (d_.flag_carrier[kBlue][i] == kNoCarrier) {
     R.dest_x[i] = d_.flag_x[kBlue][i];
     R.dest_y[i] = d_.flag_y[kBlue][i];
@@ -58,7 +58,7 @@ void TankDomain::red_autopilot(int i) {
   // Axis-aligned with the target: keep the previous turn (Q10).
   if (std::fabs(dx) > 1 && std::fabs(dy) > 1)
     R.turn[i] = steer_turn(R.dir_x[i], R.dir_y[i], dx, dy);
-  R.speed[i] = steer_speed(std::hypot(dx, dy));
+  R.speed[i] = steer_speed(distance(dx, dy));
 }
 
 void TankDomain::demonstrator(int i, float* act) const {
@@ -76,7 +76,7 @@ void TankDomain::demonstrator(int i, float* act) const {
     dest_x = model_.base[kBlue].centre.x;
     dest_y = model_.base[kBlue].centre.y;
   } else {
-    const double d = std::hypot(R.x[i] - B.x[i], R.y[i] - B.y[i]);
+    const double d = distance(R.x[i] - B.x[i], R.y[i] - B.y[i]);
     if (d_.flag_carrier[kRed][i] == kNoCarrier) {
       dest_x = d_.flag_x[kRed][i];
       dest_y = d_.flag_y[kRed][i];
@@ -93,7 +93,7 @@ void TankDomain::demonstrator(int i, float* act) const {
   if (std::fabs(dx) > 1 && std::fabs(dy) > 1) {
     turn = steer_turn(B.dir_x[i], B.dir_y[i], dx, dy) / kTankMaxTurn;
   }
-  const double speed01 = steer_speed(std::hypot(dx, dy)) / kTankMaxSpeed;
+  const double speed01 = steer_speed(distance(dx, dy)) / kTankMaxSpeed;
   act[0] = static_cast<float>(2.0 * speed01 - 1.0);
   act[1] = static_cast<float>(turn);
   act[2] = fire ? 1.0f : -1.0f;

@@ -18,36 +18,38 @@ inline constexpr int kStack = 4;
 
 // Per-tank fields, listed once so the arrays and the snapshot cannot drift apart.
 //   dir_*: unit motion direction, rotated exactly (Q11); heading: rounded to 0.01 degrees.
-//   top/bottom/left/right: box sides as of the last update or death (stale after respawn, Q8).
+//   box_x/box_y: centre of the box whose sides (box -+ 25) the wall test uses: the position at the
+//   last update or death, so stale after a respawn (Q8).
 //   applied_*: speed and turn used in the tank's most recent update (velocity extension, §10.4).
 //   dest_*: red's autopilot destination; dest_blue: "destination = the blue tank" (live, Q9).
-#define TP_TANK_FIELDS(X)                                                                        \
-  X(double, x)                                                                                   \
-  X(double, y)                                                                                   \
-  X(double, heading) X(double, dir_x) X(double, dir_y) X(double, speed) X(double, turn)          \
-      X(double, top) X(double, bottom) X(double, left) X(double, right) X(double, applied_speed) \
-          X(double, applied_turn) X(double, dest_x) X(double, dest_y) X(int32_t, reload)         \
-              X(int32_t, ghost_counter) X(int32_t, death_step) X(int32_t, captures)              \
-                  X(int32_t, deaths) X(int32_t, pickups) X(int32_t, shots) X(uint8_t, dead)      \
-                      X(uint8_t, ghost) X(uint8_t, block) X(uint8_t, carrying)                   \
-                          X(uint8_t, dest_blue)
+#define TP_TANK_FIELDS(X)                                                                       \
+  X(double, x)                                                                                  \
+  X(double, y)                                                                                  \
+  X(double, heading)                                                                            \
+  X(double, dir_x) X(double, dir_y) X(double, speed) X(double, turn) X(double, box_x)           \
+      X(double, box_y) X(double, applied_speed) X(double, applied_turn) X(double, dest_x)       \
+          X(double, dest_y) X(int32_t, reload) X(int32_t, ghost_counter) X(int32_t, death_step) \
+              X(int32_t, captures) X(int32_t, deaths) X(int32_t, pickups) X(int32_t, shots)     \
+                  X(uint8_t, dead) X(uint8_t, ghost) X(uint8_t, block) X(uint8_t, carrying)     \
+                      X(uint8_t, dest_blue)
 
 // Per-bullet-slot fields; slots 0..count-1 are alive, in creation order (the reference list order).
 //   prev_*: position at the previous touch test (the start of the swept segment).
 //   term: marked for removal after one more touch test (bullet left the arena, Q13).
-#define TP_BULLET_FIELDS(X)                                                               \
-  X(double, x)                                                                            \
-  X(double, y)                                                                            \
-  X(double, dir_x) X(double, dir_y) X(double, prev_x) X(double, prev_y) X(uint8_t, owner) \
-      X(uint8_t, term)
+#define TP_BULLET_FIELDS(X) \
+  X(double, x)              \
+  X(double, y)              \
+  X(double, dir_x)          \
+  X(double, dir_y) X(double, prev_x) X(double, prev_y) X(uint8_t, owner) X(uint8_t, term)
 
 // Per-instance scalars other than tanks, flags and bullets.
 //   t: steps taken in this episode; rng_*: the instance's random stream; episode_steps,
 //   opponent_on, opponent_fire: runtime parameters a curriculum may change.
-#define TP_INSTANCE_FIELDS(X)                                                                     \
-  X(int32_t, t)                                                                                   \
-  X(int32_t, bullet_count)                                                                        \
-  X(uint64_t, rng_key) X(uint64_t, rng_counter) X(int32_t, episode_steps) X(uint8_t, opponent_on) \
+#define TP_INSTANCE_FIELDS(X)                                                \
+  X(int32_t, t)                                                              \
+  X(int32_t, bullet_count)                                                   \
+  X(uint64_t, rng_key)                                                       \
+  X(uint64_t, rng_counter) X(int32_t, episode_steps) X(uint8_t, opponent_on) \
       X(uint8_t, opponent_fire)
 
 #define TP_DECLARE_ARRAY(type, name) std::vector<type> name;

@@ -110,10 +110,8 @@ void TankDomain::reset(int i, uint64_t seed, float* obs) {
     T.dir_y[i] = std::sin(h[k] * (M_PI / 180.0));
     T.speed[i] = kTankMaxSpeed;  // Q2: new tanks start at full speed for the pre-roll
     T.turn[i] = 0.0;
-    T.top[i] = T.y[i] - kTankHalf;
-    T.bottom[i] = T.y[i] + kTankHalf;
-    T.left[i] = T.x[i] - kTankHalf;
-    T.right[i] = T.x[i] + kTankHalf;
+    T.box_x[i] = T.x[i];
+    T.box_y[i] = T.y[i];
     T.applied_speed[i] = 0.0;
     T.applied_turn[i] = 0.0;
     T.dest_x[i] = model_.spawn[k].x;

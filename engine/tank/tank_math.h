@@ -34,6 +34,10 @@ inline double bearing_deg(double y, double x) {
   return a;
 }
 
+inline double distance(double dx, double dy) {
+  return std::sqrt(dx * dx + dy * dy);
+}
+
 // wrap(d) of spec §1: one correction into [-180, 180].
 inline double wrap180(double d) {
   if (d < -180.0) return d + 360.0;

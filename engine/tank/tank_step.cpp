@@ -96,14 +96,14 @@ void TankDomain::sector_block(int i, int team, double px, double py) {
 void TankDomain::wall_test(int i, int team) {
   TankArrays& T = d_.tank[team];
   // Uses the stored sides, which a respawn does not refresh (Q8).
-  if (T.top[i] <= 0) {
+  if (T.box_y[i] - kTankHalf <= 0) {
     T.block[i] |= kBlockUp;
-  } else if (T.bottom[i] >= model_.arena_h) {
+  } else if (T.box_y[i] + kTankHalf >= model_.arena_h) {
     T.block[i] |= kBlockDown;
   }
-  if (T.right[i] >= model_.arena_w) {
+  if (T.box_x[i] + kTankHalf >= model_.arena_w) {
     T.block[i] |= kBlockRight;
-  } else if (T.left[i] <= 0) {
+  } else if (T.box_x[i] - kTankHalf <= 0) {
     T.block[i] |= kBlockLeft;
   }
 }
@@ -155,10 +155,8 @@ void TankDomain::tank_turn(int i, int team, Rng& rng) {
       T.ghost_counter[i] = 0;
       if (!opt_.strict_quirks) {
         T.block[i] = 0;
-        T.top[i] = T.y[i] - kTankHalf;
-        T.bottom[i] = T.y[i] + kTankHalf;
-        T.left[i] = T.x[i] - kTankHalf;
-        T.right[i] = T.x[i] + kTankHalf;
+        T.box_x[i] = T.x[i];
+        T.box_y[i] = T.y[i];
       }
     }
     return;  // a dead (or just respawned) tank is not updated
@@ -207,10 +205,8 @@ void TankDomain::update_tank(int i, int team) {
   T.applied_speed[i] = speed;
   T.applied_turn[i] = turn;
   T.block[i] = 0;
-  T.top[i] = T.y[i] - kTankHalf;
-  T.bottom[i] = T.y[i] + kTankHalf;
-  T.left[i] = T.x[i] - kTankHalf;
-  T.right[i] = T.x[i] + kTankHalf;
+  T.box_x[i] = T.x[i];
+  T.box_y[i] = T.y[i];
 }
 
 void TankDomain::kill(int i, int team) {
@@ -229,10 +225,8 @@ void TankDomain::kill(int i, int team) {
   T.x[i] = T.dest_x[i] = kDeadX;
   T.y[i] = T.dest_y[i] = kDeadY;
   T.dest_blue[i] = 0;
-  T.top[i] = T.y[i] - kTankHalf;
-  T.bottom[i] = T.y[i] + kTankHalf;
-  T.left[i] = T.x[i] - kTankHalf;
-  T.right[i] = T.x[i] + kTankHalf;
+  T.box_x[i] = T.x[i];
+  T.box_y[i] = T.y[i];
   T.applied_speed[i] = 0.0;
   T.applied_turn[i] = 0.0;
   ++T.deaths[i];

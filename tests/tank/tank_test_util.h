@@ -31,10 +31,8 @@ inline void pose(TankSnapshot::Tank& t, double x, double y, double heading_deg) 
   t.heading = heading_deg;
   t.dir_x = std::cos(heading_deg * M_PI / 180.0);
   t.dir_y = std::sin(heading_deg * M_PI / 180.0);
-  t.top = y - 25;
-  t.bottom = y + 25;
-  t.left = x - 25;
-  t.right = x + 25;
+  t.box_x = x;
+  t.box_y = y;
   t.block = 0;
 }
 
