@@ -220,6 +220,7 @@ void ArmDomain::step(int begin, int end, const float* act, float* obs, float* re
     bool diverged = false;
     if (!w.finite()) {
       w.load(backup_[i]);
+      if (!w.finite()) w.load(settled_);
       diverged = true;
     } else {
       const WorldReadout r = w.read();
@@ -320,6 +321,24 @@ void ArmDomain::set_state(int i, const std::vector<uint8_t>& state) {
   const auto reward_sum = c.get<double>();
   const auto demo = c.get<DemoMemory>();
   if (c.pos != state.size()) throw ConfigError("arm snapshot has trailing bytes");
+  auto finite = [](const float* v, size_t count) {
+    for (size_t k = 0; k < count; ++k) {
+      if (!std::isfinite(v[k])) return false;
+    }
+    return true;
+  };
+  for (uint32_t k = 0; k < bodies; ++k) {
+    const BodyState& s = ws.bodies[k];
+    if (!finite(s.basis.data(), 9) || !finite(s.origin.data(), 3) || !finite(s.lin_vel.data(), 3) ||
+        !finite(s.ang_vel.data(), 3) || !finite(s.interp_lin_vel.data(), 3) ||
+        !finite(s.interp_ang_vel.data(), 3)) {
+      throw ConfigError("arm snapshot holds a non-finite body state");
+    }
+  }
+  if (!finite(goal, 3) || steps < 0 || max_steps < 1 || demo.phase < 0 || demo.phase > 3 ||
+      !std::isfinite(reward_sum)) {
+    throw ConfigError("arm snapshot holds invalid episode data");
+  }
   worlds_[i]->load(ws);
   for (int k = 0; k < 3; ++k) inst_.goal[3 * i + k] = goal[k];
   inst_.steps[i] = steps;

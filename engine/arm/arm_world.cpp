@@ -215,7 +215,8 @@ void ArmWorld::remove_bodies() {
 void ArmWorld::canonicalize() {
   btOverlappingPairCache* pairs = world_->getBroadphase()->getOverlappingPairCache();
   for (int k = 0; k < num_bodies_; ++k) {
-    pairs->cleanProxyFromPairs(bodies_[k]->getBroadphaseHandle(), dispatcher_.get());
+    pairs->removeOverlappingPairsContainingProxy(bodies_[k]->getBroadphaseHandle(),
+                                                 dispatcher_.get());
   }
 }
 

@@ -1,0 +1,6 @@
+# tests/arm/: the pick-and-place and slide domains (fast), plus the arm measuring tools of bench/.
+tp_add_gtest(test_arm_domain test_arm_domain.cpp LIBS tp_arm LABELS fast)
+
+# Measuring tools (plain executables, not tests): fidelity numbers and env-step throughput.
+add_executable(arm_fidelity ${TP_SOURCE_DIR}/bench/arm_fidelity.cpp)
+target_link_libraries(arm_fidelity PRIVATE tp_arm Threads::Threads)
