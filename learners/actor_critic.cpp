@@ -317,4 +317,15 @@ void ActorCritic::value(const float* obs, int n, float* value) {
   std::copy(values(), values() + n, value);
 }
 
+void ActorCritic::log_prob(const float* obs, const float* action, int n, float* logp) {
+  const int od = def_.obs_dim, A = def_.act_dim;
+  if (obs_buf_.size() < size_t(n) * od) obs_buf_.resize(size_t(n) * od);
+  obs_norm_.normalize(obs, n, obs_buf_.data());
+  forward(obs_buf_.data(), n, true, false);
+  const float* m = mean();
+  for (int i = 0; i < n; ++i)
+    logp[i] =
+        static_cast<float>(gaussian_logp(A, action + size_t(i) * A, m + size_t(i) * A, log_std()));
+}
+
 }  // namespace tp

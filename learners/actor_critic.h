@@ -46,6 +46,8 @@ class ActorCritic : public BatchPolicy {
   void act(const float* obs, int n, const float* noise, bool deterministic, float* action,
            float* logp, float* value) override;
   void value(const float* obs, int n, float* value) override;
+  // log pi(action | obs) under the current parameters, no gradient (AIRL's expert term).
+  void log_prob(const float* obs, const float* action, int n, float* logp) override;
 
   // Training path on normalised observations, column-major obs_dim x M (sample j = column j).
   void forward(const float* obs, int M, bool need_mean = true, bool need_value = true);

@@ -145,15 +145,15 @@ void Airl::gather_policy(const Rollout& ro, const int64_t* idx, int M) {
   }
 }
 
-void Airl::gather_expert(const int64_t* idx, int M, BatchPolicy& policy) {
+void Airl::gather_expert(const ExpertBuffer& e, const int64_t* idx, int M, BatchPolicy& policy) {
   const size_t od = size_t(def_.obs_dim), ad = size_t(def_.act_dim);
   const size_t base = s_.size() / od - M;  // expert rows go last
   for (int j = 0; j < M; ++j) {
     const int64_t k = idx[j];
-    std::copy_n(expert_->obs(k), od, &s_[(base + j) * od]);
-    std::copy_n(expert_->next_obs(k), od, &s2_[(base + j) * od]);
-    std::copy_n(expert_->action(k), ad, &act_[j * ad]);
-    done_[base + j] = expert_->terminated(k) ? 1 : 0;
+    std::copy_n(e.obs(k), od, &s_[(base + j) * od]);
+    std::copy_n(e.next_obs(k), od, &s2_[(base + j) * od]);
+    std::copy_n(e.action(k), ad, &act_[j * ad]);
+    done_[base + j] = e.terminated(k) ? 1 : 0;
     label_[base + j] = 1;
   }
   // log pi_current(a_E | s_E) on raw observations, without gradient.
@@ -184,7 +184,7 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
   if (M < total) draw_without_replacement(rng_, total, M, perm_, pol_idx);
   gather_policy(ro, M < total ? pol_idx.data() : nullptr, M);
   draw_without_replacement(rng_, expert_->size(), M, perm_, idx_);
-  gather_expert(idx_.data(), M, policy);
+  gather_expert(*expert_, idx_.data(), M, policy);
   evaluate_gathered(2 * M);
 
   AirlAccuracy acc;
@@ -290,7 +290,10 @@ void Airl::reward(const float* obs, const float* next_obs, const uint8_t* done, 
   }
 }
 
-AirlAccuracy Airl::accuracy(const Rollout& ro, BatchPolicy& policy, int64_t max_expert) {
+AirlAccuracy Airl::accuracy(const Rollout& ro, const ExpertBuffer& expert, BatchPolicy& policy,
+                            int64_t max_expert) {
+  if (expert.obs_dim() != def_.obs_dim || expert.act_dim() != def_.act_dim)
+    throw std::invalid_argument("AIRL: demonstrations of the wrong obs/act size");
   AirlAccuracy acc;
   const size_t od = size_t(def_.obs_dim);
   const int chunk = std::max(1, std::min(def_.batch, 8192));
@@ -314,7 +317,7 @@ AirlAccuracy Airl::accuracy(const Rollout& ro, BatchPolicy& policy, int64_t max_
     }
   }
   // Expert side: an evenly spaced subset, so the answer needs no random draw.
-  const int64_t E = std::min(expert_->size(), std::max<int64_t>(max_expert, 1));
+  const int64_t E = std::min(expert.size(), std::max<int64_t>(max_expert, 1));
   double loss_e = 0.0, hit_e = 0.0;
   for (int64_t b = 0; b < E; b += chunk) {
     const int M = static_cast<int>(std::min<int64_t>(chunk, E - b));
@@ -324,8 +327,8 @@ AirlAccuracy Airl::accuracy(const Rollout& ro, BatchPolicy& policy, int64_t max_
     logp_.resize(M);
     done_.resize(M);
     label_.resize(M);
-    for (int j = 0; j < M; ++j) idx[j] = (b + j) * expert_->size() / E;
-    gather_expert(idx.data(), M, policy);
+    for (int j = 0; j < M; ++j) idx[j] = (b + j) * expert.size() / E;
+    gather_expert(expert, idx.data(), M, policy);
     evaluate_gathered(M);
     for (int j = 0; j < M; ++j) {
       hit_e += disc_.logit()[j] > 0 ? 1 : 0;
@@ -344,7 +347,7 @@ std::vector<uint8_t> Airl::save() const {
   write_def(w, def_);
   w.put<int64_t>(expert_->size());
   w.put<double>(expert_->checksum());
-  w.put_vector(disc_.params());
+  w.put_vector(std::vector<float>(disc_.params().begin(), disc_.params().end()));
   w.put_vector(adam_.m());
   w.put_vector(adam_.v());
   w.put<int64_t>(adam_.steps());
@@ -383,7 +386,7 @@ std::unique_ptr<Airl> Airl::load(const std::vector<uint8_t>& bytes,
   const size_t P = a->disc_.params().size();
   if (params.size() != P || m.size() != P || v.size() != P)
     throw std::runtime_error("AIRL state: parameter count does not match its options");
-  a->disc_.params() = std::move(params);
+  a->disc_.params().assign(params.begin(), params.end());
   a->adam_.m() = std::move(m);
   a->adam_.v() = std::move(v);
   a->adam_.set_steps(r.get<int64_t>());

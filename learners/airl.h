@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "batch/policy.h"
 #include "batch/reward_mixer.h"
 #include "batch/rollout.h"
@@ -36,6 +38,13 @@ inline double sigmoid(double x) {
 // terminal state's potential is 0 and a truncated episode's s' keeps its potential.
 // Parameters: one flat vector, g's layers then h's layers (each layer W then b, as MlpShape).
 // Templated on the scalar so the gradient check runs in double.
+// Buffers handed to Eigen products are aligned to Eigen's packet size: vectorised reductions
+// peel a start that depends on the address, so an unaligned std::vector could give another
+// summation order (last-bit differences) in a reloaded copy. Aligned, a reloaded discriminator
+// computes bit-identical updates.
+template <class S>
+using AlignedVector = std::vector<S, Eigen::aligned_allocator<S>>;
+
 template <class S>
 class AirlDiscriminator {
  public:
@@ -52,10 +61,10 @@ class AirlDiscriminator {
   double gamma() const { return gamma_; }
   size_t g_offset() const { return 0; }
   size_t h_offset() const { return g_.shape().param_count(); }
-  std::vector<S>& params() { return params_; }
-  const std::vector<S>& params() const { return params_; }
-  std::vector<S>& grads() { return grads_; }
-  const std::vector<S>& grads() const { return grads_; }
+  AlignedVector<S>& params() { return params_; }
+  const AlignedVector<S>& params() const { return params_; }
+  AlignedVector<S>& grads() { return grads_; }
+  const AlignedVector<S>& grads() const { return grads_; }
 
   // PyTorch's Linear default: weights and biases uniform in +-1/sqrt(fan_in).
   void init(uint64_t seed) {
@@ -129,8 +138,8 @@ class AirlDiscriminator {
   int obs_dim_ = 0;
   double gamma_ = 0.99;
   Mlp<S> g_, h_;
-  std::vector<S> params_, grads_;
-  std::vector<S> hin_, f_, logit_, dg_, dh_;
+  AlignedVector<S> params_, grads_, hin_, dg_, dh_;
+  std::vector<S> f_, logit_;
 };
 
 enum class DenseForm { softplus, logit };
@@ -207,9 +216,11 @@ class Airl : public RewardHook {
   // flags and log pi(a|s). `f_out` (optional) receives f.
   void reward(const float* obs, const float* next_obs, const uint8_t* done, const float* logp,
               int n, float* r_d, float* f_out = nullptr);
-  // Accuracy over all of `rollout` (policy, stored log-probs) and up to `max_expert` expert
-  // transitions (log pi of the current policy).
-  AirlAccuracy accuracy(const Rollout& rollout, BatchPolicy& policy, int64_t max_expert);
+  // Accuracy and loss over all of `rollout` (policy side, stored log-probs) and up to
+  // `max_expert` evenly spaced transitions of `expert` (log pi of `policy`): held-out data can be
+  // judged without training on it.
+  AirlAccuracy accuracy(const Rollout& rollout, const ExpertBuffer& expert, BatchPolicy& policy,
+                        int64_t max_expert);
 
   void set_lr(double lr) { def_.lr = lr; }
 
@@ -224,7 +235,7 @@ class Airl : public RewardHook {
 
  private:
   void gather_policy(const Rollout& ro, const int64_t* idx, int M);
-  void gather_expert(const int64_t* idx, int M, BatchPolicy& policy);
+  void gather_expert(const ExpertBuffer& e, const int64_t* idx, int M, BatchPolicy& policy);
   void evaluate_gathered(int M);  // forward on s_, s2_, done_, logp_
 
   AirlDef def_;

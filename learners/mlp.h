@@ -134,7 +134,10 @@ class Mlp {
       MapM dW(grads + shape_.weight_offset(l), no, ni);
       MapV db(grads + shape_.bias_offset(l), no);
       dW.noalias() = dZ * X.transpose();
-      db = dZ.rowwise().sum();
+      // Column by column: every element's sum runs in sample order whatever the buffers'
+      // alignment (a vectorised row-wise reduction would peel by address and reorder the sum).
+      db.setZero();
+      for (int j = 0; j < n; ++j) db += dZ.col(j);
       if (l == 0 && dx == nullptr) break;  // the first layer's input is data: skip its gradient
       CMapM W(params + shape_.weight_offset(l), no, ni);
       S* target = l == 0 ? dx : scratch_[ping].data();

@@ -1,0 +1,4 @@
+# tests/learners: gradient checks, hand-computed vectors, PPO properties and tiny learning tasks.
+tp_add_gtest(test_learners_vectors test_learners_vectors.cpp LIBS tp_learners LABELS fast)
+tp_add_gtest(test_learners_gradcheck test_learners_gradcheck.cpp LIBS tp_learners LABELS fast)
+tp_add_gtest(test_learners_ppo test_learners_ppo.cpp LIBS tp_learners tp_batch LABELS fast)

@@ -1,0 +1,257 @@
+// PPO through the batched core: beta = 1 identity, determinism, checkpoints, tiny learning tasks.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "batch/control_mixer.h"
+#include "batch/rollout.h"
+#include "batch/vec_env.h"
+#include "learners/bc.h"
+#include "learners/ppo.h"
+#include "tiny_tasks.h"
+
+namespace tp {
+namespace {
+
+using testing::TinyKind;
+using testing::TinyTask;
+
+struct Agent {
+  std::unique_ptr<VecEnv> env;
+  std::unique_ptr<Ppo> ppo;
+  std::unique_ptr<RolloutCollector> collector;
+  std::unique_ptr<ControlMixer> mixer;
+  Rollout ro;
+
+  Agent(TinyKind kind, int n, const Config& c, int threads, double beta = 1.0, uint64_t seed = 7) {
+    env = std::make_unique<VecEnv>(std::make_unique<TinyTask>(kind, n), seed, threads);
+    PpoDef d = read_ppo_def(c, env->obs_dim(), env->act_dim());
+    c.reject_unknown("test ppo");
+    ppo = std::make_unique<Ppo>(d, n, &env->pool());
+    collector = std::make_unique<RolloutCollector>(n, env->act_dim(), derive_seed(seed, 1));
+    ControlMixerDef md;
+    md.beta = beta;
+    mixer = std::make_unique<ControlMixer>(env->spec(), n, derive_seed(seed, 2), md);
+  }
+  PpoStats iterate(int T) {
+    collector->collect(*env, ppo->policy(), mixer.get(), T, ro);
+    return ppo->update(ro);
+  }
+};
+
+Config base_config() {
+  Config c;
+  c.set("hidden", std::vector<double>{32, 32});
+  c.set("lr", 1e-3);
+  c.set("epochs", 4.0);
+  c.set("minibatch", 256.0);
+  c.set("seed", 3.0);
+  return c;
+}
+
+TEST(Ppo, BetaOneReducesToPlainPpoBitForBit) {
+  for (const char* topo : {"shared", "separate"}) {
+    Config a = base_config(), b = base_config();
+    a.set("topology", std::string(topo));
+    b.set("topology", std::string(topo));
+    a.set("demo_term", std::string("sn_clip"));
+    b.set("demo_term", std::string("ppo_clip"));
+    Agent sa(TinyKind::reach, 32, a, 2, 1.0), sb(TinyKind::reach, 32, b, 2, 1.0);
+    for (int it = 0; it < 3; ++it) {
+      sa.iterate(32);
+      sb.iterate(32);
+      EXPECT_EQ(sa.ro.demo_share(), 0.0);
+    }
+    EXPECT_EQ(sa.ppo->policy().params(), sb.ppo->policy().params()) << topo;
+  }
+}
+
+TEST(Ppo, SameParametersWithOneAndTwoThreads) {
+  for (const char* topo : {"shared", "separate"}) {
+    Config a = base_config(), b = base_config();
+    a.set("topology", std::string(topo));
+    b.set("topology", std::string(topo));
+    Agent s1(TinyKind::reach, 64, a, 1, 0.5), s2(TinyKind::reach, 64, b, 2, 0.5);
+    for (int it = 0; it < 3; ++it) {
+      const PpoStats p1 = s1.iterate(16), p2 = s2.iterate(16);
+      EXPECT_EQ(p1.total_loss, p2.total_loss);
+      EXPECT_GT(s1.ro.demo_share(), 0.3);
+    }
+    EXPECT_EQ(s1.ppo->policy().checksum(), s2.ppo->policy().checksum()) << topo;
+    EXPECT_EQ(s1.ppo->policy().params(), s2.ppo->policy().params()) << topo;
+  }
+}
+
+TEST(Ppo, CheckpointRoundTripContinuesBitIdentically) {
+  Config c = base_config();
+  c.set("value_clip", true);
+  Agent s(TinyKind::reach, 32, c, 2, 0.5);
+  s.iterate(32);
+  s.iterate(32);
+  const auto bytes =
+      s.ppo->save({{"collector", s.collector->save_state()}, {"mixer", s.mixer->save_state()}});
+  s.collector->collect(*s.env, s.ppo->policy(), s.mixer.get(), 32, s.ro);
+  const Rollout third = s.ro;
+  s.ppo->update(third);
+  s.ppo->update(third);  // a second update on it: Adam moments and the minibatch RNG matter
+
+  std::map<std::string, std::vector<uint8_t>> extras;
+  auto loaded = Ppo::load(bytes, &s.env->pool(), &extras);
+  EXPECT_EQ(loaded->iteration(), 2);
+  ASSERT_EQ(extras.count("collector"), 1u);
+  RolloutCollector col2(32, 1, 0);
+  col2.load_state(extras["collector"]);
+  EXPECT_EQ(col2.save_state(), extras["collector"]);
+  loaded->update(third);
+  loaded->update(third);
+  EXPECT_EQ(loaded->policy().params(), s.ppo->policy().params());
+  EXPECT_EQ(loaded->optimizer().m(), s.ppo->optimizer().m());
+  EXPECT_EQ(loaded->save(), s.ppo->save());
+
+  // A file round trip gives the same bytes; a corrupt blob is refused with a clear error.
+  const std::string path = ::testing::TempDir() + "/ppo_ckpt.bin";
+  s.ppo->save_file(path);
+  EXPECT_EQ(Ppo::read_file(path), s.ppo->save());
+  std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + bytes.size() / 2);
+  EXPECT_THROW(Ppo::load(cut, nullptr), std::runtime_error);
+}
+
+TEST(PpoConfig, RejectsUnknownAndOutOfRangeByName) {
+  Config c;
+  c.set("clip", 50.0);
+  try {
+    read_ppo_def(c, 2, 1);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("clip"), std::string::npos);
+  }
+  Config u;
+  u.set("learning_rate", 0.1);
+  read_ppo_def(u, 2, 1);
+  EXPECT_THROW(u.reject_unknown("ppo"), ConfigError);
+}
+
+// §10.4: the mean action of a contextual bandit converges to W* s.
+TEST(PpoLearning, ContextualBandit) {
+  Config c = base_config();
+  c.set("gamma", 0.0);
+  c.set("lr", 3e-3);
+  c.set("topology", std::string("separate"));
+  Agent s(TinyKind::bandit, 256, c, 2);
+  auto error = [&] {
+    Rng rng(99);
+    const int n = 512;
+    std::vector<float> obs(n * 2), a(n * 2), lp(n), v(n), noise(n * 2, 0.f);
+    for (auto& x : obs) x = float(rng.uniform(-1, 1));
+    s.ppo->policy().act(obs.data(), n, noise.data(), true, a.data(), lp.data(), v.data());
+    double e = 0;
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < 2; ++k) {
+        const double t = TinyTask::kW[k][0] * obs[2 * i] + TinyTask::kW[k][1] * obs[2 * i + 1];
+        e += (a[2 * i + k] - t) * (a[2 * i + k] - t);
+      }
+    return e / n;
+  };
+  const double before = error();
+  for (int it = 0; it < 50; ++it) s.iterate(8);  // 2048 samples per update
+  const double after = error();
+  EXPECT_GT(before, 0.1);
+  EXPECT_LT(after, 0.01);
+}
+
+// §10.4: with bootstrapping at truncation V -> 1/(1 - gamma) = 10; treating the truncation as a
+// termination instead gives the average finite-horizon return, about 4.14.
+double learned_constant_value(bool bootstrap) {
+  Config c;
+  c.set("hidden", std::vector<double>{16});
+  c.set("gamma", 0.9);
+  c.set("lam", 1.0);
+  c.set("lr", 0.03);
+  c.set("epochs", 4.0);
+  c.set("minibatch", 128.0);
+  c.set("norm_reward", false);
+  c.set("topology", std::string("separate"));
+  c.set("seed", 5.0);
+  Agent s(TinyKind::constant, 16, c, 2);
+  for (int it = 0; it < 60; ++it) {
+    s.collector->collect(*s.env, s.ppo->policy(), nullptr, 32, s.ro);
+    if (!bootstrap) {
+      for (size_t k = 0; k < s.ro.truncated.size(); ++k)
+        if (s.ro.truncated[k]) s.ro.terminated[k] = 1, s.ro.truncated[k] = 0;
+    }
+    s.ppo->update(s.ro);
+  }
+  float one = 1.0f, v = 0;
+  s.ppo->policy().value(&one, 1, &v);
+  return v;
+}
+
+TEST(PpoLearning, TimeLimitBootstrapping) {
+  EXPECT_NEAR(learned_constant_value(true), 10.0, 0.6);
+  EXPECT_NEAR(learned_constant_value(false), 4.14, 0.4);
+}
+
+// §10.4: PPO trained on a stream where a (stochastic, known-density) demonstrator controls half
+// the steps learns a deterministic policy that reaches the sparse-reward target by itself.
+TEST(PpoLearning, DemonstratorStepsTeachSparseTask) {
+  Config c = base_config();
+  c.set("gamma", 0.95);
+  c.set("ent_coef", 0.0);
+  c.set("lr", 1e-3);
+  Agent s(TinyKind::reach, 64, c, 2, 0.5);
+  // Evaluate the mean action with the agent in full control, on 100 fresh episodes.
+  auto successes = [&] {
+    VecEnv eval(std::make_unique<TinyTask>(TinyKind::reach, 100), 1234, 2);
+    RolloutCollector col(100, 1, 5);
+    Rollout ro;
+    col.collect(eval, s.ppo->policy(), nullptr, 20, ro, true);
+    int n = 0;
+    for (const auto& ep : ro.episodes) n += ep.episode == 0 && ep.info[0] > 0.5;
+    return n;
+  };
+  EXPECT_LT(successes(), 20);
+  double demo_share = 0;
+  for (int it = 0; it < 30; ++it) {
+    const PpoStats st = s.iterate(32);
+    demo_share += st.demo_share / 30;
+  }
+  EXPECT_NEAR(demo_share, 0.5, 0.05);
+  EXPECT_GE(successes(), 80);
+}
+
+TEST(BehaviourCloning, LinearDemonstratorFitsBelowTolerance) {
+  ActorCriticDef d;
+  d.obs_dim = 3;
+  d.act_dim = 2;
+  d.hidden = {32, 32};
+  d.seed = 4;
+  ActorCritic pi(d, nullptr);
+  BcData data;
+  data.obs_dim = 3;
+  data.act_dim = 2;
+  Rng rng(8);
+  for (int e = 0; e < 40; ++e)
+    for (int t = 0; t < 100; ++t) {
+      float o[3];
+      for (float& x : o) x = float(rng.uniform(-1, 1));
+      data.obs.insert(data.obs.end(), o, o + 3);
+      data.act.push_back(0.5f * o[0] - 0.25f * o[2]);
+      data.act.push_back(0.3f * o[1]);
+      data.episode.push_back(e);
+    }
+  BcDef bd;
+  bd.epochs = 60;
+  bd.patience = 60;
+  bd.lr = 3e-3;
+  bd.minibatch = 128;
+  const BcStats st = behaviour_clone(pi, data, bd);
+  EXPECT_EQ(st.val_rows, 800);  // 8 of 40 episodes held out, whole
+  EXPECT_LT(st.val_loss, 1e-3);
+  EXPECT_GT(st.val_agreement, 0.95);
+  EXPECT_EQ(pi.log_std()[0], 0.0f);
+}
+
+}  // namespace
+}  // namespace tp
