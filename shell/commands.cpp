@@ -20,7 +20,8 @@
   X(bench_tank)            \
   X(bench_pickplace)       \
   X(bench_slide)           \
-  X(plot)
+  X(plot)                  \
+  X(render)
 
 namespace tp::shell {
 

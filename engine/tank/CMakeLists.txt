@@ -11,6 +11,7 @@ add_library(tp_tank STATIC
   tank_step.cpp
   tank_observation.cpp
   tank_controllers.cpp
+  tank_render.cpp
 )
 target_include_directories(tp_tank PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(tp_tank PUBLIC tp_core box2d::box2d PkgConfig::CAIRO mvec m)

@@ -1,0 +1,241 @@
+// `taskphase render DOMAIN`: plays one episode of a domain with a built-in policy and draws it to
+// PNG files.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "engine/arm/arm_render.h"
+#include "engine/core/config.h"
+#include "engine/core/domain.h"
+#include "engine/core/rng.h"
+#include "engine/tank/tank_domain.h"
+#include "engine/tank/tank_render.h"
+#include "shell/commands.h"
+
+namespace tp::shell {
+namespace {
+
+struct RenderArgs {
+  std::string domain;
+  std::string policy = "demonstrator";
+  uint64_t seed = 1;
+  int steps = 600;
+  std::string out;                                           // final picture
+  std::string frames_dir;                                    // numbered pictures
+  int every = 1;                                             // frame interval for --frames
+  std::vector<std::pair<std::string, std::string>> options;  // domain config key=value
+};
+
+// "true"/"false" become flags, numbers become numbers, anything else stays text.
+Config domain_config(const RenderArgs& a) {
+  Config c;
+  for (const auto& [k, v] : a.options) {
+    if (v == "true" || v == "false") {
+      c.set(k, v == "true");
+      continue;
+    }
+    char* end = nullptr;
+    const double d = std::strtod(v.c_str(), &end);
+    if (!v.empty() && end && *end == '\0') {
+      c.set(k, d);
+    } else {
+      c.set(k, v);
+    }
+  }
+  return c;
+}
+
+bool parse(int argc, char** argv, RenderArgs& a) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "taskphase render: %s needs a value\n", k.c_str());
+        return nullptr;
+      }
+      return argv[++i];
+    };
+    const char* v = nullptr;
+    if (k == "--policy") {
+      if (!(v = value())) return false;
+      a.policy = v;
+      if (a.policy != "demonstrator" && a.policy != "random" && a.policy != "idle") {
+        std::fprintf(stderr, "taskphase render: --policy must be demonstrator, random or idle\n");
+        return false;
+      }
+    } else if (k == "--seed") {
+      if (!(v = value())) return false;
+      a.seed = std::strtoull(v, nullptr, 10);
+    } else if (k == "--steps") {
+      if (!(v = value())) return false;
+      a.steps = std::atoi(v);
+      if (a.steps < 0 || a.steps > 10000000) {
+        std::fprintf(stderr,
+                     "taskphase render: --steps %s is out of range; allowed [0, 10000000]\n", v);
+        return false;
+      }
+    } else if (k == "-o" || k == "--output") {
+      if (!(v = value())) return false;
+      a.out = v;
+    } else if (k == "--frames") {
+      if (!(v = value())) return false;
+      a.frames_dir = v;
+    } else if (k == "--every") {
+      if (!(v = value())) return false;
+      a.every = std::atoi(v);
+      if (a.every < 1) {
+        std::fprintf(stderr, "taskphase render: --every must be >= 1\n");
+        return false;
+      }
+    } else if (k.find('=') != std::string::npos && k[0] != '-') {
+      const auto eq = k.find('=');
+      a.options.emplace_back(k.substr(0, eq), k.substr(eq + 1));
+    } else if (a.domain.empty() && k[0] != '-') {
+      a.domain = k;
+    } else {
+      std::fprintf(stderr, "taskphase render: unknown argument '%s' (see --help)\n", k.c_str());
+      return false;
+    }
+  }
+  if (a.domain.empty()) {
+    std::fprintf(stderr, "taskphase render: name a domain, e.g. `taskphase render tank`\n");
+    return false;
+  }
+  if (a.out.empty() && a.frames_dir.empty()) a.out = "game.png";
+  return true;
+}
+
+std::string frame_path(const std::string& dir, int index) {
+  char name[32];
+  std::snprintf(name, sizeof name, "frame_%06d.png", index);
+  return (std::filesystem::path(dir) / name).string();
+}
+
+int render_tank(const RenderArgs& a) {
+  auto domain = make_domain("tank", 1, domain_config(a));
+  auto& game = dynamic_cast<tank::TankDomain&>(*domain);
+  std::vector<float> obs(game.spec().observation.dim());
+  float act[3], reward;
+  uint8_t terminated, truncated;
+  // Instance 0, episode 0 of the batch's seeding scheme, so pictures match evaluations.
+  game.reset(0, derive_seed(a.seed, 0, 0), obs.data());
+  Rng policy_rng = Rng::stream(a.seed, 0, 1000);
+  tank::TankPainter painter(game.model());
+  auto caption = [&](const tank::TankSnapshot& s) {
+    char text[160];
+    std::snprintf(text, sizeof text, "tank   step %d   policy %s   seed %llu", s.t,
+                  a.policy.c_str(), static_cast<unsigned long long>(a.seed));
+    return std::string(text);
+  };
+  if (!a.frames_dir.empty()) std::filesystem::create_directories(a.frames_dir);
+  tank::TankSnapshot s = game.snapshot(0);
+  painter.record(s);
+  int frames = 0;
+  if (!a.frames_dir.empty()) painter.write_png(s, caption(s), frame_path(a.frames_dir, frames++));
+  for (int t = 1; t <= a.steps; ++t) {
+    if (a.policy == "demonstrator") {
+      game.demonstrate(0, 1, act);
+    } else if (a.policy == "random") {
+      for (float& v : act) v = static_cast<float>(policy_rng.uniform(-1.0, 1.0));
+    } else {
+      act[0] = -1.0f, act[1] = 0.0f, act[2] = -1.0f;
+    }
+    game.step(0, 1, act, obs.data(), &reward, &terminated, &truncated);
+    s = game.snapshot(0);
+    painter.record(s);
+    if (!a.frames_dir.empty() && t % a.every == 0) {
+      painter.write_png(s, caption(s), frame_path(a.frames_dir, frames++));
+    }
+    if (truncated && t < a.steps) {
+      std::printf("episode ended at step %d (time limit); stopping there\n", t);
+      break;
+    }
+  }
+  if (!a.out.empty()) painter.write_png(s, caption(s), a.out);
+  std::printf("%s: blue %d captures %d deaths, red %d captures %d deaths\n", caption(s).c_str(),
+              s.tank[tank::kBlue].captures, s.tank[tank::kBlue].deaths, s.tank[tank::kRed].captures,
+              s.tank[tank::kRed].deaths);
+  if (!a.out.empty()) std::printf("wrote %s\n", a.out.c_str());
+  if (frames) std::printf("wrote %d frames to %s\n", frames, a.frames_dir.c_str());
+  return 0;
+}
+
+// pickplace / slide: one 50-step episode, top view and side view with the trails.
+int render_arm(const RenderArgs& a) {
+  arm::ArmRenderOptions o;
+  o.policy = a.policy;
+  o.seed = a.seed;
+  o.out = a.out;
+  o.frames_dir = a.frames_dir;
+  o.every = a.every;
+  o.max_steps = a.steps;
+  const std::vector<double> info = arm::render_arm_episode(a.domain, domain_config(a), o);
+  std::printf("%s  %s  seed %llu: success %g  success_any %g  final_distance %.4f\n",
+              a.domain.c_str(), a.policy.c_str(), static_cast<unsigned long long>(a.seed), info[0],
+              info[1], info[2]);
+  if (!a.out.empty()) std::printf("wrote %s\n", a.out.c_str());
+  if (!a.frames_dir.empty()) std::printf("wrote frames to %s\n", a.frames_dir.c_str());
+  return 0;
+}
+
+// One renderer per domain family; other domains add their line here.
+using Renderer = int (*)(const RenderArgs&);
+const std::map<std::string, Renderer>& renderers() {
+  static const std::map<std::string, Renderer> table = {
+      {"tank", render_tank},
+      {"pickplace", render_arm},
+      {"slide", render_arm},
+  };
+  return table;
+}
+
+int render_main(int argc, char** argv) {
+  RenderArgs a;
+  if (!parse(argc, argv, a)) return 2;
+  const auto it = renderers().find(a.domain);
+  if (it == renderers().end()) {
+    std::string known;
+    for (const auto& [name, fn] : renderers()) known += (known.empty() ? "" : ", ") + name;
+    std::fprintf(stderr, "taskphase render: no renderer for domain '%s'; known: %s\n",
+                 a.domain.c_str(), known.c_str());
+    return 2;
+  }
+  try {
+    return it->second(a);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "taskphase render: %s\n", e.what());
+    return 1;
+  }
+}
+
+}  // namespace
+
+extern const Command command_render{
+    "render",
+    "DOMAIN [--policy P] [--seed S] [--steps T] [-o FILE.png] [--frames DIR] [--every K] "
+    "[key=value ...]",
+    "play one episode with a built-in policy and draw it to PNG",
+    "Plays instance 0 of DOMAIN from episode seed derive_seed(S, 0, 0) (the same game as\n"
+    "instance 0 of a batch seeded with S) and draws it with Cairo.\n\n"
+    "  --policy P     demonstrator (default) | random (uniform over the action box) | idle\n"
+    "  --seed S       base seed (default 1)\n"
+    "  --steps T      steps to play (default 600); stops early at the episode's time limit\n"
+    "  -o FILE.png    the picture after the last step (default game.png unless --frames)\n"
+    "  --frames DIR   also write DIR/frame_000000.png, ... (one per --every steps; the\n"
+    "                 sequence becomes a video with: ffmpeg -framerate 30 -i\n"
+    "                 DIR/frame_%06d.png game.mp4)\n"
+    "  --every K      frame interval for --frames (default 1)\n"
+    "  key=value      domain configuration, e.g. collision_mode=box2d_true_shapes,\n"
+    "                 opponent=false (validated by the domain: unknown keys are errors)\n\n"
+    "tank: arena, obstacles, bases with their 85 px capture reach (dashed), flags, tanks (body\n"
+    "rotated by the heading, barrel along the motion direction, dashed while a ghost), bullets\n"
+    "with a streak, and each tank's trail over the last 150 steps.\n"
+    "pickplace, slide: top view and side view of the table, object, goal (success ball),\n"
+    "gripper with its fingers, the reach limit, and the gripper's and object's trails over the\n"
+    "50-step episode.\n",
+    render_main};
+
+}  // namespace tp::shell
