@@ -20,6 +20,7 @@
   X(bench_tank)            \
   X(bench_pickplace)       \
   X(bench_slide)           \
+  X(bench_ppo)             \
   X(plot)                  \
   X(render)
 

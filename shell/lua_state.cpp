@@ -20,6 +20,7 @@ void open_modules(lua_State* L) {
   open_store_module(L);
   open_progress_module(L);
   open_env_module(L);
+  open_learners_module(L);
 }
 
 // Ctrl-C handling, following the approach of the reference `lua` interpreter: the signal handler
