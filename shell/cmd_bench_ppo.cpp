@@ -57,7 +57,8 @@ int bench_ppo_main(int argc, char** argv) {
       const char* v = value();
       o.threads = std::atoi(v);
       if (o.threads < 1 || o.threads > 256) {
-        std::fprintf(stderr, "taskphase bench ppo: --threads %s is out of range; allowed [1, 256]\n", v);
+        std::fprintf(stderr,
+                     "taskphase bench ppo: --threads %s is out of range; allowed [1, 256]\n", v);
         return 2;
       }
     } else if (k == "--arch") {

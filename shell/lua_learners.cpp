@@ -111,8 +111,8 @@ std::shared_ptr<AgentState> agent_from_checkpoint(const std::vector<uint8_t>& by
     const bool has_mixer = r.get<uint8_t>() != 0;
     a->mixer_def = read_mixer_def(r);
     if (has_mixer) {
-      a->mixer = std::make_unique<ControlMixer>(env.spec(), env.size(), mixer_seed(*a),
-                                                a->mixer_def);
+      a->mixer =
+          std::make_unique<ControlMixer>(env.spec(), env.size(), mixer_seed(*a), a->mixer_def);
       a->mixer->load_state(r.get_vector<uint8_t>());
     }
     r.expect_done();
@@ -397,9 +397,14 @@ int a_info(lua_State* L) {
   lua_setfield(L, -2, "topology");
   lua_pushstring(L, activation_name(d.net.activation));
   lua_setfield(L, -2, "activation");
-  for (auto [k, v] : {std::pair{"gamma", d.gamma}, {"lam", d.lam}, {"lr", d.lr},
-                      {"clip", d.clip}, {"ent_coef", d.ent_coef}, {"vf_coef", d.vf_coef},
-                      {"max_grad_norm", d.max_grad_norm}, {"logz_weight", d.logz_weight},
+  for (auto [k, v] : {std::pair{"gamma", d.gamma},
+                      {"lam", d.lam},
+                      {"lr", d.lr},
+                      {"clip", d.clip},
+                      {"ent_coef", d.ent_coef},
+                      {"vf_coef", d.vf_coef},
+                      {"max_grad_norm", d.max_grad_norm},
+                      {"logz_weight", d.logz_weight},
                       {"beta", a.beta}})
     set_number(L, k, v);
   lua_pushinteger(L, d.epochs);
