@@ -11,6 +11,7 @@ add_library(tp_arm STATIC
   ${CMAKE_CURRENT_BINARY_DIR}/arm_model_data.cpp
   arm_world.cpp
   arm_demonstrators.cpp
-  arm_domain.cpp)
+  arm_domain.cpp
+  arm_render.cpp)
 target_include_directories(tp_arm SYSTEM PUBLIC ${BULLET_INCLUDE_DIRS})
 target_link_libraries(tp_arm PUBLIC tp_core ${BULLET_LIBRARIES} PkgConfig::CAIRO)

@@ -35,6 +35,62 @@ btVector3 bt(const Vec3& v) {
   return btVector3(btScalar(v[0]), btScalar(v[1]), btScalar(v[2]));
 }
 
+// Prismatic joint between the palm and a finger, for bodies that never rotate: the finger keeps
+// the palm's x and z (plus a fixed height offset) and slides along side * y with its joint
+// position q in [0, q_max]. Two solver rows, three at a limit (Bullet's slider needs six).
+class FingerJoint final : public btTypedConstraint {
+ public:
+  FingerJoint(btRigidBody& palm, btRigidBody& finger, double side, double base_y, double dz,
+              double q_max)
+      : btTypedConstraint(SLIDER_CONSTRAINT_TYPE, palm, finger),
+        side_(btScalar(side)),
+        base_y_(btScalar(base_y)),
+        dz_(btScalar(dz)),
+        q_max_(btScalar(q_max)) {}
+
+  btScalar q() const {
+    return side_ * (m_rbB.getCenterOfMassPosition().y() - m_rbA.getCenterOfMassPosition().y()) -
+           base_y_;
+  }
+
+  void getInfo1(btConstraintInfo1* info) override {
+    const btScalar q_now = q();
+    limit_ = q_now < 0 ? -1 : (q_now > q_max_ ? 1 : 0);
+    info->m_numConstraintRows = limit_ ? 3 : 2;
+    info->nub = 6 - info->m_numConstraintRows;
+  }
+
+  void getInfo2(btConstraintInfo2* info) override {
+    const btVector3 pa = m_rbA.getCenterOfMassPosition(), pb = m_rbB.getCenterOfMassPosition();
+    const btScalar k = info->fps * info->erp;
+    const int axes[2] = {0, 2};
+    const btScalar offset[2] = {0, dz_};
+    for (int r = 0; r < 2; ++r) {
+      const int s = r * info->rowskip, a = axes[r];
+      info->m_J1linearAxis[s + a] = 1;
+      info->m_J2linearAxis[s + a] = -1;
+      info->m_constraintError[s] = k * (pb[a] - pa[a] - offset[r]);
+    }
+    if (limit_) {
+      // Stiff limit: most of the violation is corrected within one substep.
+      const int s = 2 * info->rowskip;
+      info->m_J1linearAxis[s + 1] = side_;
+      info->m_J2linearAxis[s + 1] = -side_;
+      const btScalar depth = limit_ > 0 ? q() - q_max_ : q();
+      info->m_constraintError[s] = info->fps * btScalar(0.8) * depth;
+      info->m_lowerLimit[s] = limit_ > 0 ? 0 : -SIMD_INFINITY;
+      info->m_upperLimit[s] = limit_ > 0 ? SIMD_INFINITY : 0;
+    }
+  }
+
+  void setParam(int, btScalar, int) override {}
+  btScalar getParam(int, int) const override { return 0; }
+
+ private:
+  btScalar side_, base_y_, dz_, q_max_;
+  int limit_ = 0;
+};
+
 }  // namespace
 
 ArmShapes::ArmShapes(const ArmModel& m) {
@@ -134,7 +190,9 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
     b->setActivationState(DISABLE_DEACTIVATION);
     if (k != 1) {
       // The gripper carries its own weight (the original arm's mocap weld does).
-      b->setFlags(b->getFlags() | BT_DISABLE_WORLD_GRAVITY);
+      // Rotation is locked, so the gyroscopic term would only cost time.
+      b->setFlags((b->getFlags() | BT_DISABLE_WORLD_GRAVITY) &
+                  ~BT_ENABLE_GYROSCOPIC_FORCE_IMPLICIT_BODY);
       b->setGravity(btVector3(0, 0, 0));
     }
   }
@@ -145,26 +203,10 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
   add_bodies();
 
   if (model.fingers_actuated) {
-    // Each finger slides along world y on a prismatic joint (slider axis = frame x axis) whose
-    // position is the finger joint q, limited to [0, q_max]; rotation about the axis is locked.
     for (int k = 0; k < 2; ++k) {
-      const double side = k == 0 ? +1.0 : -1.0;
-      btTransform in_palm, in_finger;
-      btQuaternion x_to_y(btVector3(0, 0, 1), btScalar(side * M_PI / 2));
-      in_palm.setRotation(x_to_y);
-      in_palm.setOrigin(btVector3(0, btScalar(side * model.finger_base_y),
-                                  btScalar(model.finger_offset_z - model.palm_offset_z)));
-      in_finger.setRotation(x_to_y);
-      in_finger.setOrigin(btVector3(0, 0, 0));
-      auto joint = std::make_unique<btSliderConstraint>(*bodies_[0], *bodies_[2 + k], in_palm,
-                                                        in_finger, true);
-      joint->setLowerLinLimit(0);
-      joint->setUpperLinLimit(btScalar(model.finger_q_max));
-      joint->setLowerAngLimit(0);
-      joint->setUpperAngLimit(0);
-      // Stiff limits (the original's are near-rigid): full error correction, no softness.
-      joint->setParam(BT_CONSTRAINT_STOP_ERP, btScalar(0.8), 0);
-      joint->setParam(BT_CONSTRAINT_STOP_CFM, btScalar(0), 0);
+      auto joint = std::make_unique<FingerJoint>(
+          *bodies_[0], *bodies_[2 + k], k == 0 ? 1.0 : -1.0, model.finger_base_y,
+          model.finger_offset_z - model.palm_offset_z, model.finger_q_max);
       world_->addConstraint(joint.get(), true);
       finger_joints_[k] = std::move(joint);
     }
