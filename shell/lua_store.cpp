@@ -463,7 +463,9 @@ int run_close(lua_State* L) {
   if (lua_isnoneornil(L, 2)) {
     end(L, r, "finished", "");
   } else {
-    const char* msg = luaL_tolstring(L, 2, nullptr);
+    // The error object has already been through the message handler: keep only the message.
+    std::string msg = luaL_tolstring(L, 2, nullptr);
+    msg = msg.substr(0, msg.find("\nstack traceback:"));
     end(L, r, "failed", msg);
   }
   return 0;

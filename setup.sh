@@ -1,0 +1,11 @@
+#!/bin/sh
+# Installs the dependencies, builds taskphase (Release, in build/) and runs the main job.
+set -eu
+cd "$(dirname "$0")"
+
+./tools/install-deps.sh
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
+cmake --build build -j2 --target taskphase
+
+# The main job: today the quickstart sweep, logged into results.db.
+./build/shell/taskphase run scripts/quickstart.lua db=results.db

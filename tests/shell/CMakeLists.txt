@@ -1,0 +1,6 @@
+# Tests of the taskphase executable: scripts, errors, arguments, sql, progress, the REPL (through a
+# pseudo-terminal), printing and completion.
+tp_add_gtest(test_shell test_shell.cpp test_repl.cpp test_shell_units.cpp
+             LIBS tp_shell util LABELS fast)
+target_compile_definitions(test_shell PRIVATE TP_TASKPHASE_BIN="$<TARGET_FILE:taskphase>")
+add_dependencies(test_shell taskphase)

@@ -1,0 +1,336 @@
+// The taskphase executable end to end: scripts, errors with file:line, arguments, sql, help, runs.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "shell/commands.h"
+#include "tests/shell/run_process.h"
+
+namespace tp::test {
+namespace {
+
+bool contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+TEST(ShellErrors, SyntaxErrorReportsFileAndLine) {
+  TempDir dir;
+  const auto script = dir.write("syntax.lua", "local x = 1\nfor i = 1, 2 do\n  print(i\nend\n");
+  const auto r = run_taskphase(dir, {"run", script});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "syntax.lua:4:")) << r.err;
+  EXPECT_TRUE(contains(r.err, "')' expected")) << r.err;
+}
+
+TEST(ShellErrors, RuntimeErrorReportsFileLineAndTraceback) {
+  TempDir dir;
+  const auto script =
+      dir.write("runtime.lua", "local function f(t)\n  return t.x.y\nend\n\nf({})\n");
+  const auto r = run_taskphase(dir, {"run", script});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "runtime.lua:2: attempt to index a nil value")) << r.err;
+  EXPECT_TRUE(contains(r.err, "stack traceback:")) << r.err;
+  EXPECT_TRUE(contains(r.err, "runtime.lua:5: in main chunk")) << r.err;
+}
+
+TEST(ShellErrors, ErrorObjectsThatAreNotStrings) {
+  TempDir dir;
+  const auto script = dir.write("obj.lua",
+                                "error(setmetatable({}, {__tostring = function() "
+                                "return 'custom error' end}))\n");
+  const auto r = run_taskphase(dir, {"run", script});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "custom error")) << r.err;
+  const auto t = dir.write("tbl.lua", "error({code = 3})\n");
+  const auto r2 = run_taskphase(dir, {"run", t});
+  EXPECT_EQ(r2.exit_code, 1);
+  EXPECT_TRUE(contains(r2.err, "(error object is a table value)")) << r2.err;
+}
+
+TEST(ShellErrors, CppExceptionInABindingBecomesALuaError) {
+  TempDir dir;
+  // The SQLite wrapper throws tp::store::SqlError; the script sees a catchable Lua error.
+  const auto script = dir.write("binding.lua",
+                                "local db = taskphase.store.open(arg.db)\n"
+                                "local ok, msg = pcall(db.query, db, 'SELECT * FROM nope')\n"
+                                "assert(not ok and msg:find('no such table: nope'), msg)\n"
+                                "print('caught')\n"
+                                "db:query('SELEC 1')\n");
+  const auto r = run_taskphase(dir, {"run", script, "db=" + dir.file("r.db")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.out, "caught\n");
+  EXPECT_TRUE(contains(r.err, "binding.lua:5: near \"SELEC\": syntax error")) << r.err;
+  EXPECT_TRUE(contains(r.err, "in method 'query'")) << r.err;
+  // Opening a directory as a database throws from the constructor.
+  const auto s2 = dir.write("open.lua", "\n\ntaskphase.store.open(arg.dir)\n");
+  const auto r2 = run_taskphase(dir, {"run", s2, "dir=" + dir.path.string()});
+  EXPECT_EQ(r2.exit_code, 1);
+  EXPECT_TRUE(contains(r2.err, "open.lua:3: ")) << r2.err;
+}
+
+TEST(ShellErrors, UnknownAndOutOfRangeOptionsAreRejectedByName) {
+  TempDir dir;
+  const auto typo = dir.write("typo.lua", "local p = taskphase.progress{total = 5, lable = 'x'}\n");
+  auto r = run_taskphase(dir, {"run", typo});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "typo.lua:1: unknown config key 'lable' for taskphase.progress"))
+      << r.err;
+  EXPECT_TRUE(contains(r.err, "label")) << "the known keys are listed: " << r.err;
+
+  const auto range = dir.write("range.lua", "taskphase.progress{total = 0}\n");
+  r = run_taskphase(dir, {"run", range});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "range.lua:1:")) << r.err;
+  EXPECT_TRUE(contains(r.err, "'total'")) << r.err;
+
+  const auto run_typo = dir.write("run.lua",
+                                  "local db = taskphase.store.open(arg.db)\n"
+                                  "db:new_run{name = 'a', sed = 3}\n");
+  r = run_taskphase(dir, {"run", run_typo, "db=" + dir.file("r.db")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "run.lua:2: unknown config key 'sed' for db:new_run")) << r.err;
+
+  const auto log_typo = dir.write("log.lua",
+                                  "local db = taskphase.store.open(arg.db)\n"
+                                  "local run = db:new_run{name = 'a'}\n"
+                                  "run:log(0, {x = 1}, {envsteps = 3})\n");
+  r = run_taskphase(dir, {"run", log_typo, "db=" + dir.file("r.db")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "log.lua:3: unknown config key 'envsteps' for run:log")) << r.err;
+}
+
+TEST(ShellArgs, KeyValueArgumentsReachTheScript) {
+  TempDir dir;
+  const auto script = dir.write("args.lua",
+                                "print(math.type(arg.n), arg.n, math.type(arg.lr), arg.lr)\n"
+                                "print(arg.name, arg.flag, arg.ppo.clip, arg[0] ~= nil)\n"
+                                "print(arg[1], select('#', ...), ...)\n");
+  const auto r = run_taskphase(
+      dir, {"run", script, "n=16", "lr=3e-4", "name=tank", "flag=true", "ppo.clip=0.2", "extra"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "integer\t16\tfloat\t0.0003\ntank\ttrue\t0.2\ttrue\nextra\t1\textra\n");
+}
+
+TEST(ShellArgs, BadArgumentsExitWithUsageErrors) {
+  TempDir dir;
+  const auto script = dir.write("ok.lua", "print('ran')\n");
+  auto r = run_taskphase(dir, {"run", script, "=3"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(contains(r.err, "bad argument '=3'")) << r.err;
+  r = run_taskphase(dir, {"run", script, "n=1", "n=2"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(contains(r.err, "'n' is given twice")) << r.err;
+  r = run_taskphase(dir, {"run", script, "a=1", "a.b=2"});
+  EXPECT_EQ(r.exit_code, 2);
+  r = run_taskphase(dir, {"run"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(contains(r.err, "missing script")) << r.err;
+  r = run_taskphase(dir, {"run", "--frobnicate", script});
+  EXPECT_EQ(r.exit_code, 2);
+  r = run_taskphase(dir, {"run", dir.file("missing.lua")});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "missing.lua")) << r.err;
+  r = run_taskphase(dir, {"no-such-command"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(contains(r.err, "unknown command 'no-such-command'")) << r.err;
+  EXPECT_TRUE(r.out.find("ran") == std::string::npos);
+}
+
+TEST(ShellHelp, EveryCommandDocumentsItself) {
+  TempDir dir;
+  const auto top = run_taskphase(dir, {"--help"});
+  EXPECT_EQ(top.exit_code, 0);
+  for (const tp::shell::Command* c : tp::shell::all_commands()) {
+    EXPECT_TRUE(contains(top.out, c->name)) << c->name;
+    std::vector<std::string> args;
+    std::string word;
+    for (const char* p = c->name;; ++p) {
+      if (*p == ' ' || *p == '\0') {
+        args.push_back(word);
+        word.clear();
+        if (!*p) break;
+      } else {
+        word += *p;
+      }
+    }
+    args.push_back("--help");
+    const auto r = run_taskphase(dir, args);
+    EXPECT_EQ(r.exit_code, 0) << c->name;
+    EXPECT_TRUE(contains(r.out, std::string("usage: taskphase ") + c->name)) << r.out;
+    EXPECT_GT(std::string(c->help).size(), 40u) << c->name << " needs a real description";
+  }
+  const auto v = run_taskphase(dir, {"--version"});
+  EXPECT_EQ(v.exit_code, 0);
+  EXPECT_TRUE(contains(v.out, "taskphase ")) << v.out;
+}
+
+TEST(ShellRuns, ScriptErrorMarksItsRunsFailed) {
+  TempDir dir;
+  const std::string db = dir.file("r.db");
+  const auto script = dir.write("fail.lua",
+                                "local db = taskphase.store.open(arg.db)\n"
+                                "local run = db:new_run{name = 'doomed'}\n"
+                                "run:log(0, {x = 1})\n"
+                                "local closed <close> = db:new_run{name = 'scoped'}\n"
+                                "error('diverged at iteration 1')\n");
+  auto r = run_taskphase(dir, {"run", script, "db=" + db});
+  EXPECT_EQ(r.exit_code, 1);
+  r = run_taskphase(dir, {"sql", "--csv", db, "SELECT name, status, error FROM runs ORDER BY id"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  // The error text is the message with its position, without the traceback.
+  const std::string error = "fail.lua:5: diverged at iteration 1\n";
+  EXPECT_TRUE(contains(r.out, "doomed,failed,/")) << r.out;
+  EXPECT_TRUE(contains(r.out, "scoped,failed,/")) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 3) << r.out;
+  EXPECT_TRUE(contains(r.out, error)) << r.out;
+
+  // A clean end finishes the runs the script left open; an explicit fail keeps its message.
+  const auto ok = dir.write("ok.lua",
+                            "local db = taskphase.store.open(arg.db)\n"
+                            "db:new_run{name = 'left-open'}\n"
+                            "db:new_run{name = 'gave-up'}:fail('no progress')\n");
+  r = run_taskphase(dir, {"run", ok, "db=" + db});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  r = run_taskphase(dir, {"sql", "--csv", db, "SELECT status, error FROM runs WHERE id > 2"});
+  EXPECT_EQ(r.out, "status,error\nfinished,\nfailed,no progress\n");
+}
+
+TEST(ShellRuns, SigintInterruptsTheScriptAndMarksRunsInterrupted) {
+  TempDir dir;
+  const std::string db = dir.file("r.db");
+  const auto script = dir.write("spin.lua",
+                                "local db = taskphase.store.open(arg.db)\n"
+                                "local run = db:new_run{name = 'spin'}\n"
+                                "run:log(0, {x = 1})\n"
+                                "print('started') io.stdout:flush()\n"
+                                "while true do end\n");
+  Process p({taskphase_bin(), "run", script, "db=" + db}, dir, "", {}, "spin");
+  ASSERT_TRUE(p.wait_for_output([](const std::string& o) { return contains(o, "started"); }));
+  p.signal(SIGINT);
+  const auto r = p.wait();
+  EXPECT_EQ(r.exit_code, 130) << r.err;
+  EXPECT_TRUE(contains(r.err, "interrupted")) << r.err;
+  const auto q = run_taskphase(dir, {"sql", "--csv", db, "SELECT status FROM runs"});
+  EXPECT_EQ(q.out, "status\ninterrupted\n");
+}
+
+TEST(ShellSql, TableCsvJsonAndParameters) {
+  TempDir dir;
+  const std::string db = dir.file("r.db");
+  const auto script = dir.write("fill.lua",
+                                "local db = taskphase.store.open(arg.db)\n"
+                                "local run = db:new_run{name = 'a, \"quoted\"', seed = 3}\n"
+                                "for i = 0, 2 do run:log(i, {loss = 1 / (i + 1)}) end\n"
+                                "run:finish()\n");
+  ASSERT_EQ(run_taskphase(dir, {"run", script, "db=" + db}).exit_code, 0);
+
+  auto r = run_taskphase(dir, {"sql", db, "SELECT iter, value FROM v_curve ORDER BY iter"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out,
+            "iter  value\n"
+            "----  ------------\n"
+            "   0             1\n"
+            "   1           0.5\n"
+            "   2  0.3333333333\n"
+            "(3 rows)\n");
+
+  r = run_taskphase(dir, {"sql", "--csv", db, "SELECT name, seed, error FROM runs"});
+  EXPECT_EQ(r.out, "name,seed,error\n\"a, \"\"quoted\"\"\",3,\n");
+
+  r = run_taskphase(
+      dir, {"sql", "--json", db,
+            "SELECT iter, value FROM v_curve WHERE iter >= :from ORDER BY iter", "from=1"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out,
+            "[{\"iter\": 1, \"value\": 0.5},\n {\"iter\": 2, \"value\": 0.33333333333333331}]\n");
+
+  r = run_taskphase(dir, {"sql", "--csv", db, "SELECT ?1 + ?2 AS s", "2", "3"});
+  EXPECT_EQ(r.out, "s\n5\n");
+
+  r = run_taskphase(dir, {"sql", db, "SELECT * FROM nowhere"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "no such table: nowhere")) << r.err;
+  r = run_taskphase(dir, {"sql", db, "SELECT :missing"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, ":missing")) << r.err;
+  r = run_taskphase(dir, {"sql", dir.file("absent.db"), "SELECT 1"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_FALSE(std::filesystem::exists(dir.file("absent.db")));
+}
+
+TEST(ShellSql, ExampleQueryFilesRunThroughTheCommand) {
+  TempDir dir;
+  const std::string db = dir.file("r.db");
+  const auto script = dir.write(
+      "fill.lua",
+      "local db = taskphase.store.open(arg.db)\n"
+      "for seed = 1, 2 do\n"
+      "  local run = db:new_run{name = 's' .. seed, seed = seed, experiment = 'e', domain = 'd'}\n"
+      "  run:phase(0.5, 0)\n"
+      "  for i = 0, 3 do\n"
+      "    if i == 2 then run:phase(1.0) end\n"
+      "    run:log(i, {ret = i * seed, eval_score = i, demo_level = i == 0 and 1 or nil},\n"
+      "            {episodes = {{ret = i, length = 4}}})\n"
+      "  end\n"
+      "  if seed == 1 then run:finish() else run:fail('stopped') end\n"
+      "end\n");
+  ASSERT_EQ(run_taskphase(dir, {"run", script, "db=" + db}).exit_code, 0);
+  int n = 0;
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(TP_SOURCE_DIR) + "/data/sql/queries")) {
+    if (e.path().extension() != ".sql") continue;
+    ++n;
+    const auto r = run_taskphase(dir, {"sql", db, "-f", e.path().string(), "run=1", "key=ret"});
+    EXPECT_EQ(r.exit_code, 0) << e.path() << ": " << r.err;
+    EXPECT_TRUE(contains(r.out, "row")) << r.out;
+    EXPECT_FALSE(contains(r.out, "(0 rows)")) << e.path() << "\n" << r.out;
+  }
+  EXPECT_GE(n, 5);
+}
+
+TEST(ShellProgress, PlainLinesWhenNotATerminal) {
+  TempDir dir;
+  const auto script = dir.write("p.lua",
+                                "local p = taskphase.progress{total = 20, label = 'work'}\n"
+                                "for i = 1, 20 do p:update(i, 'i=' .. i) end\n"
+                                "p:finish()\n");
+  const auto r = run_taskphase(dir, {"run", script});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(r.out.empty()) << "progress goes to stderr";
+  // One line per 10% step before the end, then the final line.
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 10) << r.err;
+  EXPECT_TRUE(contains(r.err, "work: 2/20 (10%)")) << r.err;
+  EXPECT_TRUE(contains(r.err, "work: 20/20 (100%)")) << r.err;
+  EXPECT_TRUE(contains(r.err, "done in")) << r.err;
+  EXPECT_FALSE(contains(r.err, "\r")) << r.err;
+}
+
+TEST(ShellProgress, BarOnRequestShowsCountsRateAndEta) {
+  TempDir dir;
+  const auto script = dir.write("p.lua",
+                                "local p = taskphase.progress{total = 4, label = 'bar'}\n"
+                                "p:update(2)\n"
+                                "p:update(4)\n"
+                                "p:finish('ok')\n");
+  const auto r = run_taskphase(dir, {"run", script}, "", {"TP_PROGRESS=bar"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.err, "\rbar [")) << r.err;
+  EXPECT_TRUE(contains(r.err, "2/4")) << r.err;
+  EXPECT_TRUE(contains(r.err, "ETA")) << r.err;
+  EXPECT_TRUE(contains(r.err, "4/4")) << r.err;
+  EXPECT_TRUE(contains(r.err, "ok\x1b[K\n")) << r.err;
+}
+
+TEST(ShellQuickstart, RunsAndPrintsASummary) {
+  TempDir dir;
+  const auto r = run_taskphase(dir, {"run", std::string(TP_SOURCE_DIR) + "/scripts/quickstart.lua",
+                                     "db=" + dir.file("q.db"), "iters=20", "seeds=2"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "epsilon")) << r.out;
+  const auto q = run_taskphase(dir, {"sql", "--csv", dir.file("q.db"),
+                                     "SELECT count(*), sum(status = 'finished') FROM runs"});
+  EXPECT_EQ(q.out, "count(*),sum(status = 'finished')\n8,8\n");
+}
+
+}  // namespace
+}  // namespace tp::test

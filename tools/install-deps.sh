@@ -1,0 +1,36 @@
+#!/bin/sh
+# Installs every Debian package the project needs; does nothing when all are present.
+set -eu
+
+# Keep this list complete: a fresh Debian 12 machine needs nothing else to build and test.
+PACKAGES="build-essential cmake pkg-config git clang-format
+libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 libedit-dev
+libgtest-dev libcairo2-dev gnuplot-nox"
+
+missing=""
+for p in $PACKAGES; do
+  # dpkg-query prints "install ok installed" only for a fully installed package.
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing="$missing $p"
+  fi
+done
+
+if [ -z "$missing" ]; then
+  echo "install-deps: all packages present"
+  exit 0
+fi
+
+echo "install-deps: installing$missing"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null 2>&1; then
+    SUDO="sudo"
+  else
+    echo "install-deps: need root (or sudo) to install:$missing" >&2
+    exit 1
+  fi
+fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update
+# shellcheck disable=SC2086
+$SUDO apt-get install -y --no-install-recommends $missing
