@@ -25,6 +25,7 @@ target_sources(tp_shell PRIVATE lua_array.cpp lua_env.cpp cmd_bench_env.cpp)  # 
 target_sources(tp_shell PRIVATE cmd_plot.cpp)  # learning curves
 target_sources(tp_shell PRIVATE lua_learners.cpp cmd_bench_ppo.cpp)  # PPO, BC, bench ppo
 target_sources(tp_shell PRIVATE cmd_render.cpp)  # pictures of one episode
+target_sources(tp_shell PRIVATE lua_airl.cpp)  # AIRL for reward phasing
 
 target_link_libraries(tp_shell PUBLIC tp_store tp_engine tp_core PkgConfig::LUA PkgConfig::LIBEDIT)
 # batch/ and learners/ are built by their own folders; link them once they define their targets.

@@ -14,6 +14,7 @@ void open_store_module(lua_State* L);     // taskphase.store (shell/lua_store.cp
 void open_progress_module(lua_State* L);  // taskphase.progress (shell/lua_progress.cpp)
 void open_env_module(lua_State* L);       // taskphase.make/evaluate/array (shell/lua_env.cpp)
 void open_learners_module(lua_State* L);  // taskphase.ppo/load, agents (shell/lua_learners.cpp)
+void open_airl_module(lua_State* L);      // taskphase.airl/load_airl (shell/lua_airl.cpp)
 
 // Called by the shell when a Lua state ends, so runs opened by its script are closed with the
 // right status: "finished" after a clean end, "failed" (with `error`) after an error,

@@ -525,3 +525,41 @@ TEST(Airl, RejectsMismatchedInputs) {
 
 }  // namespace
 }  // namespace tp
+
+namespace tp {
+namespace {
+
+// The same separation on the real tank domain (136-value observations, 3-D actions): the
+// scripted demonstrator against a randomly initialised Gaussian policy.
+TEST(AirlTank, SeparatesTheDemonstratorFromARandomPolicy) {
+  Config dom;
+  dom.set("episode_steps", 128.0);
+  const int N = 8;
+  auto env = make_vec_env("tank", N, 201, 1, dom);
+  auto demo_env = make_vec_env("tank", N, 202, 1, dom);
+  auto held_env = make_vec_env("tank", N, 203, 1, dom);
+  auto expert = std::make_shared<ExpertBuffer>(ExpertBuffer::collect(*demo_env, 4096));
+  const ExpertBuffer held = ExpertBuffer::collect(*held_env, 2048);
+  ActorCritic pi(small_policy_def(env->obs_dim(), env->act_dim(), 204), nullptr);
+  RolloutCollector col(N, env->act_dim(), 205);
+  env->reset();
+  AirlDef def = small_airl_def(env->obs_dim(), env->act_dim(), N, 206);
+  def.hidden = {128, 128};
+  def.lr = 1e-3;
+  def.batch = 512;
+  Airl airl(def, expert);
+  Rollout ro;
+  for (int it = 0; it < 40; ++it) {
+    col.collect(*env, pi, nullptr, 64, ro);
+    airl.process(ro, pi, 0.0);
+  }
+  col.collect(*env, pi, nullptr, 64, ro);  // not trained on
+  const AirlAccuracy acc = airl.accuracy(ro, held, pi, 2048);
+  std::printf("tank held-out accuracy: expert %.3f policy %.3f loss %.3f\n", acc.expert, acc.policy,
+              acc.loss);
+  EXPECT_GT(acc.expert, 0.9);
+  EXPECT_GT(acc.policy, 0.9);
+}
+
+}  // namespace
+}  // namespace tp

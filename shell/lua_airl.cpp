@@ -1,0 +1,281 @@
+// taskphase.airl / taskphase.load_airl and the airl object's methods: reward phasing from Lua.
+#include "shell/lua_airl.h"
+
+#include <algorithm>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "engine/core/bytes.h"
+#include "engine/core/rng.h"
+#include "learners/airl.h"
+#include "learners/expert_buffer.h"
+#include "shell/lua_array.h"
+#include "shell/lua_env.h"
+#include "shell/lua_modules.h"
+#include "shell/lua_util.h"
+
+namespace tp::lua {
+namespace {
+
+constexpr const char* kAirlMeta = "taskphase.Airl";
+constexpr const char* kStateMagic = "taskphase-airl-lua-1";
+
+// How the demonstrations were collected, so a saved discriminator can re-collect the very same
+// ones from the env it is loaded with (the demonstrator and the env seeds are deterministic).
+struct DemoSource {
+  int demos = 50;
+  int envs = 50;
+  int64_t transitions = 0;
+  uint64_t seed = 0;
+};
+
+struct LuaAirl {
+  std::shared_ptr<Airl> airl;
+  DemoSource demo;
+  std::string env_name;
+};
+
+LuaAirl& check_airl(lua_State* L, int idx) {
+  return *static_cast<LuaAirl*>(luaL_checkudata(L, idx, kAirlMeta));
+}
+
+// The env's domain options without the batch's own keys, to build a second batch of the domain.
+Config domain_options(const LuaEnv& e) {
+  Config c;
+  for (const auto& [k, v] : e.config.values())
+    if (k != "n" && k != "seed" && k != "threads") c.set(k, v);
+  return c;
+}
+
+std::shared_ptr<const ExpertBuffer> collect_demos(const LuaEnv& e, const DemoSource& d) {
+  auto env = make_vec_env(e.name, d.envs, d.seed, e.env->threads(), domain_options(e));
+  return std::make_shared<const ExpertBuffer>(ExpertBuffer::collect(*env, d.transitions));
+}
+
+void push_airl(lua_State* L, std::shared_ptr<Airl> airl, const DemoSource& d,
+               const std::string& env_name) {
+  void* mem = lua_newuserdatauv(L, sizeof(LuaAirl), 0);
+  new (mem) LuaAirl{std::move(airl), d, env_name};
+  luaL_setmetatable(L, kAirlMeta);
+}
+
+// ---- taskphase.airl(env, {demos=, demo_transitions=, demo_envs=, demo_seed=, <AIRL options>}) --
+int l_airl(lua_State* L) {
+  LuaEnv& e = check_env(L, 1);
+  Config cfg = config_from_table(L, 2);
+  VecEnv& env = *e.env;
+  DemoSource d;
+  d.demos = static_cast<int>(cfg.integer("demos", 50, 1, 100000));
+  d.transitions = cfg.integer(
+      "demo_transitions", ExpertBuffer::default_transitions(d.demos, env.spec().max_episode_steps),
+      1, int64_t(1) << 34);
+  d.envs = static_cast<int>(cfg.integer("demo_envs", std::min(d.demos, 1024), 1, 1 << 16));
+  const AirlDef def = read_airl_def(cfg, env.obs_dim(), env.act_dim(), env.size());
+  d.seed = static_cast<uint64_t>(
+      cfg.integer("demo_seed", static_cast<int64_t>(derive_seed(def.seed, 0x44454D4F) >> 12), 0,
+                  int64_t(1) << 53));
+  cfg.reject_unknown("taskphase.airl");
+  auto airl = std::make_shared<Airl>(def, collect_demos(e, d));
+  push_airl(L, std::move(airl), d, e.name);
+  return 1;
+}
+
+// ---- taskphase.load_airl(bytes, env) ----
+int l_load_airl(lua_State* L) {
+  size_t len = 0;
+  const char* s = luaL_checklstring(L, 1, &len);
+  LuaEnv& e = check_env(L, 2);
+  ByteReader r(reinterpret_cast<const uint8_t*>(s), len, "AIRL state");
+  if (r.get_string() != kStateMagic) return luaL_error(L, "taskphase.load_airl: not an AIRL state");
+  const std::string env_name = r.get_string();
+  DemoSource d;
+  d.demos = r.get<int32_t>();
+  d.envs = r.get<int32_t>();
+  d.transitions = r.get<int64_t>();
+  d.seed = r.get<uint64_t>();
+  const std::vector<uint8_t> inner = r.get_vector<uint8_t>();
+  r.expect_done();
+  if (env_name != e.name)
+    return luaL_error(L, "taskphase.load_airl: the state was made on '%s', the env is '%s'",
+                      env_name.c_str(), e.name.c_str());
+  const AirlDef def = Airl::peek_def(inner);
+  if (def.obs_dim != e.env->obs_dim() || def.act_dim != e.env->act_dim() ||
+      def.n_envs != e.env->size())
+    return luaL_error(L,
+                      "taskphase.load_airl: the state is for obs/act %d/%d with n=%d, the env "
+                      "has %d/%d with n=%d",
+                      def.obs_dim, def.act_dim, def.n_envs, e.env->obs_dim(), e.env->act_dim(),
+                      e.env->size());
+  std::shared_ptr<Airl> airl = Airl::load(inner, collect_demos(e, d));
+  push_airl(L, std::move(airl), d, e.name);
+  return 1;
+}
+
+void set_number(lua_State* L, const char* k, double v) {
+  lua_pushnumber(L, v);
+  lua_setfield(L, -2, k);
+}
+
+void set_integer(lua_State* L, const char* k, int64_t v) {
+  lua_pushinteger(L, static_cast<lua_Integer>(v));
+  lua_setfield(L, -2, k);
+}
+
+// airl:stats(): the last process() call's numbers (what the experiment scripts log).
+int a_stats(lua_State* L) {
+  LuaAirl& a = check_airl(L, 1);
+  const AirlStats& s = a.airl->stats();
+  lua_createtable(L, 0, 14);
+  set_number(L, "disc_loss", s.disc_loss);
+  set_number(L, "disc_acc_expert", s.disc_acc_expert);
+  set_number(L, "disc_acc_policy", s.disc_acc_policy);
+  set_number(L, "dense_reward_mean", s.dense_reward_mean);
+  set_number(L, "logit_expert", s.logit_expert);
+  set_number(L, "logit_policy", s.logit_policy);
+  set_number(L, "mixed_reward_mean", s.mixed_reward_mean);
+  set_number(L, "dense_weight", s.dense_weight);
+  set_integer(L, "disc_steps", s.disc_steps);
+  set_integer(L, "disc_updates", a.airl->stats().updates);
+  set_number(L, "dense_scale", a.airl->def().dense_scale);
+  set_number(L, "disc_lr", a.airl->def().lr);
+  set_integer(L, "demo_transitions", a.airl->expert().size());
+  set_number(L, "demo_return", a.airl->expert().mean_episode_return());
+  set_integer(L, "demo_episodes", static_cast<int64_t>(a.airl->expert().episodes().size()));
+  return 1;
+}
+
+// airl:config(): every option in effect, for the results store.
+int a_config(lua_State* L) {
+  LuaAirl& a = check_airl(L, 1);
+  const AirlDef& d = a.airl->def();
+  Config c;
+  c.set("hidden", std::vector<double>(d.hidden.begin(), d.hidden.end()));
+  c.set("lr", d.lr);
+  c.set("adam_eps", d.adam_eps);
+  c.set("gamma", d.gamma);
+  c.set("batch", double(d.batch));
+  c.set("steps_per_update", double(d.steps_per_update));
+  c.set("dense_form", std::string(dense_form_name(d.dense_form)));
+  c.set("dense_scale", d.dense_scale);
+  c.set("mixer", d.mixer);
+  c.set("normalize_obs", d.normalize_obs);
+  c.set("obs_clip", d.obs_clip);
+  c.set("seed", double(d.seed));
+  c.set("demos", double(a.demo.demos));
+  c.set("demo_transitions", double(a.demo.transitions));
+  c.set("demo_envs", double(a.demo.envs));
+  c.set("demo_seed", double(a.demo.seed));
+  c.set("state_only", true);
+  push_config(L, c);
+  return 1;
+}
+
+// Rows in the value at idx: an Array's first dimension, or the length of a table (of rows, or
+// flat with `cols` numbers per row).
+int row_count(lua_State* L, int idx, int cols, const char* what) {
+  if (Array* arr = test_array(L, idx)) {
+    if (arr->shape.size() >= 2) return arr->shape[0];
+    return static_cast<int>(arr->size() / size_t(cols));
+  }
+  if (!lua_istable(L, idx)) luaL_error(L, "airl:reward: %s must be an array or a table", what);
+  const int n = static_cast<int>(lua_rawlen(L, idx));
+  lua_rawgeti(L, idx, 1);
+  const bool nested = lua_istable(L, -1) || test_array(L, -1) != nullptr;
+  lua_pop(L, 1);
+  return nested ? n : n / std::max(cols, 1);
+}
+
+// airl:reward(obs, act, next_obs, logp [, terminated]) -> R_d [n], f [n]
+int a_reward(lua_State* L) {
+  LuaAirl& a = check_airl(L, 1);
+  const int od = a.airl->def().obs_dim, ad = a.airl->def().act_dim;
+  const int n = row_count(L, 2, od, "obs");
+  if (n < 1) return luaL_error(L, "airl:reward: no transitions given");
+  std::vector<float> obs(size_t(n) * od), act(size_t(n) * ad), next(size_t(n) * od), logp(n);
+  read_matrix(L, 2, n, od, obs.data(), "airl:reward obs");
+  read_matrix(L, 3, n, ad, act.data(), "airl:reward act");  // checked; g is state-only
+  read_matrix(L, 4, n, od, next.data(), "airl:reward next_obs");
+  read_matrix(L, 5, n, 1, logp.data(), "airl:reward logp");
+  std::vector<uint8_t> done(n, 0);
+  if (!lua_isnoneornil(L, 6)) {
+    std::vector<float> d(n);
+    read_matrix(L, 6, n, 1, d.data(), "airl:reward terminated");
+    for (int i = 0; i < n; ++i) done[i] = d[i] != 0.0f;
+  }
+  Array& r = push_array(L, {n});
+  Array& f = push_array(L, {n});
+  a.airl->reward(obs.data(), next.data(), done.data(), logp.data(), n, r.ptr(), f.ptr());
+  return 2;
+}
+
+int a_save(lua_State* L) {
+  LuaAirl& a = check_airl(L, 1);
+  ByteWriter w;
+  w.put_string(kStateMagic);
+  w.put_string(a.env_name);
+  w.put<int32_t>(a.demo.demos);
+  w.put<int32_t>(a.demo.envs);
+  w.put<int64_t>(a.demo.transitions);
+  w.put<uint64_t>(a.demo.seed);
+  w.put_vector(a.airl->save());
+  const auto& b = w.bytes();
+  lua_pushlstring(L, reinterpret_cast<const char*>(b.data()), b.size());
+  return 1;
+}
+
+int a_set_lr(lua_State* L) {
+  LuaAirl& a = check_airl(L, 1);
+  const double lr = luaL_checknumber(L, 2);
+  if (!(lr >= 0.0 && lr <= 1.0))
+    return luaL_error(L, "config key 'lr' = %f is out of range; allowed [0, 1]", lr);
+  a.airl->set_lr(lr);
+  return 0;
+}
+
+int a_tostring(lua_State* L) {
+  LuaAirl& a = check_airl(L, 1);
+  const AirlDef& d = a.airl->def();
+  lua_pushfstring(L, "Airl(%s, obs=%d, demos=%d transitions, form=%s, scale=%f, mixer=%s)",
+                  a.env_name.c_str(), d.obs_dim, static_cast<int>(a.airl->expert().size()),
+                  dense_form_name(d.dense_form), d.dense_scale, d.mixer.c_str());
+  return 1;
+}
+
+int a_gc(lua_State* L) {
+  check_airl(L, 1).~LuaAirl();
+  return 0;
+}
+
+}  // namespace
+
+std::shared_ptr<RewardHook> test_reward_hook(lua_State* L, int idx) {
+  auto* a = static_cast<LuaAirl*>(luaL_testudata(L, idx, kAirlMeta));
+  return a ? a->airl : nullptr;
+}
+
+}  // namespace tp::lua
+
+namespace tp::shell {
+
+void open_airl_module(lua_State* L) {
+  using namespace tp::lua;
+  if (luaL_newmetatable(L, kAirlMeta)) {
+    lua_pushvalue(L, -1);
+    lua_setfield(L, -2, "__index");
+    TP_LUA_FIELD(L, "__tostring", a_tostring);
+    TP_LUA_FIELD(L, "__gc", a_gc);
+    TP_LUA_FIELD(L, "stats", a_stats);
+    TP_LUA_FIELD(L, "config", a_config);
+    TP_LUA_FIELD(L, "reward", a_reward);
+    TP_LUA_FIELD(L, "save", a_save);
+    TP_LUA_FIELD(L, "set_lr", a_set_lr);
+  }
+  lua_pop(L, 1);
+  push_taskphase_table(L);
+  TP_LUA_FIELD(L, "airl", l_airl);
+  TP_LUA_FIELD(L, "load_airl", l_load_airl);
+  lua_pop(L, 1);
+}
+
+}  // namespace tp::shell
