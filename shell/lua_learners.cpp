@@ -13,8 +13,10 @@
 #include "batch/control_mixer.h"
 #include "batch/rollout.h"
 #include "engine/core/bytes.h"
+#include "learners/airl.h"
 #include "learners/bc.h"
 #include "learners/ppo.h"
+#include "shell/lua_airl.h"
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
 #include "shell/lua_modules.h"
@@ -150,11 +152,40 @@ void set_number(lua_State* L, const char* k, double v) {
   lua_setfield(L, -2, k);
 }
 
-// ---- agent:iterate{steps=, beta=, mixer=, ...} ----
+// The options of agent:iterate without `reward` (an object, not a plain option), and that hook.
+Config iterate_options(lua_State* L, int idx, std::shared_ptr<RewardHook>& hook) {
+  if (lua_isnoneornil(L, idx)) return Config{};
+  luaL_checktype(L, idx, LUA_TTABLE);
+  lua_newtable(L);  // a copy without `reward`, so the caller's table is left alone
+  lua_pushnil(L);
+  while (lua_next(L, idx) != 0) {
+    if (lua_type(L, -2) == LUA_TSTRING && std::strcmp(lua_tostring(L, -2), "reward") == 0) {
+      hook = test_reward_hook(L, -1);
+      if (!hook) luaL_error(L, "agent:iterate: 'reward' must be an object made by taskphase.airl");
+      lua_pop(L, 1);
+      continue;
+    }
+    lua_pushvalue(L, -2);
+    lua_insert(L, -2);
+    lua_settable(L, -4);
+  }
+  Config c = config_from_table(L, -1);
+  lua_pop(L, 1);
+  return c;
+}
+
+// ---- agent:iterate{steps=, beta=, mixer=, reward=, reward_beta=, ...} ----
 int a_iterate(lua_State* L) {
   AgentState& a = *check_agent(L, 1).state;
   VecEnv& env = *a.env;
-  Config c = lua_isnoneornil(L, 2) ? Config{} : config_from_table(L, 2);
+  std::shared_ptr<RewardHook> hook;
+  Config c = iterate_options(L, 2, hook);
+  // Reward phasing: R = R_f + (1 - reward_beta) R_d; its own continuum, apart from control's beta.
+  const double reward_beta = c.number("reward_beta", 1.0, 0.0, 1.0);
+  if (hook && !c.has("reward_beta"))
+    throw ConfigError(
+        "agent:iterate: 'reward' needs 'reward_beta' in [0, 1] (the dense reward's "
+        "weight is 1 - reward_beta)");
   const int N = env.size();
   const int64_t steps = c.integer("steps", int64_t(N) * 128, 1, int64_t(1) << 31);
   const double beta = c.number("beta", 1.0, 0.0, 1.0);
@@ -192,6 +223,7 @@ int a_iterate(lua_State* L) {
                        deterministic);
   const double collect_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (hook) hook->process(a.ro, a.ppo->policy(), reward_beta);
   const PpoStats st = a.ppo->update(a.ro);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   a.total_env_steps += a.ro.env_steps;
@@ -235,6 +267,13 @@ int a_iterate(lua_State* L) {
   set_number(L, "demo_z", st.demo_z);
   set_number(L, "demo_loss_share", st.demo_loss_share);
   set_number(L, "reward_scale", st.reward_scale);
+  if (const auto* airl = dynamic_cast<const Airl*>(hook.get())) {
+    set_number(L, "reward_beta", reward_beta);
+    set_number(L, "disc_loss", airl->stats().disc_loss);
+    set_number(L, "disc_acc_expert", airl->stats().disc_acc_expert);
+    set_number(L, "disc_acc_policy", airl->stats().disc_acc_policy);
+    set_number(L, "dense_reward_mean", airl->stats().dense_reward_mean);
+  }
   lua_pushinteger(L, st.ratio_limited);
   lua_setfield(L, -2, "ratio_limited");
   lua_pushinteger(L, st.epochs);
