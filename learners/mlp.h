@@ -124,7 +124,9 @@ class Mlp {
     }
     S* dz = dout;  // dL/d(pre-activation) of layer l, no x n
     const int L = shape_.layers();
-    if (shape_.layer_activated(L - 1)) apply_derivative(L - 1, dz, n);
+    // The bias gradient (row sums of dZ) is accumulated in the same pass that forms dZ.
+    derivative_and_bias_grad(L - 1, dz, n, shape_.layer_activated(L - 1),
+                             grads + shape_.bias_offset(L - 1));
     int ping = 0;
     for (int l = L - 1; l >= 0; --l) {
       const int ni = shape_.layer_in(l), no = shape_.layer_out(l);
@@ -132,34 +134,38 @@ class Mlp {
       CMapM X(in, ni, n);
       CMapM dZ(dz, no, n);
       MapM dW(grads + shape_.weight_offset(l), no, ni);
-      MapV db(grads + shape_.bias_offset(l), no);
       dW.noalias() = dZ * X.transpose();
-      // Column by column: every element's sum runs in sample order whatever the buffers'
-      // alignment (a vectorised row-wise reduction would peel by address and reorder the sum).
-      db.setZero();
-      for (int j = 0; j < n; ++j) db += dZ.col(j);
       if (l == 0 && dx == nullptr) break;  // the first layer's input is data: skip its gradient
       CMapM W(params + shape_.weight_offset(l), no, ni);
       S* target = l == 0 ? dx : scratch_[ping].data();
       MapM dX(target, ni, n);
       dX.noalias() = W.transpose() * dZ;
       if (l == 0) break;
-      apply_derivative(l - 1, target, n);
+      derivative_and_bias_grad(l - 1, target, n, true, grads + shape_.bias_offset(l - 1));
       dz = target;
       ping ^= 1;
     }
   }
 
  private:
-  // d <- d * f'(y_l), in place, reading y_l from layer l's stored output.
-  void apply_derivative(int l, S* d, int n) {
+  // d <- d * f'(y_l) in place (when `activated`), reading y_l from layer l's stored output, and
+  // db = row sums of the result. Column by column, so every element's sum runs in sample order
+  // whatever the buffers' alignment (a vectorised row-wise reduction would peel by address).
+  void derivative_and_bias_grad(int l, S* d, int n, bool activated, S* bias_grad) {
     const int no = shape_.layer_out(l);
     MapM D(d, no, n);
-    const auto Y = acts_[l].leftCols(n).array();
-    if (shape_.act == Activation::tanh) {
-      D.array() *= (S(1) - Y.square());
-    } else {
-      D.array() *= (Y > S(0)).template cast<S>();
+    MapV db(bias_grad, no);
+    db.setZero();
+    const Mat& Y = acts_[l];
+    for (int j = 0; j < n; ++j) {
+      if (activated) {
+        if (shape_.act == Activation::tanh) {
+          D.col(j).array() *= (S(1) - Y.col(j).array().square());
+        } else {
+          D.col(j).array() *= (Y.col(j).array() > S(0)).template cast<S>();
+        }
+      }
+      db += D.col(j);
     }
   }
 
