@@ -1,4 +1,6 @@
 # Tests of the tank capture-the-flag domain (rules, observation, controllers, determinism, render).
+# fontconfig: the render test releases its font cache at exit (for leak checking).
+pkg_check_modules(TANK_FONTCONFIG REQUIRED IMPORTED_TARGET fontconfig)
 tp_add_gtest(tank_tests
   test_tank_rules.cpp
   test_tank_observation.cpp
@@ -6,4 +8,4 @@ tp_add_gtest(tank_tests
   test_tank_determinism.cpp
   test_tank_config.cpp
   test_tank_render.cpp
-  LIBS tp_engine LABELS fast)
+  LIBS tp_engine PkgConfig::TANK_FONTCONFIG LABELS fast)

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cairo.h>
+#include <fontconfig/fontconfig.h>
 
 #include <cstdio>
 
@@ -38,6 +39,9 @@ TEST(TankRender, TanksAppearInTheirTeamColoursWhereTheyStand) {
   EXPECT_GT(rgb(650 - 15, 200 + 12, 0), rgb(650 - 15, 200 + 12, 2) + 60);  // red body
   cairo_surface_destroy(img);
   std::remove(path.c_str());
+  // Release Cairo's and fontconfig's process-wide font caches so leak checkers stay quiet.
+  cairo_debug_reset_static_data();
+  FcFini();
 }
 
 }  // namespace

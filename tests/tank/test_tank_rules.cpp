@@ -395,10 +395,18 @@ TEST(TankRules, WallsConfineTheCentreWithOneStepOfOvershoot) {
     step_n(*g.d, kAhead, 300);
     const TankSnapshot s = g.now();
     const double x = s.tank[kBlue].x, y = s.tank[kBlue].y;
-    if (heading == 0.0) EXPECT_TRUE(x >= 775.0 && x < 779.0) << x;
-    if (heading == 180.0) EXPECT_TRUE(x <= 25.0 && x > 21.0) << x;
-    if (heading == 90.0) EXPECT_TRUE(y >= 775.0 && y < 779.0) << y;
-    if (heading == 270.0) EXPECT_TRUE(y <= 25.0 && y > 21.0) << y;
+    if (heading == 0.0) {
+      EXPECT_TRUE(x >= 775.0 && x < 779.0) << x;
+    }
+    if (heading == 180.0) {
+      EXPECT_TRUE(x <= 25.0 && x > 21.0) << x;
+    }
+    if (heading == 90.0) {
+      EXPECT_TRUE(y >= 775.0 && y < 779.0) << y;
+    }
+    if (heading == 270.0) {
+      EXPECT_TRUE(y <= 25.0 && y > 21.0) << y;
+    }
   }
 }
 
