@@ -323,6 +323,16 @@ TEST(ArmDomain, DivergenceEndsTheEpisodeCleanly) {
   keep->set_object_pose(0, {1.7, 0.75, 0.3}, {1, 0, 0, 0}, {0, 0, 0}, {0, 0, 0});
   buf.step(*keep, 0, 1);
   EXPECT_EQ(buf.term[0], 0);
+  // A state that went non-finite is rolled back; the episode ends with a finite observation.
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  d->reset(0, 5, buf.obs.data());
+  d->set_object_pose(0, {1.3, 0.6, d->height_offset()}, {1, 0, 0, 0}, {nan, 0, 0}, {0, 0, 0});
+  buf.step(*d, 0, 1);
+  EXPECT_EQ(buf.term[0], 1);
+  for (int k = 0; k < 28; ++k) EXPECT_TRUE(std::isfinite(buf.obs[k])) << k;
+  d->reset(0, 5, buf.obs.data());
+  buf.step(*d, 0, 1);
+  EXPECT_EQ(buf.term[0], 0) << "the instance is usable again after a reset";
   // A non-finite state can never be loaded.
   auto state = d->get_state(0);
   const float bad = std::numeric_limits<float>::quiet_NaN();
