@@ -41,29 +41,6 @@ void push_space(lua_State* L, const BoxSpace& s) {
   lua_setfield(L, -2, "high");
 }
 
-void push_episode(lua_State* L, const DomainSpec& spec, const EpisodeRecord& r) {
-  lua_createtable(L, 0, 6 + static_cast<int>(r.info.size()));
-  lua_pushinteger(L, r.instance + 1);
-  lua_setfield(L, -2, "instance");
-  lua_pushinteger(L, r.episode);
-  lua_setfield(L, -2, "episode");
-  lua_pushnumber(L, r.ret);
-  lua_setfield(L, -2, "return");
-  lua_pushinteger(L, r.length);
-  lua_setfield(L, -2, "length");
-  lua_pushboolean(L, r.terminated);
-  lua_setfield(L, -2, "terminated");
-  for (size_t k = 0; k < r.info.size() && k < spec.episode_keys.size(); ++k) {
-    const double v = r.info[k];
-    if (std::floor(v) == v && std::fabs(v) < 9e15) {
-      lua_pushinteger(L, static_cast<lua_Integer>(v));
-    } else {
-      lua_pushnumber(L, v);
-    }
-    lua_setfield(L, -2, spec.episode_keys[k].c_str());
-  }
-}
-
 // ---- taskphase.make(name, {n=, seed=, threads=, <domain options>}) ----
 int l_make(lua_State* L) {
   const std::string name = luaL_checkstring(L, 1);
@@ -403,6 +380,29 @@ int l_domains(lua_State* L) {
 }
 
 }  // namespace
+
+void push_episode(lua_State* L, const DomainSpec& spec, const EpisodeRecord& r) {
+  lua_createtable(L, 0, 6 + static_cast<int>(r.info.size()));
+  lua_pushinteger(L, r.instance + 1);
+  lua_setfield(L, -2, "instance");
+  lua_pushinteger(L, r.episode);
+  lua_setfield(L, -2, "episode");
+  lua_pushnumber(L, r.ret);
+  lua_setfield(L, -2, "return");
+  lua_pushinteger(L, r.length);
+  lua_setfield(L, -2, "length");
+  lua_pushboolean(L, r.terminated);
+  lua_setfield(L, -2, "terminated");
+  for (size_t k = 0; k < r.info.size() && k < spec.episode_keys.size(); ++k) {
+    const double v = r.info[k];
+    if (std::floor(v) == v && std::fabs(v) < 9e15) {
+      lua_pushinteger(L, static_cast<lua_Integer>(v));
+    } else {
+      lua_pushnumber(L, v);
+    }
+    lua_setfield(L, -2, spec.episode_keys[k].c_str());
+  }
+}
 
 LuaEnv* test_env(lua_State* L, int idx) {
   return static_cast<LuaEnv*>(luaL_testudata(L, idx, kEnvMeta));

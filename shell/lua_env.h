@@ -20,6 +20,9 @@ struct LuaEnv {
 };
 
 LuaEnv& check_env(lua_State* L, int idx);
+
+// Pushes one finished episode as a table {instance, episode, return, length, terminated, <info keys>}.
+void push_episode(lua_State* L, const DomainSpec& spec, const EpisodeRecord& r);
 LuaEnv* test_env(lua_State* L, int idx);
 
 // Learner modules teach taskphase.evaluate how a Lua value (an agent userdata, a checkpoint

@@ -239,6 +239,19 @@ int a_iterate(lua_State* L) {
   const size_t ne = a.ro.episodes.size();
   lua_pushinteger(L, static_cast<lua_Integer>(ne));
   lua_setfield(L, -2, "episodes");
+  // Each finished episode as a table, for curriculum schedules and the results store.
+  lua_createtable(L, static_cast<int>(ne), 0);
+  for (size_t k = 0; k < ne; ++k) {
+    push_episode(L, env.spec(), a.ro.episodes[k]);
+    lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+  }
+  lua_setfield(L, -2, "episode_list");
+  {
+    // Mean per-step target reward of the rollout (the arm schedule's test statistic).
+    double s = 0;
+    for (float r : a.ro.env_rewards) s += r;
+    set_number(L, "mean_reward", a.ro.env_rewards.empty() ? 0.0 : s / a.ro.env_rewards.size());
+  }
   if (ne > 0) {
     set_number(L, "mean_return", ret / ne);
     lua_newtable(L);

@@ -104,17 +104,12 @@ function M.run(o)
     end
     loop.iter = loop.iter + 1
     loop.env_steps = loop.env_steps + stats.env_steps
-    loop.wall_s = loop.wall_s + stats.wall_s
-    local episodes = stats.episodes or {}
+    loop.wall_s = loop.wall_s + stats.wall_seconds
+    local episodes = stats.episode_list or {}
 
     local metrics = { beta = beta }
     for k, v in pairs(stats) do
       if type(v) == "number" then metrics[k] = v end
-    end
-    if o.airl and o.airl.stats then
-      for k, v in pairs(o.airl:stats()) do
-        if type(v) == "number" then metrics[k] = v end
-      end
     end
     local train_score = M.episode_score(episodes)
     if train_score then metrics.train_score = train_score end

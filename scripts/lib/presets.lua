@@ -33,7 +33,7 @@ local function tank(method, preset)
   if method == "temporal" or method == "ppo" then
     -- Table A.1; shared tanh trunk as in the code; lambda 0.94 and ent 0.005 as stated (the code's
     -- construction order gave 0.95 / 0.01 by accident).
-    p.ppo = { hidden = { 512, 512 }, shared = true, gamma = 0.99, lam = 0.94, lr = 3e-5, clip = 0.3,
+    p.ppo = { hidden = { 512, 512 }, topology = "shared", value_clip = true, gamma = 0.99, lam = 0.94, lr = 3e-5, clip = 0.3,
       ent_coef = 0.005, epochs = 3, minibatch = 2048 }
     if preset ~= "paper" then
       p.ppo.hidden, p.ppo.lr, p.ppo.minibatch = { 128, 128 }, 3e-4, 1024
@@ -47,7 +47,7 @@ local function tank(method, preset)
       p.schedule = function() return schedules.constant(1) end
     end
   else  -- reward phasing: Table A.2, fixed clock of 100 episodes, alpha 0.05
-    p.ppo = { hidden = { 512, 512 }, shared = true, gamma = 0.99, lam = 0.95, lr = 3e-4, clip = 0.2,
+    p.ppo = { hidden = { 512, 512 }, topology = "shared", value_clip = true, gamma = 0.99, lam = 0.95, lr = 3e-4, clip = 0.2,
       ent_coef = 0.005, epochs = 3, minibatch = 2048 }
     local every = 100
     if preset ~= "paper" then
@@ -70,7 +70,7 @@ local function arm(domain, method, preset)
   p.checkpoint_every = 25
   -- Table A.1/A.2: (256,256,256) tanh, gamma 0.98, lambda 0.95, lr 3e-4, clip 0.2, ent 0.005,
   -- 4 minibatches of 256, 3 epochs (code).
-  p.ppo = { hidden = { 256, 256, 256 }, gamma = 0.98, lam = 0.95, lr = 3e-4, clip = 0.2,
+  p.ppo = { hidden = { 256, 256, 256 }, topology = "shared", value_clip = true, gamma = 0.98, lam = 0.95, lr = 3e-4, clip = 0.2,
     ent_coef = 0.005, epochs = 3, minibatch = 256 }
   if preset ~= "paper" then p.ppo.hidden = { 128, 128 } end
   if method == "temporal" then
