@@ -97,7 +97,10 @@ ArmShapes::ArmShapes(const ArmModel& m) {
   const btScalar margin = btScalar(m.collision_margin);
   table = std::make_unique<btBoxShape>(bt(m.table_half));
   table->setMargin(margin);
-  floor = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), btScalar(m.floor_z));
+  // The floor is a wide slab rather than a plane: a plane's infinite bounding box would pair it
+  // with every body at every substep.
+  floor = std::make_unique<btBoxShape>(btVector3(5, 5, 0.1f));
+  floor->setMargin(margin);
   if (m.object_shape == ObjectShape::kBox) {
     object = std::make_unique<btBoxShape>(bt(m.object_half));
   } else {
@@ -140,6 +143,7 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
   world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
                                                      solver_.get(), collision_config_.get());
   world_->setGravity(btVector3(0, 0, btScalar(-9.81)));
+  world_->setForceUpdateAllAabbs(false);  // the table and floor never move
   btContactSolverInfo& si = world_->getSolverInfo();
   si.m_numIterations = model.solver_iterations;
   // Without two friction directions a held cube creeps down between the fingers.
@@ -153,7 +157,8 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
     }
   };
   table_.reset(make_body(0.0, shapes.table.get(), model.table_center, model.table_friction));
-  floor_.reset(make_body(0.0, shapes.floor.get(), {0, 0, 0}, model.table_friction));
+  floor_.reset(
+      make_body(0.0, shapes.floor.get(), {0, 0, model.floor_z - 0.1}, model.table_friction));
   material(table_.get());
   material(floor_.get());
   world_->addRigidBody(table_.get(), kGroupStatic, kGroupObject | kGroupGripper);
