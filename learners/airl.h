@@ -199,6 +199,7 @@ class Airl : public RewardHook {
 
   const AirlDef& def() const { return def_; }
   const ExpertBuffer& expert() const { return *expert_; }
+  std::shared_ptr<const ExpertBuffer> expert_ptr() const { return expert_; }
   const AirlStats& stats() const { return stats_; }
   AirlDiscriminator<float>& discriminator() { return disc_; }
   const AirlDiscriminator<float>& discriminator() const { return disc_; }

@@ -7,9 +7,11 @@
 
 namespace tp {
 
-int64_t ExpertBuffer::default_transitions(int demos, int max_episode_steps) {
-  if (demos < 1) throw std::invalid_argument("config key 'demos' must be >= 1");
-  return static_cast<int64_t>(demos) * std::max(max_episode_steps, 1024);
+int ExpertBuffer::default_demos(int max_episode_steps) {
+  if (max_episode_steps < 1) throw std::invalid_argument("episode length must be >= 1");
+  const int64_t min_transitions = 50 * 1024;
+  return static_cast<int>(
+      std::max<int64_t>(50, (min_transitions + max_episode_steps - 1) / max_episode_steps));
 }
 
 ExpertBuffer ExpertBuffer::collect(VecEnv& env, int64_t transitions) {

@@ -20,10 +20,10 @@ class ExpertBuffer {
   // Resets `env` and runs the demonstrator for ceil(transitions / N) steps on all N instances.
   static ExpertBuffer collect(VecEnv& env, int64_t transitions);
 
-  // The default size (phasing.md §3.1): `demos` demonstrations of max(T, 1024) steps each. For the
-  // tank (T = 20480) that is 50 whole games; for the arm (T = 50) it is the recommended 51,200
-  // transitions (50 rollouts of 1024 steps) rather than 50 very short episodes.
-  static int64_t default_transitions(int demos, int max_episode_steps);
+  // The default number of demonstration episodes (phasing.md §3.1): 50, but never fewer than
+  // 50 x 1024 transitions. Tank (T = 20480): 50 whole games. Arm (T = 50): 1024 episodes, the
+  // recommended 51,200 transitions (the code's 50 rollouts of 1024 steps) rather than 2,500.
+  static int default_demos(int max_episode_steps);
 
   int64_t size() const { return static_cast<int64_t>(data_.T) * data_.N; }
   int obs_dim() const { return data_.obs_dim; }

@@ -28,36 +28,65 @@ struct DemoSource {
   int envs = 50;
   int64_t transitions = 0;
   uint64_t seed = 0;
+  bool operator==(const DemoSource&) const = default;
+};
+
+// The demonstrations come from a second batch of the env's domain, made with the same options.
+struct DemoEnv {
+  std::string name;
+  Config options;  // the env's domain options without n, seed, threads
+  int threads = 1;
 };
 
 struct LuaAirl {
   std::shared_ptr<Airl> airl;
   DemoSource demo;
-  std::string env_name;
+  DemoEnv env;
 };
 
 LuaAirl& check_airl(lua_State* L, int idx) {
   return *static_cast<LuaAirl*>(luaL_checkudata(L, idx, kAirlMeta));
 }
 
-// The env's domain options without the batch's own keys, to build a second batch of the domain.
-Config domain_options(const LuaEnv& e) {
-  Config c;
+DemoEnv demo_env(const LuaEnv& e) {
+  DemoEnv d{e.name, {}, e.env->threads()};
   for (const auto& [k, v] : e.config.values())
-    if (k != "n" && k != "seed" && k != "threads") c.set(k, v);
-  return c;
+    if (k != "n" && k != "seed" && k != "threads") d.options.set(k, v);
+  return d;
 }
 
-std::shared_ptr<const ExpertBuffer> collect_demos(const LuaEnv& e, const DemoSource& d) {
-  auto env = make_vec_env(e.name, d.envs, d.seed, e.env->threads(), domain_options(e));
+std::shared_ptr<const ExpertBuffer> collect_demos(const DemoEnv& e, const DemoSource& d) {
+  auto env = make_vec_env(e.name, d.envs, d.seed, e.threads, e.options);
   return std::make_shared<const ExpertBuffer>(ExpertBuffer::collect(*env, d.transitions));
 }
 
-void push_airl(lua_State* L, std::shared_ptr<Airl> airl, const DemoSource& d,
-               const std::string& env_name) {
+void push_airl(lua_State* L, std::shared_ptr<Airl> airl, const DemoSource& d, DemoEnv env) {
   void* mem = lua_newuserdatauv(L, sizeof(LuaAirl), 0);
-  new (mem) LuaAirl{std::move(airl), d, env_name};
+  new (mem) LuaAirl{std::move(airl), d, std::move(env)};
   luaL_setmetatable(L, kAirlMeta);
+}
+
+// The outer state: where the demonstrations came from, then the discriminator's own state.
+struct SavedAirl {
+  std::string env_name;
+  DemoSource demo;
+  std::vector<uint8_t> inner;
+};
+
+SavedAirl parse_state(lua_State* L, int idx) {
+  size_t len = 0;
+  const char* s = luaL_checklstring(L, idx, &len);
+  ByteReader r(reinterpret_cast<const uint8_t*>(s), len, "AIRL state");
+  if (r.get_string() != kStateMagic) throw std::runtime_error("not an AIRL state (wrong header)");
+  SavedAirl out;
+  out.env_name = r.get_string();
+  out.demo.demos = r.get<int32_t>();
+  out.demo.envs = r.get<int32_t>();
+  out.demo.transitions = r.get<int64_t>();
+  out.demo.seed = r.get<uint64_t>();
+  out.inner = r.get_vector<uint8_t>();
+  r.expect_done();
+  return out;
 }
 
 // ---- taskphase.airl(env, {demos=, demo_transitions=, demo_envs=, demo_seed=, <AIRL options>}) --
@@ -66,50 +95,63 @@ int l_airl(lua_State* L) {
   Config cfg = config_from_table(L, 2);
   VecEnv& env = *e.env;
   DemoSource d;
-  d.demos = static_cast<int>(cfg.integer("demos", 50, 1, 100000));
-  d.transitions = cfg.integer(
-      "demo_transitions", ExpertBuffer::default_transitions(d.demos, env.spec().max_episode_steps),
-      1, int64_t(1) << 34);
-  d.envs = static_cast<int>(cfg.integer("demo_envs", std::min(d.demos, 1024), 1, 1 << 16));
+  // demos counts episodes; demo_transitions (default demos x T) overrides the size directly.
+  const int T = std::max(env.spec().max_episode_steps, 1);
+  d.demos = static_cast<int>(cfg.integer("demos", ExpertBuffer::default_demos(T), 1, 1 << 24));
+  d.transitions = cfg.integer("demo_transitions", int64_t(d.demos) * T, 1, int64_t(1) << 34);
+  d.envs = static_cast<int>(cfg.integer("demo_envs", std::min(d.demos, 64), 1, 1 << 16));
   const AirlDef def = read_airl_def(cfg, env.obs_dim(), env.act_dim(), env.size());
   d.seed = static_cast<uint64_t>(
       cfg.integer("demo_seed", static_cast<int64_t>(derive_seed(def.seed, 0x44454D4F) >> 12), 0,
                   int64_t(1) << 53));
   cfg.reject_unknown("taskphase.airl");
-  auto airl = std::make_shared<Airl>(def, collect_demos(e, d));
-  push_airl(L, std::move(airl), d, e.name);
+  auto airl = std::make_shared<Airl>(def, collect_demos(demo_env(e), d));
+  push_airl(L, std::move(airl), d, demo_env(e));
   return 1;
+}
+
+// Checks a saved state against the env it is to be used with.
+void check_fits(const SavedAirl& saved, const LuaEnv& e) {
+  if (saved.env_name != e.name)
+    throw std::runtime_error("AIRL state was made on '" + saved.env_name + "', the env is '" +
+                             e.name + "'");
+  const AirlDef def = Airl::peek_def(saved.inner);
+  if (def.obs_dim != e.env->obs_dim() || def.act_dim != e.env->act_dim() ||
+      def.n_envs != e.env->size())
+    throw std::runtime_error("AIRL state is for obs/act " + std::to_string(def.obs_dim) + "/" +
+                             std::to_string(def.act_dim) + " with n=" + std::to_string(def.n_envs) +
+                             ", the env has " + std::to_string(e.env->obs_dim()) + "/" +
+                             std::to_string(e.env->act_dim()) +
+                             " with n=" + std::to_string(e.env->size()));
 }
 
 // ---- taskphase.load_airl(bytes, env) ----
 int l_load_airl(lua_State* L) {
-  size_t len = 0;
-  const char* s = luaL_checklstring(L, 1, &len);
+  const SavedAirl saved = parse_state(L, 1);
   LuaEnv& e = check_env(L, 2);
-  ByteReader r(reinterpret_cast<const uint8_t*>(s), len, "AIRL state");
-  if (r.get_string() != kStateMagic) return luaL_error(L, "taskphase.load_airl: not an AIRL state");
-  const std::string env_name = r.get_string();
-  DemoSource d;
-  d.demos = r.get<int32_t>();
-  d.envs = r.get<int32_t>();
-  d.transitions = r.get<int64_t>();
-  d.seed = r.get<uint64_t>();
-  const std::vector<uint8_t> inner = r.get_vector<uint8_t>();
-  r.expect_done();
-  if (env_name != e.name)
-    return luaL_error(L, "taskphase.load_airl: the state was made on '%s', the env is '%s'",
-                      env_name.c_str(), e.name.c_str());
-  const AirlDef def = Airl::peek_def(inner);
-  if (def.obs_dim != e.env->obs_dim() || def.act_dim != e.env->act_dim() ||
-      def.n_envs != e.env->size())
-    return luaL_error(L,
-                      "taskphase.load_airl: the state is for obs/act %d/%d with n=%d, the env "
-                      "has %d/%d with n=%d",
-                      def.obs_dim, def.act_dim, def.n_envs, e.env->obs_dim(), e.env->act_dim(),
-                      e.env->size());
-  std::shared_ptr<Airl> airl = Airl::load(inner, collect_demos(e, d));
-  push_airl(L, std::move(airl), d, e.name);
+  check_fits(saved, e);
+  std::shared_ptr<Airl> airl = Airl::load(saved.inner, collect_demos(demo_env(e), saved.demo));
+  push_airl(L, std::move(airl), saved.demo, demo_env(e));
   return 1;
+}
+
+// ---- airl:load(bytes): continue from a saved state (a checkpoint's) in place ----
+// The demonstrations are reused when the state was made from the same ones, else re-collected
+// from the saved seed and size; either way they must match the state's fingerprint.
+int a_load(lua_State* L) {
+  LuaAirl& a = check_airl(L, 1);
+  const SavedAirl saved = parse_state(L, 2);
+  if (saved.env_name != a.env.name)
+    throw std::runtime_error("AIRL state was made on '" + saved.env_name + "', this one on '" +
+                             a.env.name + "'");
+  auto expert = saved.demo == a.demo ? a.airl->expert_ptr() : collect_demos(a.env, saved.demo);
+  std::shared_ptr<Airl> loaded = Airl::load(saved.inner, std::move(expert));
+  if (loaded->def().n_envs != a.airl->def().n_envs ||
+      loaded->def().obs_dim != a.airl->def().obs_dim)
+    throw std::runtime_error("AIRL state is for another batch size or observation size");
+  a.airl = std::move(loaded);
+  a.demo = saved.demo;
+  return 0;
 }
 
 void set_number(lua_State* L, const char* k, double v) {
@@ -213,7 +255,7 @@ int a_save(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
   ByteWriter w;
   w.put_string(kStateMagic);
-  w.put_string(a.env_name);
+  w.put_string(a.env.name);
   w.put<int32_t>(a.demo.demos);
   w.put<int32_t>(a.demo.envs);
   w.put<int64_t>(a.demo.transitions);
@@ -233,11 +275,21 @@ int a_set_lr(lua_State* L) {
   return 0;
 }
 
+// airl:set{lr = x}: the late-stage discriminator learning rate of the phasing schedule.
+int a_set(lua_State* L) {
+  LuaAirl& a = check_airl(L, 1);
+  Config c = config_from_table(L, 2);
+  const double lr = c.number("lr", a.airl->def().lr, 0.0, 1.0);
+  c.reject_unknown("airl:set");
+  a.airl->set_lr(lr);
+  return 0;
+}
+
 int a_tostring(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
   const AirlDef& d = a.airl->def();
   lua_pushfstring(L, "Airl(%s, obs=%d, demos=%d transitions, form=%s, scale=%f, mixer=%s)",
-                  a.env_name.c_str(), d.obs_dim, static_cast<int>(a.airl->expert().size()),
+                  a.env.name.c_str(), d.obs_dim, static_cast<int>(a.airl->expert().size()),
                   dense_form_name(d.dense_form), d.dense_scale, d.mixer.c_str());
   return 1;
 }
@@ -270,6 +322,8 @@ void open_airl_module(lua_State* L) {
     TP_LUA_FIELD(L, "reward", a_reward);
     TP_LUA_FIELD(L, "save", a_save);
     TP_LUA_FIELD(L, "set_lr", a_set_lr);
+    TP_LUA_FIELD(L, "set", a_set);
+    TP_LUA_FIELD(L, "load", a_load);
   }
   lua_pop(L, 1);
   push_taskphase_table(L);

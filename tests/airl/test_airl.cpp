@@ -201,9 +201,10 @@ TEST(AirlDenseReward, SoftplusAndLogitForms) {
 }
 
 TEST(ExpertBuffer, DefaultSizesFollowThePhasingSpec) {
-  EXPECT_EQ(ExpertBuffer::default_transitions(50, 20480), 50 * 20480);  // tank: 50 games
-  EXPECT_EQ(ExpertBuffer::default_transitions(50, 50), 51200);          // arm: 50 x 1024
-  EXPECT_THROW(ExpertBuffer::default_transitions(0, 50), std::invalid_argument);
+  EXPECT_EQ(ExpertBuffer::default_demos(20480), 50);  // tank: 50 games
+  EXPECT_EQ(ExpertBuffer::default_demos(50), 1024);   // arm: 1024 x 50 = 51,200 transitions
+  EXPECT_EQ(ExpertBuffer::default_demos(1024), 50);
+  EXPECT_THROW(ExpertBuffer::default_demos(0), std::invalid_argument);
 }
 
 TEST(ExpertBuffer, HoldsNoiseFreeDemonstratorTransitions) {

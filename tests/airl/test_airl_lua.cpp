@@ -70,6 +70,13 @@ TEST(AirlLua, RewardSaveAndLoad) {
     assert(b:save() == bytes, "round trip is byte-identical")
     local r2 = b:reward(obs, act, nobs, {-4, -4, -4, -4})
     for i = 1, 4 do assert(r2[i] == r[i]) end
+    -- In place, as a resumed run does: a discriminator made with another seed (so other
+    -- demonstrations) takes over the saved one whole, demonstrations included.
+    local c = taskphase.airl(env, {demos = 4, demo_transitions = 1024, batch = 256, seed = 9})
+    c:load(bytes)
+    assert(c:save() == bytes, "airl:load restores the saved state")
+    airl:set{lr = 7e-5}
+    assert(airl:config().lr == 7e-5 and airl:stats().disc_lr == 7e-5)
     local other = taskphase.make("tank", {n = 2, seed = 1, episode_steps = 64})
     local ok, err = pcall(taskphase.load_airl, bytes, other)
     assert(not ok and err:find("n=4"), err)
