@@ -90,6 +90,14 @@ function M.main(method, args)
       airl_opts.seed = seed
       airl = taskphase.airl(env, airl_opts)
     end
+    if p.pretrain_steps then
+      -- Training on the initial task K_s (beta = 0): behaviour cloning of the demonstrator.
+      local bc = agent:bc { steps = p.pretrain_steps }
+      run:log(0, { bc_val_agreement = bc.val_agreement, bc_val_loss = bc.val_loss }, { env_steps = 0 })
+      if not args.quiet then
+        print(("behaviour cloning on %d demonstrator steps: agreement %.3f"):format(p.pretrain_steps, bc.val_agreement))
+      end
+    end
     -- The demonstrator's level, measured on the same evaluation episodes as the agent.
     local demo = curriculum.evaluate(env, "demonstrator", args.eval_episodes or p.eval_episodes, 1000003)
     run:log(0, { demo_level = demo.eval_score }, { env_steps = 0 })

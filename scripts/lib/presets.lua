@@ -38,6 +38,11 @@ local function tank(method, preset)
     if preset ~= "paper" then
       p.ppo.hidden, p.ppo.lr, p.ppo.minibatch = { 128, 128 }, 3e-4, 1024
     end
+    if method == "temporal" and preset ~= "paper" then
+      -- Algorithm 1's line 1, train(pi, K_s) at beta = 0, done as behaviour cloning of the
+      -- demonstrator (4 episodes per instance); the paper preset starts at 0.1 as the code did.
+      p.pretrain_steps = 16 * 2048 * 4
+    end
     if method == "temporal" then
       local window = preset == "paper" and 50 or 10
       p.schedule = function()
