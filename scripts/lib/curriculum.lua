@@ -107,10 +107,14 @@ function M.run(o)
     loop.wall_s = loop.wall_s + stats.wall_seconds
     local episodes = stats.episode_list or {}
 
-    local metrics = { beta = beta }
+    local metrics = {}
     for k, v in pairs(stats) do
       if type(v) == "number" then metrics[k] = v end
     end
+    -- `beta` is the curriculum's phase variable; the learner's own `beta` is the control share
+    -- (1 for reward phasing and plain PPO), kept as `control_beta`.
+    metrics.control_beta = stats.beta
+    metrics.beta = beta
     local train_score = M.episode_score(episodes)
     if train_score then metrics.train_score = train_score end
 
