@@ -3,12 +3,15 @@
 //   arm_fidelity calibrate [pickplace_model=FILE] [slide_model=FILE]
 //   arm_fidelity eval <pickplace|slide> <demonstrator|random|idle> [episodes=1000] [seed=1]
 //                [threads=2] [key=value ...domain options]
+//   arm_fidelity speed <pickplace|slide> <demonstrator|random|idle> [n=1024] [threads=2]
+//   [steps=100]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <string>
 #include <thread>
 #include <vector>
@@ -232,6 +235,62 @@ void eval(const std::string& task, const std::string& policy, int episodes, uint
       t.terminated, secs, env_steps / secs);
 }
 
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+// Env-step throughput of the domain alone (no VecEnv): each thread drives its contiguous range.
+// Also reports steps per CPU-second of the stepping threads, which a loaded machine distorts less
+// than wall time.
+void speed(const std::string& task, const std::string& policy, int n, int threads, int steps,
+           const Config& cfg) {
+  const auto c0 = std::chrono::steady_clock::now();
+  auto d = make(task, n, cfg);
+  const double build_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+  std::vector<double> cpu(threads, 0.0);
+  StepBufs buf(n);
+  for (int i = 0; i < n; ++i) d->reset(i, derive_seed(1, i), buf.obs.data());
+  const auto t0 = std::chrono::steady_clock::now();
+  auto work = [&](int tid) {
+    const int b0 = n * tid / threads, b1 = n * (tid + 1) / threads;
+    const double start = thread_cpu_seconds();
+    Rng rng = Rng::stream(7, tid);
+    for (int s = 0; s < steps; ++s) {
+      if (policy == "demonstrator") {
+        d->demonstrate(b0, b1, buf.act.data());
+      } else {
+        for (int i = b0; i < b1; ++i) {
+          for (int k = 0; k < 4; ++k) {
+            buf.act[4 * i + k] = policy == "random" ? static_cast<float>(rng.uniform(-1, 1)) : 0.f;
+          }
+        }
+      }
+      d->step(b0, b1, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),
+              buf.trunc.data());
+      for (int i = b0; i < b1; ++i) {
+        if (buf.term[i] || buf.trunc[i]) d->reset(i, derive_seed(2, i, s), buf.obs.data());
+      }
+    }
+    cpu[tid] = thread_cpu_seconds() - start;
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);
+  for (auto& th : pool) th.join();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  double cpu_sum = 0;
+  for (double c : cpu) cpu_sum += c;
+  const double total = static_cast<double>(n) * steps;
+  std::printf(
+      "%s %s n=%d threads=%d steps=%d: build %.2f s, wall %.2f s, env_steps_per_s=%.0f, "
+      "per CPU-second %.0f (x%d threads = %.0f if each thread had a core)\n",
+      task.c_str(), policy.c_str(), n, threads, steps, build_s, wall, total / wall, total / cpu_sum,
+      threads, threads * total / cpu_sum);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -244,6 +303,17 @@ int main(int argc, char** argv) {
         if (a.rfind("slide_model=", 0) == 0) sl = a.substr(12);
       }
       calibrate(pp, sl);
+      return 0;
+    }
+    if (argc >= 4 && std::string(argv[1]) == "speed") {
+      int n = 1024, threads = 2, steps = 100;
+      for (int k = 4; k < argc; ++k) {
+        const std::string a = argv[k];
+        if (a.rfind("n=", 0) == 0) n = std::stoi(a.substr(2));
+        if (a.rfind("threads=", 0) == 0) threads = std::stoi(a.substr(8));
+        if (a.rfind("steps=", 0) == 0) steps = std::stoi(a.substr(6));
+      }
+      speed(argv[2], argv[3], n, threads, steps, Config{});
       return 0;
     }
     if (argc >= 4 && std::string(argv[1]) == "eval") {
