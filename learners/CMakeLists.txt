@@ -1,13 +1,17 @@
 # learners/: Eigen networks, Adam, PPO with the demonstrator term, behaviour cloning.
 add_library(tp_learners STATIC
   memory.cpp
+  gemm.cpp
   normalizer.cpp
   gae.cpp
   actor_critic.cpp
   ppo.cpp
   bc.cpp
   ppo_bench.cpp)
-target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_core Threads::Threads)
+target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_core Threads::Threads ${CMAKE_DL_LIBS})
+# sqrt/exp without errno let the element-wise passes (Adam above all) vectorise; this changes no
+# result (unlike -ffast-math, which stays off).
+target_compile_options(tp_learners PRIVATE -fno-math-errno)
 if(TARGET tp_batch)
   target_link_libraries(tp_learners PUBLIC tp_batch)
 endif()

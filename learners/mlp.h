@@ -8,8 +8,10 @@
 #include <cstddef>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include "learners/gemm.h"
 #include "learners/memory.h"
 
 namespace tp {
@@ -93,7 +95,11 @@ class Mlp {
       CMapV b(params + shape_.bias_offset(l), no);
       CMapM X(in, ni, n);
       MapM Y(acts_[l].data(), no, n);
-      Y.noalias() = W * X;
+      if constexpr (std::is_same_v<S, float>) {
+        sgemm(false, false, no, n, ni, W.data(), no, X.data(), ni, Y.data(), no);
+      } else {
+        Y.noalias() = W * X;
+      }
       if (!shape_.layer_activated(l)) {
         Y.colwise() += b;
       } else if (shape_.act == Activation::tanh) {
@@ -134,12 +140,20 @@ class Mlp {
       CMapM X(in, ni, n);
       CMapM dZ(dz, no, n);
       MapM dW(grads + shape_.weight_offset(l), no, ni);
-      dW.noalias() = dZ * X.transpose();
+      if constexpr (std::is_same_v<S, float>) {
+        sgemm(false, true, no, ni, n, dZ.data(), no, X.data(), ni, dW.data(), no);
+      } else {
+        dW.noalias() = dZ * X.transpose();
+      }
       if (l == 0 && dx == nullptr) break;  // the first layer's input is data: skip its gradient
       CMapM W(params + shape_.weight_offset(l), no, ni);
       S* target = l == 0 ? dx : scratch_[ping].data();
       MapM dX(target, ni, n);
-      dX.noalias() = W.transpose() * dZ;
+      if constexpr (std::is_same_v<S, float>) {
+        sgemm(true, false, ni, n, no, W.data(), no, dZ.data(), no, dX.data(), ni);
+      } else {
+        dX.noalias() = W.transpose() * dZ;
+      }
       if (l == 0) break;
       derivative_and_bias_grad(l - 1, target, n, true, grads + shape_.bias_offset(l - 1));
       dz = target;

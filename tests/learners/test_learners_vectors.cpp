@@ -10,6 +10,7 @@
 #include "learners/actor_critic.h"
 #include "learners/adam.h"
 #include "learners/gae.h"
+#include "learners/gemm.h"
 #include "learners/normalizer.h"
 #include "learners/ppo_loss.h"
 
@@ -344,6 +345,29 @@ TEST(ActorCritic, StoredActionIsThePreClipSampleAndLogpIsOnIt) {
     const double z0 = noise[2 * i], z1 = noise[2 * i + 1];
     EXPECT_NEAR(logp[i], -0.5 * (z0 * z0 + z1 * z1) - 2 * 0.5 - 2 * kHalfLog2Pi, 1e-4);
   }
+}
+
+}  // namespace
+}  // namespace tp
+
+namespace tp {
+namespace {
+
+TEST(Gemm, EveryTransposeMatchesDoubleReference) {
+  Rng rng(21);
+  const int m = 37, n = 29, k = 41;
+  for (bool ta : {false, true})
+    for (bool tb : {false, true}) {
+      Eigen::MatrixXf A(ta ? k : m, ta ? m : k), B(tb ? n : k, tb ? k : n), C(m, n);
+      for (int i = 0; i < A.size(); ++i) A.data()[i] = float(rng.normal());
+      for (int i = 0; i < B.size(); ++i) B.data()[i] = float(rng.normal());
+      sgemm(ta, tb, m, n, k, A.data(), int(A.rows()), B.data(), int(B.rows()), C.data(), m);
+      const Eigen::MatrixXd Ad = A.cast<double>(), Bd = B.cast<double>();
+      const Eigen::MatrixXd ref =
+          (ta ? Eigen::MatrixXd(Ad.transpose()) : Ad) * (tb ? Eigen::MatrixXd(Bd.transpose()) : Bd);
+      EXPECT_LT((C.cast<double>() - ref).cwiseAbs().maxCoeff(), 1e-4 * ref.cwiseAbs().maxCoeff())
+          << gemm_backend() << " ta=" << ta << " tb=" << tb;
+    }
 }
 
 }  // namespace
