@@ -2,3 +2,4 @@
 tp_add_gtest(test_learners_vectors test_learners_vectors.cpp LIBS tp_learners LABELS fast)
 tp_add_gtest(test_learners_gradcheck test_learners_gradcheck.cpp LIBS tp_learners LABELS fast)
 tp_add_gtest(test_learners_ppo test_learners_ppo.cpp LIBS tp_learners tp_batch LABELS fast)
+tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_batch LABELS fast)
