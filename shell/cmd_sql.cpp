@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -218,7 +219,14 @@ int sql_main(int argc, char** argv) {
     }
   }
   try {
-    store::Database db(db_path);
+    // A database we may not write (a shared results file, a read-only mount) is still readable.
+    std::unique_ptr<store::Database> handle;
+    try {
+      handle = std::make_unique<store::Database>(db_path);
+    } catch (const store::SqlError&) {
+      handle = std::make_unique<store::Database>(db_path, true);
+    }
+    store::Database& db = *handle;
     const auto statements = db.split(query);
     if (statements.empty()) throw store::SqlError("the query is empty");
     size_t next_positional = 0;
