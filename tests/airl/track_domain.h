@@ -16,8 +16,9 @@ namespace tp::testing {
 // `limit` steps; with `terminate_at` > 0 reaching |x| >= terminate_at is a true terminal state.
 class TrackDomain : public Domain {
  public:
-  TrackDomain(int n, int limit, double terminate_at = 0.0)
-      : n_(n), terminate_at_(terminate_at), x_(n), t_(n), rng_(n) {
+  // With silent = true the target reward is 0, so a learner sees only the reward it is given.
+  TrackDomain(int n, int limit, double terminate_at = 0.0, bool silent = false)
+      : n_(n), terminate_at_(terminate_at), silent_(silent), x_(n), t_(n), rng_(n) {
     spec_.name = "track";
     spec_.observation = {{1}, {-2.f}, {2.f}};
     spec_.action = {{1}, {-1.f}, {1.f}};
@@ -37,7 +38,7 @@ class TrackDomain : public Domain {
       double a = act[i];
       if (!std::isfinite(a)) a = 0.0;
       a = std::clamp(a, -1.0, 1.0);
-      reward[i] = static_cast<float>(-std::fabs(a - 0.5 * x_[i]));
+      reward[i] = silent_ ? 0.0f : static_cast<float>(-std::fabs(a - 0.5 * x_[i]));
       x_[i] = std::clamp(x_[i] - a + 0.05 * rng_[i].normal(), -2.0, 2.0);
       ++t_[i];
       term[i] = terminate_at_ > 0 && std::fabs(x_[i]) >= terminate_at_;
@@ -74,6 +75,7 @@ class TrackDomain : public Domain {
   DomainSpec spec_;
   int n_;
   double terminate_at_;
+  bool silent_;
   std::vector<double> x_;
   std::vector<int> t_;
   std::vector<Rng> rng_;
