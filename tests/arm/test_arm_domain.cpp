@@ -2,6 +2,7 @@
 // demonstrators, reward modes, bad actions, divergence handling and snapshots.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -216,6 +217,41 @@ TEST(ArmDomain, DemonstratorsGraspLiftAndPlace) {
     EXPECT_GT(d->instances().finger_q[0], 0.015);
     EXPECT_LT(d->instances().finger_q[0], 0.03);
   }
+}
+
+// A small batch of episodes per policy: guards the fidelity numbers of docs/arm.md against
+// regressions (the 1000-episode figures come from bench/arm_fidelity.cpp).
+int successes(const std::string& task, const std::string& demo, const std::string& policy,
+              bool any) {
+  Config cfg;
+  if (!demo.empty()) cfg.set("demonstrator", demo);
+  const int n = 16;
+  auto d = make(task, n, cfg);
+  Bufs buf(n);
+  for (int i = 0; i < n; ++i) d->reset(i, derive_seed(99, i), buf.obs.data());
+  for (int s = 0; s < 50; ++s) {
+    if (policy == "demonstrator") {
+      d->demonstrate(0, n, buf.act.data());
+    } else {
+      std::fill(buf.act.begin(), buf.act.end(), 0.0f);
+    }
+    buf.step(*d, 0, n);
+  }
+  int count = 0;
+  for (int i = 0; i < n; ++i) {
+    double info[4];
+    d->episode_info(i, info);
+    count += (any ? info[1] : info[0]) > 0.5;
+  }
+  return count;
+}
+
+TEST(ArmDomain, PolicySuccessRatesOnASmallBatch) {
+  EXPECT_GE(successes("pickplace", "three_branch", "demonstrator", false), 15);
+  EXPECT_GE(successes("pickplace", "four_phase", "demonstrator", false), 15);
+  EXPECT_LE(successes("pickplace", "", "idle", false), 3);
+  EXPECT_GE(successes("slide", "push", "demonstrator", true), 3);
+  EXPECT_LE(successes("slide", "", "idle", true), 1);
 }
 
 TEST(ArmDomain, SlideFingersStayClosedAndPushScriptTouchesPuck) {
