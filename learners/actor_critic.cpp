@@ -282,6 +282,24 @@ void ActorCritic::backward(const float* obs, int M, float* dmean, float* dvalue)
   }
 }
 
+void ActorCritic::forward_network(int net, const float* obs, int M) {
+  if (def_.shared) throw std::logic_error("forward_network needs the separate topology");
+  if (net == 0)
+    actor_.forward(params_.data() + actor_off_, obs, M);
+  else
+    critic_.forward(params_.data() + critic_off_, obs, M);
+}
+
+void ActorCritic::backward_network(int net, const float* obs, int M, float* dout) {
+  if (def_.shared) throw std::logic_error("backward_network needs the separate topology");
+  const float* p = params_.data();
+  float* g = grads_.data();
+  if (net == 0)
+    actor_.backward(p + actor_off_, g + actor_off_, obs, M, dout, nullptr);
+  else
+    critic_.backward(p + critic_off_, g + critic_off_, obs, M, dout, nullptr);
+}
+
 void ActorCritic::act(const float* obs, int n, const float* noise, bool deterministic,
                       float* action, float* logp, float* value) {
   const int od = def_.obs_dim, A = def_.act_dim;

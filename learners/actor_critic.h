@@ -57,6 +57,15 @@ class ActorCritic : public BatchPolicy {
   // dvalue are consumed (overwritten); a null one counts as zero.
   void backward(const float* obs, int M, float* dmean, float* dvalue);
 
+  // Separate topology only: one network's passes (0 = actor, 1 = critic), so a caller can run
+  // each network's forward, loss and backward on its own lane in a single dispatch.
+  bool separate() const { return !def_.shared; }
+  void forward_network(int net, const float* obs, int M);
+  void backward_network(int net, const float* obs, int M, float* dout);
+  // [begin, end) of a network's parameters in the flat vector (log-std excluded).
+  size_t network_begin(int net) const { return net == 0 ? actor_off_ : critic_off_; }
+  size_t network_end(int net) const { return net == 0 ? critic_off_ : log_std_off_; }
+
   std::vector<float>& params() { return params_; }
   const std::vector<float>& params() const { return params_; }
   std::vector<float>& grads() { return grads_; }

@@ -2,12 +2,14 @@
 #include "learners/gemm.h"
 
 #include <dlfcn.h>
+#include <limits.h>
 
 #include <Eigen/Core>
 
 #include <cstdlib>
 #include <mutex>
 #include <stdexcept>
+#include <string>
 
 namespace tp {
 namespace {
@@ -44,8 +46,28 @@ void load_openblas(Backend& b) {
 #endif
   }
   setenv("OPENBLAS_NUM_THREADS", "1", 1);
+  // The OpenMP build of OpenBLAS is not meant to be entered from several threads of the
+  // caller's at once (measured: the two lanes together ran 6x slower than one), so only the
+  // pthread build (libopenblas0-pthread) is used, found beside the OpenMP one if need be.
   void* h = dlopen("libopenblas.so.0", RTLD_NOW | RTLD_LOCAL);
   if (!h) return;
+  using ParallelFn = int (*)();
+  auto parallel = reinterpret_cast<ParallelFn>(dlsym(h, "openblas_get_parallel"));
+  if (parallel && parallel() == 2) {
+    std::string path;
+    Dl_info info{};
+    if (void* sym = dlsym(h, "sgemm_"); sym && dladdr(sym, &info) && info.dli_fname) {
+      char real[PATH_MAX];
+      path = realpath(info.dli_fname, real) ? real : info.dli_fname;
+    }
+    dlclose(h);
+    h = nullptr;
+    const auto at = path.find("openblas-openmp");
+    if (at == std::string::npos) return;
+    path.replace(at, std::string("openblas-openmp").size(), "openblas-pthread");
+    h = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!h) return;
+  }
   auto fn = reinterpret_cast<SgemmFn>(dlsym(h, "sgemm_"));
   if (!fn) return;
   if (auto st = reinterpret_cast<SetThreadsFn>(dlsym(h, "openblas_set_num_threads"))) st(1);
@@ -62,7 +84,7 @@ Backend& ready() {
     if (b.requested == "openblas" && !b.sgemm)
       throw std::runtime_error(
           "gemm backend 'openblas' requested but libopenblas.so.0 did not "
-          "load (apt-get install libopenblas0-openmp)");
+          "load (apt-get install libopenblas0-pthread)");
   });
   return b;
 }

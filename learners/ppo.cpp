@@ -295,11 +295,9 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
     mb_ret_[j] = b.ret[k];
     mb_demo_[j] = b.demo ? b.demo[k] : 0;
   }
-  policy_.forward(mb_obs_.data(), M);
   PolicyBatch<float> pb;
   pb.M = M;
   pb.A = A;
-  pb.mean = policy_.mean();
   pb.log_std = policy_.log_std();
   pb.act = mb_act_.data();
   pb.logp_b = mb_logp_.data();
@@ -314,12 +312,39 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   ld.logz_weight = def_.logz_weight;
   ld.rho_bar = def_.rho_bar;
   PolicyLossStats ps;
-  const double lp = policy_loss(pb, ld, work_, dmean_.data(), policy_.log_std_grad(), &ps);
   const double clip_v = def_.value_loss == ValueLoss::clipped_only ? def_.vf_clip : def_.clip;
-  const double lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss,
-                               clip_v, def_.vf_coef, dvalue_.data());
-  policy_.backward(mb_obs_.data(), M, dmean_.data(), dvalue_.data());
-  const double norm = global_norm();
+  double lp = 0, lv = 0, norm = 0;
+  if (policy_.separate()) {
+    // One dispatch: the actor's forward, policy loss, backward and squared-gradient sum on one
+    // lane, the critic's on the other; the two partial sums are added in a fixed order.
+    double sq[2] = {0, 0};
+    const float* g = policy_.grads().data();
+    const size_t ls = policy_.log_std_offset(), end = policy_.grads().size();
+    policy_.run_lanes(2, [&](int lane) {
+      policy_.forward_network(lane, mb_obs_.data(), M);
+      if (lane == 0) {
+        pb.mean = policy_.mean();
+        lp = policy_loss(pb, ld, work_, dmean_.data(), policy_.log_std_grad(), &ps);
+        policy_.backward_network(0, mb_obs_.data(), M, dmean_.data());
+        sq[0] = sum_squares(g, policy_.network_begin(0), policy_.network_end(0)) +
+                sum_squares(g, ls, end);
+      } else {
+        lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss,
+                        clip_v, def_.vf_coef, dvalue_.data());
+        policy_.backward_network(1, mb_obs_.data(), M, dvalue_.data());
+        sq[1] = sum_squares(g, policy_.network_begin(1), policy_.network_end(1));
+      }
+    });
+    norm = std::sqrt(sq[0] + sq[1]);
+  } else {
+    policy_.forward(mb_obs_.data(), M);
+    pb.mean = policy_.mean();
+    lp = policy_loss(pb, ld, work_, dmean_.data(), policy_.log_std_grad(), &ps);
+    lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss, clip_v,
+                    def_.vf_coef, dvalue_.data());
+    policy_.backward(mb_obs_.data(), M, dmean_.data(), dvalue_.data());
+    norm = global_norm();
+  }
   adam_step(clip_factor(norm, def_.max_grad_norm));
 
   acc.policy_loss += ps.loss;

@@ -17,6 +17,7 @@
 
 #include "batch/thread_pool.h"
 #include "engine/core/rng.h"
+#include "learners/gemm.h"
 #include "learners/ppo.h"
 
 namespace tp {
@@ -207,10 +208,11 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
 void run_ppo_bench(const PpoBenchOptions& opt, std::FILE* out) {
   ThreadPool pool(opt.threads);
   std::fprintf(out,
-               "# taskphase_ppo_bench threads=%d isa=%s eigen=%d.%d.%d simd=%s float32 "
-               "lanes=actor|critic malloc=mallopt thp=madvise\n",
-               opt.threads, build_isa(), EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
-               EIGEN_MINOR_VERSION, Eigen::SimdInstructionSetsInUse());
+               "# taskphase_ppo_bench threads=%d isa=%s gemm=%s eigen=%d.%d.%d float32 "
+               "lanes=%s malloc=mallopt thp=madvise\n",
+               opt.threads, build_isa(), gemm_backend().c_str(), EIGEN_WORLD_VERSION,
+               EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION,
+               opt.shared ? "column-halves" : "actor|critic");
   std::fflush(out);
   std::vector<Workload> ws;
   if (opt.tank_forward || opt.tank_update)
