@@ -44,7 +44,7 @@ trap 'rm -rf "$tmp"' EXIT
 echo "# machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2- | sed 's/^ //'), $(nproc) cores"
 echo "# taskphase: $taskphase"
 
-"$taskphase" bench ppo --arch "$arch" | tee "$tmp/tp.txt"
+"$taskphase" bench ppo --arch "$arch" --wait-idle "$wait_idle" | tee "$tmp/tp.txt"
 isa="$(sed -n 's/.* isa=\([^ ]*\).*/\1/p' "$tmp/tp.txt" | head -1)"
 echo "# taskphase build ISA: ${isa:-unknown}"
 

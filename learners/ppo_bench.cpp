@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "batch/thread_pool.h"
@@ -79,6 +80,21 @@ class LoadMeter {
   double t0_ = 0, busy0_ = 0, own0_ = 0;
 };
 
+// Waits up to max_s seconds for other load below 0.15 cores; warns if it never came.
+void wait_idle(double max_s, std::FILE* out) {
+  if (max_s <= 0) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  double load = 0;
+  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < max_s) {
+    LoadMeter m;
+    m.start();
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    load = m.stop();
+    if (load < 0.15) return;
+  }
+  std::fprintf(out, "# warning: machine still busy before section (other_load_cores=%.2f)\n", load);
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -144,6 +160,7 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
   }
   LoadMeter meter;
   if (w.fwd) {
+    wait_idle(opt.wait_idle, out);
     // Noise is drawn inside the timed region, as torch.randn_like is in the peer.
     Rng nrng = Rng::stream(opt.seed, 7, 7);
     std::vector<float> a2(act.size()), lp2(B), v2(B);
@@ -180,6 +197,7 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
     b.values = val.data();
     b.adv = adv.data();
     b.ret = ret.data();
+    wait_idle(opt.wait_idle, out);
     const PpoStats warm = ppo.train(b);  // untimed warm-up; its result is the checksum
     const double chk = pi.checksum();
     std::vector<double> times;

@@ -13,6 +13,7 @@ struct PpoBenchOptions {
   uint64_t seed = 12345;
   int reps_fwd = 7, reps_update = 3, reps_fetch = 7;
   bool tank_forward = true, tank_update = true, arm = true;
+  double wait_idle = 0;  // before each section wait up to this many seconds for a quiet machine
 };
 
 // Runs the workloads and prints one `name key=value ...` line per measurement to `out`:

@@ -11,7 +11,8 @@
 namespace tp::shell {
 namespace {
 
-const char* kUsage = "[--threads N] [--arch separate|shared] [--only a,b,c] [--seed S] [--quick]";
+const char* kUsage =
+    "[--threads N] [--arch separate|shared] [--only a,b,c] [--seed S] [--quick] [--wait-idle S]";
 const char* kHelp =
     "Times the PPO learner on the workloads of the PyTorch peer benchmark\n"
     "(shared/anchors/torch_ppo_bench.py) and prints one `name key=value ...` line each:\n"
@@ -29,7 +30,8 @@ const char* kHelp =
     "                line names end in _shared)\n"
     "  --only LIST   comma list of a, b, c (default a,b,c)\n"
     "  --seed S      seed of the networks and the synthetic batch (default 12345)\n"
-    "  --quick       one repetition of everything\n";
+    "  --quick       one repetition of everything\n"
+    "  --wait-idle S before each section wait up to S seconds for other load < 0.15 cores\n";
 
 std::string cpu_model() {
   std::ifstream f("/proc/cpuinfo");
@@ -81,6 +83,14 @@ int bench_ppo_main(int argc, char** argv) {
         }
     } else if (k == "--seed") {
       o.seed = std::strtoull(value(), nullptr, 10);
+    } else if (k == "--wait-idle") {
+      const char* v = value();
+      o.wait_idle = std::atof(v);
+      if (!(o.wait_idle >= 0 && o.wait_idle <= 3600)) {
+        std::fprintf(stderr,
+                     "taskphase bench ppo: --wait-idle %s is out of range; allowed [0, 3600]\n", v);
+        return 2;
+      }
     } else if (k == "--quick") {
       o.reps_fwd = o.reps_update = o.reps_fetch = 1;
     } else {

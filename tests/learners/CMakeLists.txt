@@ -3,3 +3,4 @@ tp_add_gtest(test_learners_vectors test_learners_vectors.cpp LIBS tp_learners LA
 tp_add_gtest(test_learners_gradcheck test_learners_gradcheck.cpp LIBS tp_learners LABELS fast)
 tp_add_gtest(test_learners_ppo test_learners_ppo.cpp LIBS tp_learners tp_batch LABELS fast)
 tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_batch LABELS fast)
+tp_add_gtest(test_learners_lua test_learners_lua.cpp LIBS tp_shell LABELS fast)
