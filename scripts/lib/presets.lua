@@ -70,8 +70,8 @@ local function arm(domain, method, preset)
   p.env = {}
   p.n = preset == "paper" and 1 or 16
   p.steps = 1024
-  p.budget = preset == "paper" and 20000000 or 2000000
-  p.eval_every, p.eval_episodes = preset == "paper" and 50 or 20, 50
+  p.budget = preset == "paper" and 20000000 or 300000
+  p.eval_every, p.eval_episodes = preset == "paper" and 50 or 15, 50
   p.checkpoint_every = 25
   -- Table A.1/A.2: (256,256,256) tanh, gamma 0.98, lambda 0.95, lr 3e-4, clip 0.2, ent 0.005,
   -- 4 minibatches of 256, 3 epochs (code).
@@ -89,13 +89,15 @@ local function arm(domain, method, preset)
   elseif method == "reward" then
     -- Every 200 updates; alpha 0.015, then 0.001 after 75 % (appendix text; the code used 0.01);
     -- anneal lr to 7e-5, entropy to 0.001 and the discriminator lr to 7e-5 after 75 %.
-    local every = preset == "paper" and 200 or 20
-    local late = preset == "paper" and 0.001 or 0.01
+    -- quick: 20 phases of 10 updates reach beta = 1 after 200k of the 300k steps.
+    local every = preset == "paper" and 200 or 10
+    local alpha = preset == "paper" and 0.015 or 0.05
+    local late = preset == "paper" and 0.001 or 0.05
     p.schedule = function()
-      return schedules.fixed { alpha = 0.015, every = every, unit = "iterations", late = { after = 0.75, alpha = late } }
+      return schedules.fixed { alpha = alpha, every = every, unit = "iterations", late = { after = 0.75, alpha = late } }
     end
     p.anneal = { after = 0.75, lr = 7e-5, ent_coef = 0.001, disc_lr = 7e-5 }
-    p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.98, demos = 1024 }  -- 51,200 transitions
+    p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.98, demos = preset == "paper" and 1024 or 256 }  -- paper: 51,200 transitions
   else
     p.schedule = function() return schedules.constant(1) end
   end
