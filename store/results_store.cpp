@@ -11,10 +11,6 @@
 
 #include "store/schema_sql.h"
 
-#ifndef TP_GIT_VERSION
-#define TP_GIT_VERSION "unknown"
-#endif
-
 namespace tp::store {
 namespace {
 
@@ -45,10 +41,6 @@ int64_t read_start_ticks(int64_t pid) {
 }
 
 }  // namespace
-
-const char* code_version() {
-  return TP_GIT_VERSION;
-}
 
 std::string host_name() {
   char buf[256] = {0};
