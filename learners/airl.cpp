@@ -108,10 +108,12 @@ AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs) {
   return d;
 }
 
-Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert)
+Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int threads)
     : def_(def),
       expert_(std::move(expert)),
       disc_(def.obs_dim, def.hidden, def.gamma),
+      lane1_(def.obs_dim, def.hidden, def.gamma),
+      pool_(threads >= 2 ? std::make_unique<ThreadPool>(2) : nullptr),
       norm_(def.obs_dim, def.normalize_obs, def.obs_clip),
       rng_(Rng::stream(def.seed, 0x4149524C, 0x53414D50)),
       mixer_(def.n_envs, derive_seed(def.seed, 0x4149524C, 0x4D4958), def.mixer) {
@@ -160,10 +162,34 @@ void Airl::gather_expert(const ExpertBuffer& e, const int64_t* idx, int M, Batch
   policy.log_prob(&s_[base * od], act_.data(), M, &logp_[base]);
 }
 
+template <class F>
+void Airl::run_lanes(const F& fn) {
+  if (pool_) {
+    pool_->parallel_for(2, 1, [&](int, int b, int e) {
+      for (int l = b; l < e; ++l) fn(l);
+    });
+  } else {
+    fn(0);
+    fn(1);
+  }
+}
+
 void Airl::evaluate_gathered(int M) {
   norm_.normalize(s_.data(), M, s_.data());
   norm_.normalize(s2_.data(), M, s2_.data());
-  disc_.forward(s_.data(), s2_.data(), done_.data(), logp_.data(), M);
+  std::copy(disc_.params().begin(), disc_.params().end(), lane1_.params().begin());
+  split_ = (M + 1) / 2;
+  f_.resize(M);
+  logit_.resize(M);
+  const size_t od = size_t(def_.obs_dim);
+  run_lanes([&](int lane) {
+    const int b = lane == 0 ? 0 : split_, n = lane == 0 ? split_ : M - split_;
+    if (n <= 0) return;
+    AirlDiscriminator<float>& d = lane == 0 ? disc_ : lane1_;
+    d.forward(&s_[b * od], &s2_[b * od], &done_[b], &logp_[b], n);
+    std::copy(d.f(), d.f() + n, f_.begin() + b);
+    std::copy(d.logit(), d.logit() + n, logit_.begin() + b);
+  });
 }
 
 AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
@@ -188,7 +214,7 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
   evaluate_gathered(2 * M);
 
   AirlAccuracy acc;
-  const float* lg = disc_.logit();
+  const float* lg = logit_.data();
   double se = 0, sp = 0;
   for (int j = 0; j < M; ++j) {
     acc.policy += lg[j] < 0 ? 1 : 0;
@@ -200,7 +226,18 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
   acc.expert /= M;
   stats_.logit_policy += sp / M;
   stats_.logit_expert += se / M;
-  acc.loss = disc_.loss_and_grad(done_.data(), label_.data(), 2 * M);
+  // Rows [0, M) are the policy's and [M, 2M) the expert's; the lanes split at M, so each lane
+  // weighs its samples by the whole batch's 1 / M.
+  double lane_loss[2] = {0, 0};
+  run_lanes([&](int lane) {
+    const int b = lane == 0 ? 0 : split_, n = lane == 0 ? split_ : 2 * M - split_;
+    AirlDiscriminator<float>& d = lane == 0 ? disc_ : lane1_;
+    lane_loss[lane] = d.loss_and_grad(&done_[b], &label_[b], n, 1.0 / M, 1.0 / M);
+  });
+  acc.loss = lane_loss[0] + lane_loss[1];
+  float* g = disc_.grads().data();
+  const float* g1 = lane1_.grads().data();
+  for (size_t k = 0; k < disc_.grads().size(); ++k) g[k] += g1[k];
   adam_.step(disc_.params().data(), disc_.grads().data(), 1.0,
              AdamDef{def_.lr, 0.9, 0.999, def_.adam_eps});
   ++updates_;
@@ -256,7 +293,7 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
       for (int j = 0; j < M; ++j) idx[j] = int64_t(b) + j;
       gather_policy(ro, idx.data(), M);
       evaluate_gathered(M);
-      const float* lg = disc_.logit();
+      const float* lg = logit_.data();
       for (int j = 0; j < M; ++j) {
         dense_[b + j] = static_cast<float>(dense_reward(def_.dense_form, lg[j], def_.dense_scale));
         sum += dense_[b + j];
@@ -283,9 +320,8 @@ void Airl::reward(const float* obs, const float* next_obs, const uint8_t* done, 
     logp_.assign(logp + b, logp + b + M);
     evaluate_gathered(M);
     for (int j = 0; j < M; ++j) {
-      r_d[b + j] =
-          static_cast<float>(dense_reward(def_.dense_form, disc_.logit()[j], def_.dense_scale));
-      if (f_out) f_out[b + j] = disc_.f()[j];
+      r_d[b + j] = static_cast<float>(dense_reward(def_.dense_form, logit_[j], def_.dense_scale));
+      if (f_out) f_out[b + j] = f_[j];
     }
   }
 }
@@ -312,8 +348,8 @@ AirlAccuracy Airl::accuracy(const Rollout& ro, const ExpertBuffer& expert, Batch
     gather_policy(ro, idx.data(), M);
     evaluate_gathered(M);
     for (int j = 0; j < M; ++j) {
-      hit_p += disc_.logit()[j] < 0 ? 1 : 0;
-      loss_p += softplus(disc_.logit()[j]);
+      hit_p += logit_[j] < 0 ? 1 : 0;
+      loss_p += softplus(logit_[j]);
     }
   }
   // Expert side: an evenly spaced subset, so the answer needs no random draw.
@@ -331,8 +367,8 @@ AirlAccuracy Airl::accuracy(const Rollout& ro, const ExpertBuffer& expert, Batch
     gather_expert(expert, idx.data(), M, policy);
     evaluate_gathered(M);
     for (int j = 0; j < M; ++j) {
-      hit_e += disc_.logit()[j] > 0 ? 1 : 0;
-      loss_e += softplus(-double(disc_.logit()[j]));
+      hit_e += logit_[j] > 0 ? 1 : 0;
+      loss_e += softplus(-double(logit_[j]));
     }
   }
   acc.policy = total ? hit_p / double(total) : 0.0;
@@ -369,11 +405,11 @@ AirlDef Airl::peek_def(const std::vector<uint8_t>& bytes, int64_t* expert_size) 
 }
 
 std::unique_ptr<Airl> Airl::load(const std::vector<uint8_t>& bytes,
-                                 std::shared_ptr<const ExpertBuffer> expert) {
+                                 std::shared_ptr<const ExpertBuffer> expert, int threads) {
   ByteReader r(bytes, "AIRL state");
   check_magic(r);
   const AirlDef def = read_def(r);
-  auto a = std::make_unique<Airl>(def, std::move(expert));
+  auto a = std::make_unique<Airl>(def, std::move(expert), threads);
   const int64_t size = r.get<int64_t>();
   const double sum = r.get<double>();
   if (size != a->expert_->size() || sum != a->expert_->checksum())

@@ -13,6 +13,7 @@
 #include "batch/policy.h"
 #include "batch/reward_mixer.h"
 #include "batch/rollout.h"
+#include "batch/thread_pool.h"
 #include "engine/core/config.h"
 #include "engine/core/rng.h"
 #include "learners/adam.h"
@@ -110,11 +111,17 @@ class AirlDiscriminator {
   // Binary cross-entropy on the last forward's logits with labels (expert 1, policy 0):
   //   loss = - mean_expert log sigmoid(logit) - mean_policy log sigmoid(-logit)
   // Writes dloss/dparams into grads() (log pi is an input: nothing flows into the policy).
-  double loss_and_grad(const uint8_t* done, const uint8_t* label, int M) {
-    int n_exp = 0;
-    for (int j = 0; j < M; ++j) n_exp += label[j] ? 1 : 0;
-    const int n_pol = M - n_exp;
-    const double w_exp = n_exp ? 1.0 / n_exp : 0.0, w_pol = n_pol ? 1.0 / n_pol : 0.0;
+  // The per-sample weights default to 1 / (count of that label); a part of a larger batch passes
+  // the whole batch's weights instead.
+  double loss_and_grad(const uint8_t* done, const uint8_t* label, int M, double w_exp = -1,
+                       double w_pol = -1) {
+    if (w_exp < 0 || w_pol < 0) {
+      int n_exp = 0;
+      for (int j = 0; j < M; ++j) n_exp += label[j] ? 1 : 0;
+      const int n_pol = M - n_exp;
+      w_exp = n_exp ? 1.0 / n_exp : 0.0;
+      w_pol = n_pol ? 1.0 / n_pol : 0.0;
+    }
     dg_.resize(M);
     dh_.resize(2 * size_t(M));
     double loss = 0.0;
@@ -192,10 +199,12 @@ struct AirlAccuracy {
 
 // The reward-phasing hook: trains the discriminator on each fresh rollout against the
 // demonstrations, then writes R = R_f + (1 - beta) R_d (or the random variant) into
-// rollout.rewards. Single-threaded, so results never depend on the thread count.
+// rollout.rewards. Every batch is cut into two fixed lanes (a copy of the networks each; the
+// lanes' gradients are summed in lane order), run on two threads when `threads` >= 2 and one
+// after the other otherwise, so results never depend on the thread count.
 class Airl : public RewardHook {
  public:
-  Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert);
+  Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int threads = 1);
 
   const AirlDef& def() const { return def_; }
   const ExpertBuffer& expert() const { return *expert_; }
@@ -230,18 +239,26 @@ class Airl : public RewardHook {
   // deterministically and must match).
   std::vector<uint8_t> save() const;
   static std::unique_ptr<Airl> load(const std::vector<uint8_t>& bytes,
-                                    std::shared_ptr<const ExpertBuffer> expert);
+                                    std::shared_ptr<const ExpertBuffer> expert, int threads = 1);
   // The options alone, so a loader can rebuild the demonstrations before calling load().
   static AirlDef peek_def(const std::vector<uint8_t>& bytes, int64_t* expert_size = nullptr);
 
  private:
   void gather_policy(const Rollout& ro, const int64_t* idx, int M);
   void gather_expert(const ExpertBuffer& e, const int64_t* idx, int M, BatchPolicy& policy);
-  void evaluate_gathered(int M);  // forward on s_, s2_, done_, logp_
+  // Normalises rows [0, M) of s_ and s2_ and runs both lanes' forward passes (lane 0 on the first
+  // half, lane 1 on the rest); logit_ and f_ then hold M values.
+  void evaluate_gathered(int M);
+  template <class F>
+  void run_lanes(const F& fn);  // fn(lane) for lanes 0 and 1
 
   AirlDef def_;
   std::shared_ptr<const ExpertBuffer> expert_;
-  AirlDiscriminator<float> disc_;
+  AirlDiscriminator<float> disc_;   // lane 0; owns the parameters Adam updates
+  AirlDiscriminator<float> lane1_;  // lane 1: a copy of the networks, synced before each use
+  std::unique_ptr<ThreadPool> pool_;
+  int split_ = 0;  // rows of the last evaluate_gathered() handled by lane 0
+  std::vector<float> f_, logit_;
   Adam<float> adam_;
   ObsNormalizer norm_;
   Rng rng_;

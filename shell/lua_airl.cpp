@@ -55,6 +55,11 @@ DemoEnv demo_env(const LuaEnv& e) {
   return d;
 }
 
+// The discriminator runs two fixed lanes: on two threads when the env has them (same results).
+int disc_threads(const LuaEnv& e) {
+  return std::min(e.env->threads(), 2);
+}
+
 std::shared_ptr<const ExpertBuffer> collect_demos(const DemoEnv& e, const DemoSource& d) {
   auto env = make_vec_env(e.name, d.envs, d.seed, e.threads, e.options);
   return std::make_shared<const ExpertBuffer>(ExpertBuffer::collect(*env, d.transitions));
@@ -105,7 +110,7 @@ int l_airl(lua_State* L) {
       cfg.integer("demo_seed", static_cast<int64_t>(derive_seed(def.seed, 0x44454D4F) >> 12), 0,
                   int64_t(1) << 53));
   cfg.reject_unknown("taskphase.airl");
-  auto airl = std::make_shared<Airl>(def, collect_demos(demo_env(e), d));
+  auto airl = std::make_shared<Airl>(def, collect_demos(demo_env(e), d), disc_threads(e));
   push_airl(L, std::move(airl), d, demo_env(e));
   return 1;
 }
@@ -130,7 +135,8 @@ int l_load_airl(lua_State* L) {
   const SavedAirl saved = parse_state(L, 1);
   LuaEnv& e = check_env(L, 2);
   check_fits(saved, e);
-  std::shared_ptr<Airl> airl = Airl::load(saved.inner, collect_demos(demo_env(e), saved.demo));
+  std::shared_ptr<Airl> airl =
+      Airl::load(saved.inner, collect_demos(demo_env(e), saved.demo), disc_threads(e));
   push_airl(L, std::move(airl), saved.demo, demo_env(e));
   return 1;
 }
@@ -145,7 +151,8 @@ int a_load(lua_State* L) {
     throw std::runtime_error("AIRL state was made on '" + saved.env_name + "', this one on '" +
                              a.env.name + "'");
   auto expert = saved.demo == a.demo ? a.airl->expert_ptr() : collect_demos(a.env, saved.demo);
-  std::shared_ptr<Airl> loaded = Airl::load(saved.inner, std::move(expert));
+  std::shared_ptr<Airl> loaded =
+      Airl::load(saved.inner, std::move(expert), std::min(a.env.threads, 2));
   if (loaded->def().n_envs != a.airl->def().n_envs ||
       loaded->def().obs_dim != a.airl->def().obs_dim)
     throw std::runtime_error("AIRL state is for another batch size or observation size");

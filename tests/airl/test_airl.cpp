@@ -465,7 +465,7 @@ TEST(Airl, SaveLoadRoundTripIsBitIdentical) {
   EXPECT_EQ(size, 1024);
 }
 
-TEST(Airl, ResultsDoNotDependOnTheEnvThreadCount) {
+TEST(Airl, ResultsDoNotDependOnTheThreadCount) {
   AlignedVector<float> params[2];
   for (int threads : {1, 2}) {
     const int N = 8;
@@ -475,7 +475,7 @@ TEST(Airl, ResultsDoNotDependOnTheEnvThreadCount) {
     env->reset();
     auto expert =
         std::make_shared<ExpertBuffer>(ExpertBuffer::collect(*track_env(N, 102, 16, threads), 512));
-    Airl airl(small_airl_def(1, 1, N, 103), expert);
+    Airl airl(small_airl_def(1, 1, N, 103), expert, threads);  // and the discriminator's lanes
     Rollout ro;
     for (int it = 0; it < 3; ++it) {
       col.collect(*env, pi, nullptr, 32, ro);
