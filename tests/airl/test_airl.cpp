@@ -106,6 +106,26 @@ TEST(AirlDiscriminator, BinaryCrossEntropyGradientMatchesFiniteDifferences) {
   EXPECT_EQ(g.size(), 2u * (5 * 7 + 7 + 7 * 7 + 7 + 7 + 1));
 }
 
+TEST(AirlDiscriminator, TwoLanesWithTheBatchWeightsSumToTheWholeBatchGradient) {
+  // What the lanes of Airl::train_step rely on: halves weighted by the whole batch's 1 / count.
+  AirlDiscriminator<double> whole(5, {7, 7}, 0.9), lane(5, {7, 7}, 0.9);
+  whole.init(8);
+  lane.params() = whole.params();
+  Batch b = random_batch(12, 5, 17);
+  for (int j = 0; j < 12; ++j) b.label[j] = j >= 6;  // policy rows first, as in train_step
+  const double loss = loss_at(whole, b);
+  std::vector<double> sum(whole.grads().size(), 0.0);
+  double lane_loss = 0;
+  for (int half = 0; half < 2; ++half) {
+    const int off = 6 * half;
+    lane.forward(&b.s[off * 5], &b.s2[off * 5], &b.done[off], &b.logp[off], 6);
+    lane_loss += lane.loss_and_grad(&b.done[off], &b.label[off], 6, 1.0 / 6, 1.0 / 6);
+    for (size_t k = 0; k < sum.size(); ++k) sum[k] += lane.grads()[k];
+  }
+  EXPECT_NEAR(lane_loss, loss, 1e-12);
+  for (size_t k = 0; k < sum.size(); ++k) ASSERT_NEAR(sum[k], whole.grads()[k], 1e-12);
+}
+
 TEST(AirlDiscriminator, LossIsTheLabelledCrossEntropy) {
   AirlDiscriminator<double> d(5, {7, 7}, 0.9);
   d.init(4);
