@@ -75,8 +75,8 @@ function M.main(method, args)
     agent = taskphase.load(resume_state.agent, env)
     env:load_state(resume_state.env)
     if method == "reward" then
-      airl = taskphase.airl(env, copy(p.airl))
-      airl:load(resume_state.airl)
+      -- The saved state holds the demonstrations, so nothing is collected again.
+      airl = taskphase.load_airl(resume_state.airl, env)
     end
     print(("resuming run %d from iteration %d"):format(run.id, iter))
   else

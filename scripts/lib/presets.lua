@@ -60,7 +60,9 @@ local function tank(method, preset)
       every = 20
     end
     p.schedule = function() return schedules.fixed { alpha = 0.05, every = every, unit = "episodes" } end
-    p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.99, demos = preset == "paper" and 50 or 16 }
+    -- Table A.3: discriminator batch 20480 on the tank at paper scale.
+    p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.99, demos = preset == "paper" and 50 or 16,
+      batch = preset == "paper" and 20480 or 1024 }
   end
   return p
 end
