@@ -4,7 +4,7 @@
 --   domain=tank|pickplace|slide  seed=N  preset=quick|paper  db=PATH
 --   budget=ENV_STEPS  steps=ROLLOUT_STEPS  n=INSTANCES  threads=T  eval_every=I  eval_episodes=K
 --   mixer=random_step|random_block|fixed_step  block=M  name=RUN_NAME  experiment=NAME
---   resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)
+--   checkpoint_every=I  resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)
 
 local curriculum = require("lib.curriculum")
 local checkpoint = require("lib.checkpoint")
@@ -14,7 +14,7 @@ local M = {}
 
 local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
-  name = true, experiment = true, resume = true, quiet = true }
+  name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true }
 
 local function copy(t)
   local out = {}
@@ -72,6 +72,12 @@ function M.main(method, args)
     local iter, blob = run:latest_checkpoint()
     if not iter then error(("run %d has no checkpoint to resume from"):format(args.resume), 2) end
     resume_state = checkpoint.unpack(blob)
+    -- Iterations logged after the checkpoint are replayed from it (bit-identically: every random
+    -- stream is in the checkpoint), so their rows are removed first and written again.
+    db:query("DELETE FROM metrics WHERE run = ? AND iter > ?", run.id, iter)
+    db:query("DELETE FROM episodes WHERE run = ? AND iter > ?", run.id, iter)
+    db:query("DELETE FROM phases WHERE run = ? AND first_iter > ?", run.id, iter + 1)
+    db:query("UPDATE phases SET last_iter = ? WHERE run = ? AND last_iter > ?", iter, run.id, iter)
     agent = taskphase.load(resume_state.agent, env)
     env:load_state(resume_state.env)
     if method == "reward" then
@@ -108,7 +114,7 @@ function M.main(method, args)
     steps = steps, budget = budget, mixer = args.mixer or "random_step", block = args.block,
     anneal = p.anneal, eval_every = positive_int(args, "eval_every", p.eval_every),
     eval_episodes = positive_int(args, "eval_episodes", p.eval_episodes), eval_seed = 1000003,
-    checkpoint_every = p.checkpoint_every, resume = resume_state,
+    checkpoint_every = positive_int(args, "checkpoint_every", p.checkpoint_every), resume = resume_state,
     label = ("%s %s s%d"):format(method, domain, seed),
   }
   run:finish()

@@ -1,7 +1,13 @@
 # Lua-level tests: scripts run by the real `taskphase` binary, each printing "N passed, M failed".
-foreach(script test_schedules)
+foreach(script test_schedules test_phasing_run)
   add_test(NAME lua.${script}
            COMMAND taskphase run ${CMAKE_CURRENT_SOURCE_DIR}/${script}.lua
            WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
-  set_tests_properties(lua.${script} PROPERTIES LABELS fast TIMEOUT 120)
+  set_tests_properties(lua.${script} PROPERTIES LABELS fast TIMEOUT 300)
 endforeach()
+
+# SIGKILL mid-run, then resume: a process-level test, so a shell script drives the binary.
+add_test(NAME lua.resume_after_kill
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_resume_after_kill.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.resume_after_kill PROPERTIES LABELS slow TIMEOUT 300)

@@ -1,0 +1,79 @@
+-- A short temporal- and reward-phasing run through the real shell writes the expected phases,
+-- metrics and episodes to a real database.
+local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
+package.path = here .. "/?.lua;" .. here .. "/../../scripts/?.lua;" .. package.path
+
+local t = require("harness")
+local experiment = require("lib.experiment")
+
+local db_path = os.tmpname()
+os.remove(db_path)
+
+local function one(db, sql, ...)
+  local rows = db:query(sql, ...)
+  return rows[1]
+end
+
+t.test("temporal phasing on the tank logs phases, metrics and episodes", function()
+  local id = experiment.main("temporal", { domain = "tank", preset = "quick", seed = 2, db = db_path,
+    budget = 65536, n = 8, steps = 4096, eval_every = 4, eval_episodes = 2, threads = 2, quiet = true })
+  local db = taskphase.store.open(db_path)
+  t.eq(one(db, "SELECT status FROM runs WHERE id = ?", id).status, "finished", "run status")
+  -- Nested options are stored flattened with dots, as the shell reads option tables.
+  local cfg = one(db, [[SELECT json_extract(config, '$.method') AS m, json_extract(config, '$."ppo.lr"') AS lr FROM runs WHERE id = ?]], id)
+  t.eq(cfg.m, "temporal", "config stored as JSON")
+  t.near(cfg.lr, 3e-4, 1e-12, "learner options in the config")
+  -- Phase 0 is the initial beta = 0; the code's first check passes at once, so phase 1 is 0.1.
+  local phases = db:query("SELECT idx, beta, first_iter FROM phases WHERE run = ? ORDER BY idx", id)
+  t.eq(phases[1].beta, 0.0, "initial phase")
+  t.near(phases[2].beta, 0.1, 1e-12, "first raise")
+  t.eq(phases[2].first_iter, 2, "phase 1 starts after the first iteration")
+  local iters = one(db, "SELECT count(DISTINCT iter) AS n FROM metrics WHERE run = ? AND iter > 0", id).n
+  t.eq(iters, 16, "one metrics iteration per rollout (65536 / 4096)")
+  for _, key in ipairs({ "beta", "eval_score", "policy_loss", "value_loss", "entropy", "approx_kl",
+    "demo_share", "samples_per_s" }) do
+    local r = one(db, "SELECT count(*) AS n FROM metrics WHERE run = ? AND key = ?", id, key)
+    if r.n == 0 then error("metric '" .. key .. "' was not logged") end
+  end
+  t.eq(one(db, "SELECT count(*) AS n FROM metrics WHERE run = ? AND key = 'demo_level' AND iter = 0", id).n, 1, "demonstrator level")
+  t.eq(one(db, "SELECT count(*) AS n FROM metrics WHERE run = ? AND key = 'bc_val_agreement'", id).n, 1, "K_s training logged")
+  -- 8 instances of 2048-step episodes over 8192 steps each: 32 training episodes.
+  t.eq(one(db, "SELECT count(*) AS n FROM episodes WHERE run = ? AND json_extract(info, '$.eval') IS NULL", id).n, 32, "training episodes")
+  local ev = one(db, "SELECT count(*) AS n FROM episodes WHERE run = ? AND json_extract(info, '$.eval') = 1", id).n
+  t.eq(ev, 8, "evaluation episodes (2 per evaluation, 4 evaluations)")
+  -- The demonstrator's share of control falls as beta rises.
+  local share = one(db, "SELECT value FROM metrics WHERE run = ? AND key = 'demo_share' AND iter = 1", id).value
+  t.near(share, 1.0, 1e-9, "beta = 0 in the first iteration: the demonstrator acts everywhere")
+  local later = one(db, "SELECT value FROM metrics WHERE run = ? AND key = 'demo_share' AND iter = 2", id).value
+  t.near(later, 0.9, 0.05, "beta = 0.1: about 90 % demonstrator steps")
+end)
+
+t.test("reward phasing on pick-and-place logs AIRL statistics and fixed-clock phases", function()
+  local id = experiment.main("reward", { domain = "pickplace", preset = "quick", seed = 1, db = db_path,
+    budget = 30720, eval_every = 10, eval_episodes = 4, threads = 2, quiet = true })
+  local db = taskphase.store.open(db_path)
+  t.eq(one(db, "SELECT status FROM runs WHERE id = ?", id).status, "finished", "run status")
+  -- Every 10 updates beta rises by 0.05: 30 updates give phases 0, 0.05, 0.1, 0.15.
+  local phases = db:query("SELECT beta, first_iter FROM phases WHERE run = ? ORDER BY idx", id)
+  t.eq(#phases, 4, "phases")
+  t.near(phases[4].beta, 0.15, 1e-12, "beta after 30 updates")
+  t.eq(phases[2].first_iter, 11, "first raise after 10 updates")
+  for _, key in ipairs({ "disc_loss", "disc_acc_expert", "disc_acc_policy", "dense_reward_mean", "reward_beta" }) do
+    local r = one(db, "SELECT count(*) AS n FROM metrics WHERE run = ? AND key = ?", id, key)
+    t.eq(r.n, 30, "metric " .. key)
+  end
+  t.eq(one(db, "SELECT value FROM metrics WHERE run = ? AND key = 'control_beta' AND iter = 5", id).value, 1.0,
+    "reward phasing leaves control to the agent")
+end)
+
+t.test("bad arguments are rejected by name", function()
+  t.raises(function() experiment.main("temporal", { domain = "tank", budgett = 5 }) end, "budgett")
+  t.raises(function() experiment.main("temporal", { domain = "chess" }) end, "chess")
+  t.raises(function() experiment.main("temporal", { domain = "tank", preset = "slow" }) end, "preset")
+  t.raises(function() experiment.main("temporal", { domain = "tank", steps = 1000, n = 3, db = db_path }) end, "multiple")
+end)
+
+os.remove(db_path)
+os.remove(db_path .. "-wal")
+os.remove(db_path .. "-shm")
+t.finish()
