@@ -1,9 +1,14 @@
 # Lua-level tests: scripts run by the real `taskphase` binary, each printing "N passed, M failed".
-foreach(script test_schedules test_phasing_run)
+# test_phasing_run trains for real (about 25 s in Release), so it is `slow`: the sanitizer pass
+# skips it.
+foreach(pair test_schedules:fast test_phasing_run:slow)
+  string(REPLACE ":" ";" parts ${pair})
+  list(GET parts 0 script)
+  list(GET parts 1 label)
   add_test(NAME lua.${script}
            COMMAND taskphase run ${CMAKE_CURRENT_SOURCE_DIR}/${script}.lua
            WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
-  set_tests_properties(lua.${script} PROPERTIES LABELS fast TIMEOUT 300)
+  set_tests_properties(lua.${script} PROPERTIES LABELS ${label} TIMEOUT 300)
 endforeach()
 
 # SIGKILL mid-run, then resume: a process-level test, so a shell script drives the binary.
