@@ -177,19 +177,28 @@ int plot_main(int argc, char** argv) {
     if (!dir) throw std::runtime_error("cannot create a temporary directory");
     std::ostringstream gp;
     const int panels = static_cast<int>(groups.size());
-    gp << "set terminal pngcairo size " << 560 * panels << ",440 font ',10'\n";
+    gp << "set terminal pngcairo size " << 560 * panels << ",500 font ',10'\n";
     gp << "set output " << quote(a.out) << "\n";
     gp << "set multiplot layout 1," << panels;
     if (!a.title.empty()) gp << " title " << quote(a.title);
-    gp << "\nset key top left font ',9'\nset grid\nset style fill transparent solid 0.2 noborder\n";
+    // Metric names contain underscores: no enhanced-text subscripts. SI prefixes keep step
+    // counts readable (2.5M rather than 2.5x10^6).
+    gp << "\nset termoption noenhanced\nset key below font ',9'\nset grid\n"
+       << "set style fill transparent solid 0.2 noborder\nset format x '%.1s%c'\n";
+    // One colour per algorithm across every panel.
+    std::map<std::string, int> colour_of;
+    for (const auto& [domain, algs] : groups)
+      for (const auto& [alg, members] : algs) colour_of.emplace(alg, 0);
+    int next_colour = 1;
+    for (auto& [alg, c] : colour_of) c = next_colour++;
     int file_no = 0;
     for (const auto& [domain, algs] : groups) {
       std::ostringstream plots;
       bool any_beta = false;
       double demo_sum = 0.0;
       int demo_n = 0;
-      int color = 1;
       for (const auto& [alg, members] : algs) {
+        const int color = colour_of[alg];
         double xmax = INFINITY;
         for (const RunCurve* r : members) xmax = std::min(xmax, r->metric.back().x);
         double xmin = 0.0;
@@ -231,7 +240,6 @@ int plot_main(int argc, char** argv) {
           plots << ", " << quote(file) << " using 1:5 axes x1y2 with lines dt 2 lw 1 lc " << color
                 << " title " << quote("β " + alg);
         }
-        ++color;
       }
       if (demo_n > 0) {
         plots << ", " << demo_sum / demo_n
