@@ -95,6 +95,14 @@ void wait_idle(double max_s, std::FILE* out) {
   std::fprintf(out, "# warning: machine still busy before section (other_load_cores=%.2f)\n", load);
 }
 
+// CPU seconds (user + system) used by this process so far.
+double process_cpu_seconds() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
+         ru.ru_stime.tv_usec * 1e-6;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -174,18 +182,21 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
     const int reps = std::max(opt.reps_fwd, int(std::ceil(1.0 / std::max(first, 1e-4))));
     std::vector<double> times;
     meter.start();
+    const double cpu0 = process_cpu_seconds();
     for (int r = 0; r < reps; ++r) {
       t = std::chrono::steady_clock::now();
       once();
       times.push_back(seconds_since(t));
     }
     const double load = meter.stop();
+    const double cpu = (process_cpu_seconds() - cpu0) / reps;
     const double med = median(times), best = *std::min_element(times.begin(), times.end());
     std::fprintf(out,
                  "taskphase_fwd_%s_b%d%s samples_per_s=%.6g ms_per_batch=%.6g "
-                 "best_samples_per_s=%.6g gflop_per_s=%.6g other_load_cores=%.6g reps=%d\n",
+                 "best_samples_per_s=%.6g gflop_per_s=%.6g other_load_cores=%.6g reps=%d "
+                 "cpu_ms_per_batch=%.6g\n",
                  w.tag.c_str(), B, suffix.c_str(), B / med, med * 1e3, B / best,
-                 fwd_flops * B / med / 1e9, load, reps);
+                 fwd_flops * B / med / 1e9, load, reps, cpu * 1e3);
     std::fflush(out);
   }
   if (w.upd) {
@@ -202,18 +213,21 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
     const double chk = pi.checksum();
     std::vector<double> times;
     meter.start();
+    const double cpu0 = process_cpu_seconds();
     for (int r = 0; r < w.reps_upd; ++r) {
       auto t = std::chrono::steady_clock::now();
       ppo.train(b);
       times.push_back(seconds_since(t));
     }
     const double load = meter.stop();
+    const double cpu = (process_cpu_seconds() - cpu0) / w.reps_upd;
     const double med = median(times), best = *std::min_element(times.begin(), times.end());
     const double processed = double(w.epochs) * B;
     std::fprintf(out,
                  "taskphase_ppo_update_%s_b%d_mb%d_e%d%s samples_per_s=%.6g s_per_update=%.6g "
                  "best_samples_per_s=%.6g gflop_per_s=%.6g minibatch_steps_per_s=%.6g "
-                 "other_load_cores=%.6g reps=%d checksum=%.10e warmup_loss=%.6e\n",
+                 "other_load_cores=%.6g reps=%d checksum=%.10e warmup_loss=%.6e "
+                 "cpu_s_per_update=%.6g\n",
                  w.tag.c_str(), B, w.mb, w.epochs, suffix.c_str(), processed / med, med,
                  processed / best, fb_flops * processed / med / 1e9, processed / w.mb / med, load,
                  w.reps_upd, chk, warm.total_loss);
