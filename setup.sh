@@ -7,5 +7,5 @@ cd "$(dirname "$0")"
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
 cmake --build build -j2 --target taskphase
 
-# The main job: today the quickstart sweep, logged into results.db.
+# The main job: a short temporal-phasing experiment on the tank domain, logged into results.db.
 ./build/shell/taskphase run scripts/quickstart.lua db=results.db

@@ -1,93 +1,29 @@
--- Quickstart: an epsilon-greedy sweep on a 10-armed Gaussian bandit, logged to the results store.
+-- The main job: a short temporal-phasing experiment on the tank domain, logged to SQLite.
 --
---   taskphase run scripts/quickstart.lua [db=results.db] [iters=300] [seeds=3] [steps=20]
+--   taskphase run scripts/quickstart.lua [db=results.db] [seed=1] [budget=3000000]
 --
--- Each (epsilon, seed) pair is one run: per iteration the agent takes `steps` actions, and the
--- mean reward and the fraction of optimal actions are logged. The summary at the end is SQL over
--- the store. (A real experiment with the domains and learners replaces this script later.)
+-- It is scripts/temporal.lua with the `quick` preset: behaviour cloning of the demonstrator on the
+-- initial task, then PPO with the demonstrator in control of a share 1 - beta of the steps, beta
+-- rising by 0.1 whenever the last 10 training games end with a score >= 0 (the demonstrator's
+-- level). A few minutes on two cores; then it prints where the results are and how to query them.
 
-local db_path = arg.db or "results.db"
-local iters = arg.iters or 300
-local seeds = arg.seeds or 3
-local steps = arg.steps or 20
-local epsilons = {0.0, 0.01, 0.1, 0.3}
-local arms = 10
+local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
+package.path = here .. "/?.lua;" .. package.path
 
-local function gaussian()
-  -- Box-Muller; 1 - random() keeps the logarithm's argument in (0, 1].
-  return math.sqrt(-2 * math.log(1 - math.random())) * math.cos(2 * math.pi * math.random())
-end
+local experiment = require("lib.experiment")
 
-local function argmax(t)
-  local best, besti = -math.huge, 1
-  for i = 1, #t do
-    if t[i] > best then best, besti = t[i], i end
-  end
-  return besti
-end
-
-local db = taskphase.store.open(db_path)
-local progress = taskphase.progress{total = #epsilons * seeds * iters, label = "quickstart"}
-local done = 0
-
-for _, eps in ipairs(epsilons) do
-  for seed = 1, seeds do
-    math.randomseed(seed)
-    local means = {}
-    for a = 1, arms do means[a] = gaussian() end
-    local best = argmax(means)
-    local q, n = {}, {}
-    for a = 1, arms do q[a], n[a] = 0, 0 end
-
-    local run <close> = db:new_run{
-      name = string.format("eps=%g seed=%d", eps, seed),
-      experiment = "quickstart-bandit",
-      domain = "bandit10",
-      algorithm = "epsilon-greedy",
-      seed = seed,
-      config = {epsilon = eps, arms = arms, steps_per_iter = steps},
-    }
-    for it = 0, iters - 1 do
-      local total, optimal = 0, 0
-      for _ = 1, steps do
-        local a = (math.random() < eps) and math.random(arms) or argmax(q)
-        local r = means[a] + gaussian()
-        n[a] = n[a] + 1
-        q[a] = q[a] + (r - q[a]) / n[a]
-        total = total + r
-        if a == best then optimal = optimal + 1 end
-      end
-      run:log(it, {reward = total / steps, optimal = optimal / steps},
-              {env_steps = (it + 1) * steps})
-      done = done + 1
-      progress:update(done, string.format("eps=%g seed=%d", eps, seed))
-    end
+for k in pairs(arg) do
+  if type(k) == "string" and k ~= "db" and k ~= "seed" and k ~= "budget" then
+    error(("unknown argument '%s' for quickstart.lua; known: budget, db, seed"):format(k))
   end
 end
-progress:finish()
+local db = arg.db or "results.db"
+local id = experiment.main("temporal", {
+  domain = "tank", preset = "quick", seed = arg.seed or 1, db = db, budget = arg.budget or 3000000,
+  experiment = "quickstart",
+})
 
--- Summary: mean and spread across seeds of the reward over the last fifth of training.
-local tail = math.max(1, iters // 5)
-local rows = db:query([[
-  WITH per_run AS (
-    SELECT r.id, json_extract(r.config, '$.epsilon') AS eps, avg(m.value) AS reward,
-           avg(o.value) AS optimal
-    FROM runs r
-    JOIN experiments e ON e.id = r.experiment AND e.name = 'quickstart-bandit'
-    JOIN metrics m ON m.run = r.id AND m.key = 'reward'
-    JOIN metrics o ON o.run = r.id AND o.key = 'optimal' AND o.iter = m.iter
-    WHERE r.status = 'finished' AND m.iter >= ?1
-    GROUP BY r.id)
-  SELECT eps, count(*) AS runs, avg(reward) AS reward,
-         sqrt(max(avg(reward * reward) - avg(reward) * avg(reward), 0)) AS reward_std,
-         avg(optimal) AS optimal
-  FROM per_run GROUP BY eps ORDER BY eps]], iters - tail)
-
-print(string.format("\nbandit sweep in %s (last %d of %d iterations, %d steps each)", db_path,
-                    tail, iters, steps))
-print(string.format("%8s  %4s  %14s  %9s", "epsilon", "runs", "reward", "optimal"))
-for _, r in ipairs(rows) do
-  print(string.format("%8g  %4d  %7.3f ± %-5.3f  %8.1f%%", r.eps, r.runs, r.reward, r.reward_std,
-                      100 * r.optimal))
-end
-print(string.format("\nexplore it: taskphase sql %s \"SELECT * FROM v_runs\"", db_path))
+print(("\nresults are in %s (run %d). Two questions to ask it:"):format(db, id))
+print(("  taskphase sql %s \"SELECT idx, beta, first_iter, last_iter FROM phases WHERE run = %d\""):format(db, id))
+print(("  taskphase sql %s \"SELECT iter, env_steps, round(value, 3) AS eval_score FROM metrics WHERE run = %d AND key = 'eval_score' ORDER BY iter\""):format(db, id))
+print(("and the learning curve: taskphase plot %s --runs %d --metric eval_score -o curve.png"):format(db, id))

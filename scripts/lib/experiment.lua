@@ -5,6 +5,7 @@
 --   budget=ENV_STEPS  steps=ROLLOUT_STEPS  n=INSTANCES  threads=T  eval_every=I  eval_episodes=K
 --   mixer=random_step|random_block|fixed_step  block=M  name=RUN_NAME  experiment=NAME
 --   checkpoint_every=I  resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)
+--   ppo.KEY=VALUE, env.KEY=VALUE: override one learner or domain option (e.g. ppo.lr=3e-5)
 
 local curriculum = require("lib.curriculum")
 local checkpoint = require("lib.checkpoint")
@@ -14,7 +15,8 @@ local M = {}
 
 local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
-  name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true }
+  name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
+  ppo = true, env = true }
 
 local function copy(t)
   local out = {}
@@ -56,6 +58,9 @@ function M.main(method, args)
   local threads = positive_int(args, "threads", 2)
   local db_path = args.db or "results.db"
 
+  -- ppo.KEY=VALUE and env.KEY=VALUE override single learner or domain options of the preset.
+  for k, v in pairs(args.ppo or {}) do p.ppo[k] = v end
+  for k, v in pairs(args.env or {}) do p.env[k] = v end
   local env_opts = copy(p.env)
   env_opts.n, env_opts.seed, env_opts.threads = n, seed, threads
   local env = taskphase.make(domain, env_opts)

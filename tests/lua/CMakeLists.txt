@@ -16,3 +16,10 @@ add_test(NAME lua.resume_after_kill
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_resume_after_kill.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.resume_after_kill PROPERTIES LABELS slow TIMEOUT 300)
+
+# The main job of README's first command, on a small budget.
+add_test(NAME lua.quickstart
+         COMMAND taskphase run ${CMAKE_SOURCE_DIR}/scripts/quickstart.lua budget=65536
+                 db=${CMAKE_CURRENT_BINARY_DIR}/quickstart-test.db)
+set_tests_properties(lua.quickstart PROPERTIES LABELS slow TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "results are in .*quickstart-test.db \\(run [0-9]+\\)")

@@ -321,16 +321,5 @@ TEST(ShellProgress, BarOnRequestShowsCountsRateAndEta) {
   EXPECT_TRUE(contains(r.err, "ok\x1b[K\n")) << r.err;
 }
 
-TEST(ShellQuickstart, RunsAndPrintsASummary) {
-  TempDir dir;
-  const auto r = run_taskphase(dir, {"run", std::string(TP_SOURCE_DIR) + "/scripts/quickstart.lua",
-                                     "db=" + dir.file("q.db"), "iters=20", "seeds=2"});
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(contains(r.out, "epsilon")) << r.out;
-  const auto q = run_taskphase(dir, {"sql", "--csv", dir.file("q.db"),
-                                     "SELECT count(*), sum(status = 'finished') FROM runs"});
-  EXPECT_EQ(q.out, "count(*),sum(status = 'finished')\n8,8\n");
-}
-
 }  // namespace
 }  // namespace tp::test
