@@ -2,5 +2,6 @@
 tp_add_gtest(test_learners_vectors test_learners_vectors.cpp LIBS tp_learners LABELS fast)
 tp_add_gtest(test_learners_gradcheck test_learners_gradcheck.cpp LIBS tp_learners LABELS fast)
 tp_add_gtest(test_learners_ppo test_learners_ppo.cpp LIBS tp_learners tp_batch LABELS fast)
-tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_batch LABELS fast)
+# A few seconds in Release, too long under the sanitizers: `slow`.
+tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_batch LABELS slow)
 tp_add_gtest(test_learners_lua test_learners_lua.cpp LIBS tp_shell LABELS fast)
