@@ -5,7 +5,7 @@ set -eu
 # Keep this list complete: a fresh Debian 12 machine needs nothing else to build and test.
 PACKAGES="build-essential cmake pkg-config git clang-format
 libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 libedit-dev
-libgtest-dev libcairo2-dev gnuplot-nox"
+libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread"
 
 missing=""
 for p in $PACKAGES; do
