@@ -230,7 +230,7 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
                  "cpu_s_per_update=%.6g\n",
                  w.tag.c_str(), B, w.mb, w.epochs, suffix.c_str(), processed / med, med,
                  processed / best, fb_flops * processed / med / 1e9, processed / w.mb / med, load,
-                 w.reps_upd, chk, warm.total_loss);
+                 w.reps_upd, chk, warm.total_loss, cpu);
     std::fflush(out);
   }
 }
