@@ -4,21 +4,13 @@
 #include <string>
 
 #include "shell/lua_state.h"
+#include "tests/shell/run_lua_chunk.h"
 
 namespace tp::shell {
 namespace {
 
-// Runs `code` (which must end in `return <string>`) and returns that string, or the error.
 std::string run(lua_State* L, const std::string& code) {
-  if (luaL_loadstring(L, code.c_str()) != LUA_OK) return lua_tostring(L, -1);
-  if (protected_call(L, 0, 1) != LUA_OK) {
-    std::string e = lua_tostring(L, -1);
-    lua_settop(L, 0);
-    return "error: " + e;
-  }
-  std::string out = lua_isstring(L, -1) ? lua_tostring(L, -1) : "(not a string)";
-  lua_settop(L, 0);
-  return out;
+  return run_lua_chunk(L, code);
 }
 
 const char* kSetup = R"(
