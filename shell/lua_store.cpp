@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/core/json.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
 #include "store/results_store.h"
@@ -51,21 +52,7 @@ RunBox& check_open_run(lua_State* L) {
 }
 
 void json_string(std::string& out, const char* s, size_t n) {
-  out += '"';
-  for (size_t i = 0; i < n; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += static_cast<char>(c);
-    } else if (c < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  out += '"';
+  append_json_string(out, std::string_view(s, n));
 }
 
 // JSON of a scalar Lua value (number, string, boolean) at `idx`; raises a Lua error for others.

@@ -1,6 +1,8 @@
 // Config reading, validation and JSON export.
 #include "engine/core/config.h"
 
+#include "engine/core/json.h"
+
 #include <cmath>
 #include <sstream>
 
@@ -32,32 +34,7 @@ const char* type_name(const Config::Value& v) {
 }
 
 void json_string(std::ostringstream& os, const std::string& s) {
-  os << '"';
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        os << "\\\"";
-        break;
-      case '\\':
-        os << "\\\\";
-        break;
-      case '\n':
-        os << "\\n";
-        break;
-      case '\t':
-        os << "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", c);
-          os << buf;
-        } else {
-          os << c;
-        }
-    }
-  }
-  os << '"';
+  os << json_quote(s);
 }
 
 void json_number(std::ostringstream& os, double v) {
