@@ -5,6 +5,7 @@
 //                [threads=2] [key=value ...domain options]
 //   arm_fidelity speed <pickplace|slide> <demonstrator|random|idle> [n=1024] [threads=2]
 //   [steps=100]
+//   arm_fidelity slide_failures [episodes=1000] [seed=1] [key=value ...domain options]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -28,6 +29,19 @@ std::unique_ptr<ArmDomain> make(const std::string& name, int n, const Config& cf
   auto d = name == "slide" ? make_slide_domain(n, cfg) : make_pickplace_domain(n, cfg);
   cfg.reject_unknown(name);
   return std::unique_ptr<ArmDomain>(static_cast<ArmDomain*>(d.release()));
+}
+
+// A command-line value as the config type it reads as: number, flag or text.
+void set_option(Config& cfg, const std::string& key, const std::string& val) {
+  char* endp = nullptr;
+  const double num = std::strtod(val.c_str(), &endp);
+  if (endp && *endp == '\0' && !val.empty()) {
+    cfg.set(key, num);
+  } else if (val == "true" || val == "false") {
+    cfg.set(key, val == "true");
+  } else {
+    cfg.set(key, val);
+  }
 }
 
 struct StepBufs {
@@ -291,6 +305,76 @@ void speed(const std::string& task, const std::string& policy, int n, int thread
       threads, threads * total / cpu_sum);
 }
 
+// Where the slide script's pucks end relative to their goal: success, short of the goal, beyond it
+// or beside it (along the puck's start-to-goal line), and how fast the puck leaves the gripper.
+void slide_failures(int episodes, uint64_t seed, const Config& cfg) {
+  const int n = std::min(episodes, 250);
+  auto d = make("slide", n, cfg);
+  const ArmInstances& in = d->instances();
+  StepBufs buf(n);
+  int total = 0, success = 0, short_of = 0, beyond = 0, beside = 0, fell = 0, released = 0;
+  double release_speed = 0;
+  for (int base = 0; base < episodes; base += n) {
+    const int m = std::min(n, episodes - base);
+    std::vector<std::array<double, 4>> line(m);  // puck start xy, goal xy
+    std::vector<double> release(m, -1.0);
+    std::vector<uint8_t> done(m, 0);
+    for (int i = 0; i < m; ++i) {
+      d->reset(i, derive_seed(seed, base + i), buf.obs.data());
+      line[i] = {in.obj[3 * i], in.obj[3 * i + 1], in.goal[3 * i], in.goal[3 * i + 1]};
+    }
+    for (int s = 0; s < d->spec().max_episode_steps; ++s) {
+      d->demonstrate(0, m, buf.act.data());
+      for (int i = 0; i < m; ++i) {
+        if (done[i]) continue;
+        d->step(i, i + 1, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),
+                buf.trunc.data());
+        const float* o = &in.obj[3 * i];
+        const float* g = &in.grip[3 * i];
+        const double speed = std::hypot(in.obj_vel[3 * i], in.obj_vel[3 * i + 1]);
+        // Released: moving, and clear of the jaw (puck radius + finger half-thickness + a margin).
+        if (release[i] < 0 && speed > 0.1 && std::hypot(o[0] - g[0], o[1] - g[1]) > 0.06) {
+          release[i] = speed;
+        }
+        if (buf.term[i] || buf.trunc[i]) {
+          done[i] = 1;
+          fell += buf.term[i];
+        }
+      }
+    }
+    for (int i = 0; i < m; ++i) {
+      ++total;
+      double info[4];
+      d->episode_info(i, info);
+      if (release[i] > 0) {
+        release_speed += release[i];
+        ++released;
+      }
+      if (info[0] > 0.5) {
+        ++success;
+        continue;
+      }
+      const auto& [ox, oy, gx, gy] = line[i];
+      const double len = std::hypot(gx - ox, gy - oy);
+      const double ux = (gx - ox) / len, uy = (gy - oy) / len;
+      const double ex = in.obj[3 * i] - gx, ey = in.obj[3 * i + 1] - gy;
+      const double along = ex * ux + ey * uy, across = -ex * uy + ey * ux;
+      if (std::fabs(across) > std::fabs(along)) {
+        ++beside;
+      } else if (along < 0) {
+        ++short_of;
+      } else {
+        ++beyond;
+      }
+    }
+  }
+  std::printf(
+      "slide push script: episodes=%d success=%.3f short=%.3f beyond=%.3f beside=%.3f "
+      "off_table=%d release_speed=%.3f m/s (%d released)\n",
+      total, double(success) / total, double(short_of) / total, double(beyond) / total,
+      double(beside) / total, fell, released ? release_speed / released : 0.0, released);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -316,6 +400,26 @@ int main(int argc, char** argv) {
       speed(argv[2], argv[3], n, threads, steps, Config{});
       return 0;
     }
+    if (argc >= 2 && std::string(argv[1]) == "slide_failures") {
+      int episodes = 1000;
+      uint64_t seed = 1;
+      Config cfg;
+      for (int k = 2; k < argc; ++k) {
+        const std::string a = argv[k];
+        const auto eq = a.find('=');
+        if (eq == std::string::npos) throw ConfigError("expected key=value, got " + a);
+        const std::string key = a.substr(0, eq), val = a.substr(eq + 1);
+        if (key == "episodes") {
+          episodes = std::stoi(val);
+        } else if (key == "seed") {
+          seed = std::stoull(val);
+        } else {
+          set_option(cfg, key, val);
+        }
+      }
+      slide_failures(episodes, seed, cfg);
+      return 0;
+    }
     if (argc >= 4 && std::string(argv[1]) == "eval") {
       int episodes = 1000, threads = 2;
       uint64_t seed = 1;
@@ -332,15 +436,7 @@ int main(int argc, char** argv) {
         } else if (key == "threads") {
           threads = std::stoi(val);
         } else {
-          char* endp = nullptr;
-          const double num = std::strtod(val.c_str(), &endp);
-          if (endp && *endp == '\0' && !val.empty()) {
-            cfg.set(key, num);
-          } else if (val == "true" || val == "false") {
-            cfg.set(key, val == "true");
-          } else {
-            cfg.set(key, val);
-          }
+          set_option(cfg, key, val);
         }
       }
       eval(argv[2], argv[3], episodes, seed, threads, cfg);

@@ -429,6 +429,8 @@ std::unique_ptr<Domain> make_arm(const std::string& name, Task task, int n, cons
   if (!config.flag("gripper_sag", true)) model.gripper_sag_accel = 0.0;
   model.solver_iterations =
       static_cast<int>(config.integer("solver_iterations", model.solver_iterations, 1, 1000));
+  model.gripper_object_restitution = config.number(
+      "gripper_object_restitution", model.gripper_object_restitution, 0.0, 1.0);
   return std::make_unique<ArmDomain>(name, n, std::move(model), o);
 }
 

@@ -152,6 +152,7 @@ ArmModel parse_arm_model(const std::string& text, const std::string& origin) {
   m.finger_kp = r.number("finger_kp", 0, 1e8);
   m.finger_kd = r.number("finger_kd", 0, 1e8);
   m.finger_friction = r.vec3("finger_friction", 0, 10);
+  m.gripper_object_restitution = r.number("gripper_object_restitution", 0, 1);
   m.drive_kp = r.number("drive_kp", 0, 1e6);
   m.drive_kd = r.number("drive_kd", 0, 1e5);
   m.action_scale = r.number("action_scale", 0, 1);

@@ -44,6 +44,8 @@ struct ArmModel {
   double finger_kp = 30000.0;
   double finger_kd = 1000.0;
   Vec3 finger_friction{};
+  // Restitution of gripper-object contacts; all other contacts are fully inelastic.
+  double gripper_object_restitution = 0.0;
   double drive_kp = 650.0;
   double drive_kd = 29.0;
   double action_scale = 0.05;

@@ -189,6 +189,11 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
     }
     num_bodies_ = 4;
   }
+  // Bullet multiplies the two bodies' restitutions. The object carries 1 and the static surfaces 0,
+  // so only gripper-object contacts bounce, by the model's coefficient.
+  for (int k = 0; k < num_bodies_; ++k) {
+    bodies_[k]->setRestitution(btScalar(k == 1 ? 1.0 : model.gripper_object_restitution));
+  }
   for (int k = 0; k < num_bodies_; ++k) {
     btRigidBody* b = bodies_[k].get();
     material(b);

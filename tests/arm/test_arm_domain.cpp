@@ -275,6 +275,58 @@ TEST(ArmDomain, SlideFingersStayClosedAndPushScriptTouchesPuck) {
   EXPECT_GT(std::hypot(buf.obs[3] - x0, buf.obs[4] - y0), 0.1) << "the push script moves the puck";
 }
 
+TEST(ArmDomain, SlidePuckKickedAtOneMetrePerSecondStopsByFriction) {
+  auto d = make("slide", 1);
+  Bufs buf(1);
+  d->reset(0, 7, buf.obs.data());
+  d->set_object_pose(0, {1.3, 0.75, d->height_offset()}, {1, 0, 0, 0}, {1, 0, 0}, {0, 0, 0});
+  float prev = 1.0f;
+  std::vector<double> decel;
+  for (int s = 0; s < 40; ++s) {
+    buf.step(*d, 0, 1);
+    const float v = d->instances().obj_vel[0];
+    if (v > 0.25f) decel.push_back((prev - v) / 0.04);
+    prev = v;
+  }
+  ASSERT_GE(decel.size(), 10u);
+  double mean = 0;
+  for (double a : decel) mean += a / decel.size();
+  // mu g = 0.1 * 9.81: the original's 0.98 m/s^2 (spec 9.2).
+  EXPECT_NEAR(mean, 0.98, 0.05);
+  const ArmInstances& in = d->instances();
+  EXPECT_LT(std::hypot(in.obj_vel[0], in.obj_vel[1]), 1e-3) << "stopped after 1.6 s";
+  EXPECT_NEAR(in.obj[0], 1.3 + 0.5 / 0.98, 0.03) << "slid v^2 / 2a";
+  EXPECT_NEAR(in.obj[1], 0.75, 0.005) << "slid straight";
+}
+
+TEST(ArmDomain, SlidePushScriptOftenPassesThroughTheGoal) {
+  // The original's puck touches the goal in about half the episodes but ends there in about one in
+  // five, mostly by sliding past it (spec 8.5); 64 fixed seeds here.
+  const int n = 64;
+  auto d = make("slide", n);
+  Bufs buf(n);
+  for (int i = 0; i < n; ++i) d->reset(i, derive_seed(42, i), buf.obs.data());
+  std::vector<uint8_t> done(n, 0);
+  for (int s = 0; s < 50; ++s) {
+    d->demonstrate(0, n, buf.act.data());
+    for (int i = 0; i < n; ++i) {
+      if (done[i]) continue;
+      buf.step(*d, i, i + 1);
+      done[i] = buf.term[i] || buf.trunc[i];
+    }
+  }
+  int final_success = 0, any_success = 0;
+  for (int i = 0; i < n; ++i) {
+    double info[4];
+    d->episode_info(i, info);
+    final_success += info[0] > 0.5;
+    any_success += info[1] > 0.5;
+  }
+  EXPECT_GE(final_success, 6);
+  EXPECT_LE(final_success, 22);
+  EXPECT_GE(any_success, final_success + 10);
+}
+
 TEST(ArmDomain, RewardModesAtTheThreshold) {
   for (const std::string mode : {"plus_one", "original", "dense"}) {
     Config cfg;
