@@ -427,10 +427,18 @@ std::unique_ptr<Domain> make_arm(const std::string& name, Task task, int n, cons
   model.workspace_max[0] =
       config.number("reach_x_max", model.workspace_max[0], model.workspace_min[0], 10.0);
   if (!config.flag("gripper_sag", true)) model.gripper_sag_accel = 0.0;
+  // `fast`: 10 substeps of 4 ms and 4 solver iterations instead of the original's 20 of 2 ms. The
+  // calibration checks still pass and the scripts keep their success (docs/arm.md), for about twice
+  // the speed; `faithful` keeps the model file's timing.
+  if (config.choice("physics", "faithful", {"faithful", "fast"}) == "fast") {
+    model.physics_dt = 0.004;
+    model.substeps = 10;
+    model.solver_iterations = 4;
+  }
   model.solver_iterations =
       static_cast<int>(config.integer("solver_iterations", model.solver_iterations, 1, 1000));
-  model.gripper_object_restitution = config.number(
-      "gripper_object_restitution", model.gripper_object_restitution, 0.0, 1.0);
+  model.gripper_object_restitution =
+      config.number("gripper_object_restitution", model.gripper_object_restitution, 0.0, 1.0);
   return std::make_unique<ArmDomain>(name, n, std::move(model), o);
 }
 

@@ -164,58 +164,67 @@ TEST(ArmDomain, ObservationLayoutOfConstructedState) {
 
 TEST(ArmDomain, FullActionMovesAboutThreeCentimetresPerStep) {
   for (const std::string task : {"pickplace", "slide"}) {
-    auto d = make(task, 1);
-    Bufs buf(1);
-    d->reset(0, 4, buf.obs.data());
-    d->set_object_pose(0, {1.1, 1.05, d->height_offset()}, {1, 0, 0, 0}, {0, 0, 0}, {0, 0, 0});
-    // Slide starts on the table: move along -y there (x is near the reach limit).
-    const int axis = task == "slide" ? 1 : 0;
-    const float dir = task == "slide" ? -1.0f : 1.0f;
-    buf.act = {0, 0, 0, 0};
-    buf.act[axis] = dir;
-    for (int s = 0; s < 4; ++s) {
-      const float before = d->instances().grip[axis];
-      buf.step(*d, 0, 1);
-      const double moved = dir * (d->instances().grip[axis] - before);
-      EXPECT_GT(moved, 0.026) << task << " step " << s;
-      EXPECT_LT(moved, 0.034) << task << " step " << s;
+    for (const std::string physics : {"faithful", "fast"}) {
+      SCOPED_TRACE(physics);
+      Config cfg;
+      cfg.set("physics", physics);
+      auto d = make(task, 1, cfg);
+      Bufs buf(1);
+      d->reset(0, 4, buf.obs.data());
+      d->set_object_pose(0, {1.1, 1.05, d->height_offset()}, {1, 0, 0, 0}, {0, 0, 0}, {0, 0, 0});
+      // Slide starts on the table: move along -y there (x is near the reach limit).
+      const int axis = task == "slide" ? 1 : 0;
+      const float dir = task == "slide" ? -1.0f : 1.0f;
+      buf.act = {0, 0, 0, 0};
+      buf.act[axis] = dir;
+      for (int s = 0; s < 4; ++s) {
+        const float before = d->instances().grip[axis];
+        buf.step(*d, 0, 1);
+        const double moved = dir * (d->instances().grip[axis] - before);
+        EXPECT_GT(moved, 0.026) << task << " step " << s;
+        EXPECT_LT(moved, 0.034) << task << " step " << s;
+      }
+      // The reach limit stops the gripper near workspace_max.x.
+      buf.act = {1, 0, 0, 0};
+      for (int s = 0; s < 25; ++s) buf.step(*d, 0, 1);
+      EXPECT_NEAR(d->instances().grip[0], d->model().workspace_max[0], 0.01);
     }
-    // The reach limit stops the gripper near workspace_max.x.
-    buf.act = {1, 0, 0, 0};
-    for (int s = 0; s < 25; ++s) buf.step(*d, 0, 1);
-    EXPECT_NEAR(d->instances().grip[0], d->model().workspace_max[0], 0.01);
   }
 }
 
 TEST(ArmDomain, DemonstratorsGraspLiftAndPlace) {
   for (const std::string demo : {"three_branch", "four_phase"}) {
-    Config cfg;
-    cfg.set("demonstrator", demo);
-    auto d = make("pickplace", 1, cfg);
-    Bufs buf(1);
-    d->reset(0, 21, buf.obs.data());
-    const Vec3 goal{d->initial_grip()[0] - 0.05, d->initial_grip()[1] + 0.1, 0.75};
-    d->set_goal(0, goal);
-    double max_z = 0.0;
-    for (int s = 0; s < 50; ++s) {
-      d->demonstrate(0, 1, buf.act.data());
-      for (int k = 0; k < 4; ++k) {
-        EXPECT_GE(buf.act[k], -1.0f);
-        EXPECT_LE(buf.act[k], 1.0f);
+    for (const std::string physics : {"faithful", "fast"}) {
+      SCOPED_TRACE(physics);
+      Config cfg;
+      cfg.set("demonstrator", demo);
+      cfg.set("physics", physics);
+      auto d = make("pickplace", 1, cfg);
+      Bufs buf(1);
+      d->reset(0, 21, buf.obs.data());
+      const Vec3 goal{d->initial_grip()[0] - 0.05, d->initial_grip()[1] + 0.1, 0.75};
+      d->set_goal(0, goal);
+      double max_z = 0.0;
+      for (int s = 0; s < 50; ++s) {
+        d->demonstrate(0, 1, buf.act.data());
+        for (int k = 0; k < 4; ++k) {
+          EXPECT_GE(buf.act[k], -1.0f);
+          EXPECT_LE(buf.act[k], 1.0f);
+        }
+        buf.step(*d, 0, 1);
+        max_z = std::max(max_z, static_cast<double>(d->instances().obj[2]));
+        EXPECT_EQ(buf.term[0], 0);
       }
-      buf.step(*d, 0, 1);
-      max_z = std::max(max_z, static_cast<double>(d->instances().obj[2]));
-      EXPECT_EQ(buf.term[0], 0);
+      EXPECT_EQ(buf.trunc[0], 1);
+      EXPECT_GT(max_z, 0.7) << demo;
+      double info[4];
+      d->episode_info(0, info);
+      EXPECT_EQ(info[0], 1.0) << demo << " final distance " << info[2];
+      EXPECT_EQ(info[1], 1.0);
+      // Held in the air between the fingers, not resting on the table.
+      EXPECT_GT(d->instances().finger_q[0], 0.015);
+      EXPECT_LT(d->instances().finger_q[0], 0.03);
     }
-    EXPECT_EQ(buf.trunc[0], 1);
-    EXPECT_GT(max_z, 0.7) << demo;
-    double info[4];
-    d->episode_info(0, info);
-    EXPECT_EQ(info[0], 1.0) << demo << " final distance " << info[2];
-    EXPECT_EQ(info[1], 1.0);
-    // Held in the air between the fingers, not resting on the table.
-    EXPECT_GT(d->instances().finger_q[0], 0.015);
-    EXPECT_LT(d->instances().finger_q[0], 0.03);
   }
 }
 
