@@ -89,9 +89,10 @@ ArmDomain::ArmDomain(const std::string& name, int n, ArmModel model, const ArmOp
   initial_grip_ = r.grip;
   height_offset_ = r.obj[2];
   backup_.resize(n);
-  // Every world runs one step before use so Bullet's internal arrays reach their working size
-  // here rather than inside the first real step.
+  // Every world reaches its largest contact arrays and runs one step before use, so no real step
+  // allocates (tested).
   for (auto& w : worlds_) {
+    w->reserve_contact_capacity();
     w->load(settled_);
     w->step({0, 0, 0, 0});
     w->load(settled_);

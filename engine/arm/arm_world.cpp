@@ -111,16 +111,6 @@ ArmShapes::ArmShapes(const ArmModel& m) {
   palm->setMargin(margin);
   finger = std::make_unique<btBoxShape>(bt(m.finger_half));
   finger->setMargin(margin);
-  // Slide: a rigid closed jaw, palm and both fingers as one body whose origin is the palm centre.
-  auto compound = std::make_unique<btCompoundShape>(false, 3);
-  compound->addChildShape(btTransform::getIdentity(), palm.get());
-  const double dz = m.finger_offset_z - m.palm_offset_z;
-  for (int side : {+1, -1}) {
-    btTransform t = btTransform::getIdentity();
-    t.setOrigin(btVector3(0, btScalar(side * m.finger_base_y), btScalar(dz)));
-    compound->addChildShape(t, finger.get());
-  }
-  gripper_compound = std::move(compound);
 }
 
 ArmShapes::~ArmShapes() = default;
@@ -168,27 +158,21 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
   const Vec3 palm_pos{g[0], g[1], g[2] + model.palm_offset_z};
   const Vec3 palm_friction{model.finger_friction[0], model.object_friction[1],
                            model.object_friction[2]};
-  if (model.fingers_actuated) {
-    bodies_[0].reset(make_body(model.palm_mass, shapes.palm.get(), palm_pos, palm_friction));
-  } else {
-    bodies_[0].reset(
-        make_body(model.palm_mass, shapes.gripper_compound.get(), palm_pos, model.finger_friction));
-  }
+  bodies_[0].reset(make_body(model.palm_mass, shapes.palm.get(), palm_pos, palm_friction));
   const Vec3 obj{model.object_settle_xy[0], model.object_settle_xy[1],
                  model.table_top() + model.object_half[2]};
   bodies_[1].reset(make_body(model.object_mass, shapes.object.get(), obj, model.object_friction));
   bodies_[1]->setDamping(btScalar(model.object_damping[0]), btScalar(model.object_damping[1]));
   if (model.object_upright) bodies_[1]->setAngularFactor(btVector3(0, 0, 1));
-  num_bodies_ = 2;
-  if (model.fingers_actuated) {
-    for (int k = 0; k < 2; ++k) {
-      const double side = k == 0 ? +1.0 : -1.0;  // right finger toward +y
-      const Vec3 p{g[0], g[1] + side * model.finger_base_y, g[2] + model.finger_offset_z};
-      bodies_[2 + k].reset(
-          make_body(model.finger_mass, shapes.finger.get(), p, model.finger_friction));
-    }
-    num_bodies_ = 4;
+  // Slide has fingers too, held closed (spec 3.4): the same bodies as pick-and-place rather than
+  // one compound body, whose collision algorithm allocates whenever a contact pair is rebuilt.
+  for (int k = 0; k < 2; ++k) {
+    const double side = k == 0 ? +1.0 : -1.0;  // right finger toward +y
+    const Vec3 p{g[0], g[1] + side * model.finger_base_y, g[2] + model.finger_offset_z};
+    bodies_[2 + k].reset(
+        make_body(model.finger_mass, shapes.finger.get(), p, model.finger_friction));
   }
+  num_bodies_ = 4;
   // Bullet multiplies the two bodies' restitutions. The object carries 1 and the static surfaces 0,
   // so only gripper-object contacts bounce, by the model's coefficient.
   for (int k = 0; k < num_bodies_; ++k) {
@@ -212,14 +196,13 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
   for (int k = 2; k < num_bodies_; ++k) bodies_[k]->setAngularFactor(btVector3(0, 0, 0));
   add_bodies();
 
-  if (model.fingers_actuated) {
-    for (int k = 0; k < 2; ++k) {
-      auto joint = std::make_unique<FingerJoint>(
-          *bodies_[0], *bodies_[2 + k], k == 0 ? 1.0 : -1.0, model.finger_base_y,
-          model.finger_offset_z - model.palm_offset_z, model.finger_q_max);
-      world_->addConstraint(joint.get(), true);
-      finger_joints_[k] = std::move(joint);
-    }
+  for (int k = 0; k < 2; ++k) {
+    auto joint = std::make_unique<FingerJoint>(*bodies_[0], *bodies_[2 + k], k == 0 ? 1.0 : -1.0,
+                                               model.finger_base_y,
+                                               model.finger_offset_z - model.palm_offset_z,
+                                               model.fingers_actuated ? model.finger_q_max : 0.0);
+    world_->addConstraint(joint.get(), true);
+    finger_joints_[k] = std::move(joint);
   }
   const Vec3 start = model.gripper_start;
   target_ = {start[0], start[1], start[2]};
@@ -285,18 +268,16 @@ void ArmWorld::substep() {
   acc[2] -= m.gripper_sag_accel;
   const btVector3 a{btScalar(acc[0]), btScalar(acc[1]), btScalar(acc[2])};
   palm->applyCentralForce(a * btScalar(m.palm_mass));
-  if (m.fingers_actuated) {
-    for (int k = 0; k < 2; ++k) {
-      btRigidBody* f = bodies_[2 + k].get();
-      const double side = k == 0 ? +1.0 : -1.0;
-      const double q = side * (f->getCenterOfMassPosition().y() - p.y()) - m.finger_base_y;
-      const double qd = side * (f->getLinearVelocity().y() - v.y());
-      // Position servo without derivative term plus joint damping (spec §3.3).
-      const double force = m.finger_kp * (finger_ctrl_[k] - q) - m.finger_kd * qd;
-      const btVector3 fy(0, btScalar(side * force), 0);
-      f->applyCentralForce(a * btScalar(m.finger_mass) + fy);
-      palm->applyCentralForce(-fy);
-    }
+  for (int k = 0; k < 2; ++k) {
+    btRigidBody* f = bodies_[2 + k].get();
+    const double side = k == 0 ? +1.0 : -1.0;
+    const double q = side * (f->getCenterOfMassPosition().y() - p.y()) - m.finger_base_y;
+    const double qd = side * (f->getLinearVelocity().y() - v.y());
+    // Position servo without derivative term plus joint damping (spec §3.3).
+    const double force = m.finger_kp * (finger_ctrl_[k] - q) - m.finger_kd * qd;
+    const btVector3 fy(0, btScalar(side * force), 0);
+    f->applyCentralForce(a * btScalar(m.finger_mass) + fy);
+    palm->applyCentralForce(-fy);
   }
   world_->stepSimulation(btScalar(m.physics_dt), 0, btScalar(m.physics_dt));
 }
@@ -316,6 +297,47 @@ void ArmWorld::step(const std::array<float, 4>& act) {
     }
   }
   for (int s = 0; s < m.substeps; ++s) substep();
+  if (!m.fingers_actuated) close_fingers();
+}
+
+// Slide (spec 3.4): after every step the finger joints are forced back to q = 0, at rest relative
+// to the palm.
+void ArmWorld::close_fingers() {
+  const ArmModel& m = model_;
+  const btRigidBody* palm = bodies_[0].get();
+  const btVector3 p = palm->getCenterOfMassPosition();
+  const btVector3 v = palm->getLinearVelocity();
+  for (int k = 0; k < 2; ++k) {
+    btRigidBody* f = bodies_[2 + k].get();
+    const double side = k == 0 ? +1.0 : -1.0;
+    btTransform t = f->getCenterOfMassTransform();
+    btVector3 o = t.getOrigin();
+    o.setY(btScalar(p.y() + side * m.finger_base_y));
+    t.setOrigin(o);
+    f->setCenterOfMassTransform(t);
+    btVector3 fv = f->getLinearVelocity();
+    fv.setY(v.y());
+    f->setLinearVelocity(fv);
+  }
+}
+
+// Bullet's pair cache, manifold list and solver pools grow to the largest contact set seen and then
+// keep their size. One substep with every body heaped where the table meets the floor creates every
+// pair the collision groups allow, each with a full manifold, so later steps never allocate.
+void ArmWorld::reserve_contact_capacity() {
+  WorldState saved;
+  save(saved);
+  const btVector3 heap(btScalar(model_.table_center[0]), btScalar(model_.table_center[1]),
+                       btScalar(model_.floor_z));
+  for (int k = 0; k < num_bodies_; ++k) {
+    btTransform t = btTransform::getIdentity();
+    t.setOrigin(heap);
+    bodies_[k]->setCenterOfMassTransform(t);
+  }
+  canonicalize();
+  world_->stepSimulation(btScalar(model_.physics_dt), 0, btScalar(model_.physics_dt));
+  canonicalize();
+  load(saved);
 }
 
 void ArmWorld::settle(int n) {
@@ -324,6 +346,7 @@ void ArmWorld::settle(int n) {
   target_ = r.grip;
   finger_ctrl_ = {0.0, 0.0};
   for (int s = 0; s < n; ++s) substep();
+  if (!model_.fingers_actuated) close_fingers();
 }
 
 void ArmWorld::place_object(double x, double y, double z) {
@@ -347,11 +370,9 @@ void ArmWorld::place_gripper(const Vec3& g) {
     b->setAngularVelocity(btVector3(0, 0, 0));
   };
   put(bodies_[0].get(), g[0], g[1], g[2] + m.palm_offset_z);
-  if (m.fingers_actuated) {
-    for (int k = 0; k < 2; ++k) {
-      const double side = k == 0 ? +1.0 : -1.0;
-      put(bodies_[2 + k].get(), g[0], g[1] + side * m.finger_base_y, g[2] + m.finger_offset_z);
-    }
+  for (int k = 0; k < 2; ++k) {
+    const double side = k == 0 ? +1.0 : -1.0;
+    put(bodies_[2 + k].get(), g[0], g[1] + side * m.finger_base_y, g[2] + m.finger_offset_z);
   }
   target_ = {g[0], g[1], g[2]};
 }

@@ -23,7 +23,7 @@ enum class FrictionCombine { kMax, kProduct };
 struct ArmShapes {
   explicit ArmShapes(const ArmModel& model);
   ~ArmShapes();
-  std::unique_ptr<btCollisionShape> table, floor, object, palm, finger, gripper_compound;
+  std::unique_ptr<btCollisionShape> table, floor, object, palm, finger;
 };
 
 // Kinematic state of one rigid body, stored bit-exactly (Bullet keeps rotations as matrices).
@@ -63,6 +63,8 @@ class ArmWorld {
   void place_object(double x, double y, double z);
   // Places the gripper's grip point at p with zero velocity and the fingers closed.
   void place_gripper(const Vec3& p);
+  // Grows Bullet's contact arrays to their largest possible size (no allocation afterwards).
+  void reserve_contact_capacity();
   // Runs n substeps holding the gripper target at its current position (scene settling).
   void settle(int n);
 
@@ -75,6 +77,7 @@ class ArmWorld {
 
  private:
   void substep();
+  void close_fingers();
   void canonicalize();
   void add_bodies();
   void remove_bodies();
@@ -88,7 +91,7 @@ class ArmWorld {
   std::unique_ptr<btSequentialImpulseConstraintSolver> solver_;
   std::unique_ptr<btDiscreteDynamicsWorld> world_;
   std::unique_ptr<btRigidBody> table_, floor_;
-  // Dynamic bodies in a fixed order: palm (or fused gripper), object, right finger, left finger.
+  // Dynamic bodies in a fixed order: palm, object, right finger, left finger.
   std::array<std::unique_ptr<btRigidBody>, WorldState::kMaxBodies> bodies_;
   std::array<std::unique_ptr<btTypedConstraint>, 2> finger_joints_;
   int num_bodies_ = 0;
