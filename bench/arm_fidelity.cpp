@@ -169,8 +169,13 @@ void eval(const std::string& task, const std::string& policy, int episodes, uint
   int64_t env_steps = 0;
   for (int base = 0; base < episodes; base += n) {
     const int m = std::min(n, episodes - base);
+    // Thread ranges hold whole Bullet worlds (chunk() instances each).
+    auto split = [&](int t) {
+      const int c = d->chunk();
+      return std::min(m, (m * t / threads + c - 1) / c * c);
+    };
     auto work = [&](int tid) {
-      const int b0 = m * tid / threads, b1 = m * (tid + 1) / threads;
+      const int b0 = split(tid), b1 = split(tid + 1);
       if (b0 == b1) return;
       StepBufs buf(n);
       std::vector<Rng> rngs;

@@ -10,6 +10,7 @@ add_library(tp_arm STATIC
   arm_model.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/arm_model_data.cpp
   arm_world.cpp
+  slot_world.cpp
   arm_demonstrators.cpp
   arm_domain.cpp
   arm_render.cpp)

@@ -76,25 +76,31 @@ ArmDomain::ArmDomain(const std::string& name, int n, ArmModel model, const ArmOp
   spec_.goal_dim = 3;
 
   shapes_ = std::make_unique<ArmShapes>(model_);
-  worlds_.reserve(n);
-  for (int i = 0; i < n; ++i) {
-    worlds_.push_back(std::make_unique<ArmWorld>(model_, *shapes_, options_.friction));
+  const int k = options_.instances_per_world;
+  worlds_.reserve((n + k - 1) / k);
+  for (int first = 0; first < n; first += k) {
+    worlds_.push_back(
+        std::make_unique<ArmWorld>(model_, *shapes_, options_.friction, std::min(k, n - first)));
   }
   // One-time setup (spec §7.1): settle the scene, then measure where episodes start.
   ArmWorld& first = *worlds_[0];
-  first.place_gripper(model_.gripper_start);
-  first.settle(200);
-  first.save(settled_);
-  const WorldReadout r = first.read();
+  first.place_gripper(0, model_.gripper_start);
+  first.hold(0);
+  first.run(200);
+  first.save(0, settled_);
+  const WorldReadout r = first.read(0);
   initial_grip_ = r.grip;
   height_offset_ = r.obj[2];
   backup_.resize(n);
   // Every world runs one step before use so Bullet's internal arrays reach their working size
   // here rather than inside the first real step.
   for (auto& w : worlds_) {
-    w->load(settled_);
-    w->step({0, 0, 0, 0});
-    w->load(settled_);
+    for (int s = 0; s < w->slots(); ++s) {
+      w->load(s, settled_);
+      w->command(s, {0, 0, 0, 0});
+    }
+    w->run(model_.substeps);
+    for (int s = 0; s < w->slots(); ++s) w->load(s, settled_);
   }
 
   auto rows = [n](std::vector<float>& v, int k) { v.assign(static_cast<size_t>(n) * k, 0.0f); };
@@ -124,15 +130,16 @@ ArmDomain::~ArmDomain() = default;
 void ArmDomain::reset(int i, uint64_t seed, float* obs) {
   const ArmModel& m = model_;
   Rng rng(seed);
-  ArmWorld& w = *worlds_[i];
-  w.load(settled_);
+  ArmWorld& w = world_of(i);
+  const int slot = slot_of(i);
+  w.load(slot, settled_);
   // Object xy: uniform in the square around the gripper, outside the exclusion disc (spec §7.2).
   double ox = 0.0, oy = 0.0;
   do {
     ox = rng.uniform(-m.object_range, m.object_range);
     oy = rng.uniform(-m.object_range, m.object_range);
   } while (std::sqrt(ox * ox + oy * oy) < m.min_object_distance);
-  w.place_object(initial_grip_[0] + ox, initial_grip_[1] + oy, height_offset_);
+  w.place_object(slot, initial_grip_[0] + ox, initial_grip_[1] + oy, height_offset_);
   double g[3];
   for (int k = 0; k < 3; ++k) {
     g[k] = initial_grip_[k] + rng.uniform(-m.target_range, m.target_range) + m.target_offset[k];
@@ -153,7 +160,7 @@ void ArmDomain::reset(int i, uint64_t seed, float* obs) {
 }
 
 void ArmDomain::refresh(int i) {
-  const WorldReadout r = worlds_[i]->read();
+  const WorldReadout r = world_of(i).read(slot_of(i));
   const double dt = model_.physics_dt * model_.substeps;
   auto put3 = [i](std::vector<float>& v, const std::array<double, 3>& x) {
     for (int k = 0; k < 3; ++k) v[3 * i + k] = static_cast<float>(x[k]);
@@ -210,38 +217,53 @@ float ArmDomain::reward_of(double d) const {
 void ArmDomain::step(int begin, int end, const float* act, float* obs, float* reward,
                      uint8_t* terminated, uint8_t* truncated) {
   const ArmModel& m = model_;
-  for (int i = begin; i < end; ++i) {
-    ArmWorld& w = *worlds_[i];
-    const std::array<float, 4> a = sanitize(act + static_cast<size_t>(i) * kActDim);
-    w.save(backup_[i]);
-    w.step(a);
-    // Divergence rule (docs/arm.md): a non-finite state is rolled back to the step's start; a
-    // popping object (speed above max_object_speed) or one that left the table ends the episode.
-    bool diverged = false;
-    if (!w.finite()) {
-      w.load(backup_[i]);
-      if (!w.finite()) w.load(settled_);
-      diverged = true;
-    } else {
-      const WorldReadout r = w.read();
-      const double speed = std::sqrt(r.obj_vel[0] * r.obj_vel[0] + r.obj_vel[1] * r.obj_vel[1] +
-                                     r.obj_vel[2] * r.obj_vel[2]);
-      if (speed > m.max_object_speed) diverged = true;
-      if (options_.end_on_fall && r.obj[2] < m.table_top() - m.fall_margin) diverged = true;
+  const int k = options_.instances_per_world;
+  for (int first = begin - begin % k; first < end; first += k) {
+    ArmWorld& w = *worlds_[first / k];
+    const int slots = w.slots();
+    // A world only steps as a whole. Instances of it outside [begin, end) (a range not aligned to
+    // chunk()) are stepped along and put back afterwards; slots never influence each other, so
+    // neither they nor the stepped ones notice.
+    for (int s = 0; s < slots; ++s) {
+      const int i = first + s;
+      w.save(s, backup_[i]);
+      if (i >= begin && i < end) w.command(s, sanitize(act + static_cast<size_t>(i) * kActDim));
     }
-    refresh(i);
-    const double d = inst_.distance[i];
-    const float rew = reward_of(d);
-    inst_.steps[i] += 1;
-    inst_.reward_sum[i] += rew;
-    if (d < options_.distance_threshold) inst_.success_any[i] = 1;
-    const bool time_up = inst_.steps[i] >= inst_.max_steps[i];
-    inst_.ended[i] = (diverged || time_up) ? 1 : 0;
-    reward[i] = rew;
-    terminated[i] = diverged ? 1 : 0;
-    truncated[i] = (!diverged && time_up) ? 1 : 0;
-    std::memcpy(obs + static_cast<size_t>(i) * kPolicyDim, &inst_.policy_obs[i * kPolicyDim],
-                kPolicyDim * sizeof(float));
+    w.run(m.substeps);
+    for (int s = 0; s < slots; ++s) {
+      const int i = first + s;
+      if (i < begin || i >= end) {
+        w.load(s, backup_[i]);
+        continue;
+      }
+      // Divergence rule (docs/arm.md): a non-finite state is rolled back to the step's start; a
+      // popping object (speed above max_object_speed) or one that left the table ends the episode.
+      bool diverged = false;
+      if (!w.finite(s)) {
+        w.load(s, backup_[i]);
+        if (!w.finite(s)) w.load(s, settled_);
+        diverged = true;
+      } else {
+        const WorldReadout r = w.read(s);
+        const double speed = std::sqrt(r.obj_vel[0] * r.obj_vel[0] + r.obj_vel[1] * r.obj_vel[1] +
+                                       r.obj_vel[2] * r.obj_vel[2]);
+        if (speed > m.max_object_speed) diverged = true;
+        if (options_.end_on_fall && r.obj[2] < m.table_top() - m.fall_margin) diverged = true;
+      }
+      refresh(i);
+      const double d = inst_.distance[i];
+      const float rew = reward_of(d);
+      inst_.steps[i] += 1;
+      inst_.reward_sum[i] += rew;
+      if (d < options_.distance_threshold) inst_.success_any[i] = 1;
+      const bool time_up = inst_.steps[i] >= inst_.max_steps[i];
+      inst_.ended[i] = (diverged || time_up) ? 1 : 0;
+      reward[i] = rew;
+      terminated[i] = diverged ? 1 : 0;
+      truncated[i] = (!diverged && time_up) ? 1 : 0;
+      std::memcpy(obs + static_cast<size_t>(i) * kPolicyDim, &inst_.policy_obs[i * kPolicyDim],
+                  kPolicyDim * sizeof(float));
+    }
   }
 }
 
@@ -288,10 +310,11 @@ std::vector<uint8_t> ArmDomain::get_state(int i) const {
   std::vector<uint8_t> out;
   Bytes b{out};
   WorldState ws{};
-  worlds_[i]->save(ws);
+  const ArmWorld& w = world_of(i);
+  w.save(slot_of(i), ws);
   b.put(kSnapshotMagic);
-  b.put(static_cast<uint32_t>(worlds_[i]->body_count()));
-  for (int k = 0; k < worlds_[i]->body_count(); ++k) b.put(ws.bodies[k]);
+  b.put(static_cast<uint32_t>(w.body_count()));
+  for (int k = 0; k < w.body_count(); ++k) b.put(ws.bodies[k]);
   for (int k = 0; k < 3; ++k) b.put(inst_.goal[3 * i + k]);
   b.put(inst_.steps[i]);
   b.put(inst_.max_steps[i]);
@@ -306,7 +329,7 @@ void ArmDomain::set_state(int i, const std::vector<uint8_t>& state) {
   Cursor c{state};
   if (c.get<uint32_t>() != kSnapshotMagic) throw ConfigError("not an arm snapshot");
   const uint32_t bodies = c.get<uint32_t>();
-  if (static_cast<int>(bodies) != worlds_[i]->body_count()) {
+  if (static_cast<int>(bodies) != world_of(i).body_count()) {
     throw ConfigError("arm snapshot is for the other task (body count differs)");
   }
   // Read everything before touching the instance, so a bad snapshot changes nothing.
@@ -339,7 +362,7 @@ void ArmDomain::set_state(int i, const std::vector<uint8_t>& state) {
       !std::isfinite(reward_sum)) {
     throw ConfigError("arm snapshot holds invalid episode data");
   }
-  worlds_[i]->load(ws);
+  world_of(i).load(slot_of(i), ws);
   for (int k = 0; k < 3; ++k) inst_.goal[3 * i + k] = goal[k];
   inst_.steps[i] = steps;
   inst_.max_steps[i] = max_steps;
@@ -373,7 +396,7 @@ void ArmDomain::goal_reward(int n, const float* achieved, const float* desired,
 void ArmDomain::set_object_pose(int i, const Vec3& pos, const std::array<double, 4>& q,
                                 const Vec3& lin_vel, const Vec3& ang_vel) {
   WorldState ws{};
-  worlds_[i]->save(ws);
+  world_of(i).save(slot_of(i), ws);
   BodyState& s = ws.bodies[1];
   const double w = q[0], x = q[1], y = q[2], z = q[3];
   const double n2 = w * w + x * x + y * y + z * z;
@@ -387,7 +410,7 @@ void ArmDomain::set_object_pose(int i, const Vec3& pos, const std::array<double,
     s.lin_vel[j] = s.interp_lin_vel[j] = static_cast<float>(lin_vel[j]);
     s.ang_vel[j] = s.interp_ang_vel[j] = static_cast<float>(ang_vel[j]);
   }
-  worlds_[i]->load(ws);
+  world_of(i).load(slot_of(i), ws);
   refresh(i);
 }
 
@@ -429,6 +452,7 @@ std::unique_ptr<Domain> make_arm(const std::string& name, Task task, int n, cons
   if (!config.flag("gripper_sag", true)) model.gripper_sag_accel = 0.0;
   model.solver_iterations =
       static_cast<int>(config.integer("solver_iterations", model.solver_iterations, 1, 1000));
+  o.instances_per_world = static_cast<int>(config.integer("instances_per_world", 1, 1, 1024));
   return std::make_unique<ArmDomain>(name, n, std::move(model), o);
 }
 

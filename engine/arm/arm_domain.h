@@ -1,4 +1,5 @@
-// The pick-and-place and slide domains: N Bullet worlds behind the tp::Domain interface.
+// The pick-and-place and slide domains: N instances in Bullet worlds behind the tp::Domain
+// interface.
 #pragma once
 
 #include <memory>
@@ -26,6 +27,8 @@ struct ArmOptions {
   Demonstrator demonstrator = Demonstrator::kThreeBranch;
   FrictionCombine friction = FrictionCombine::kMax;
   bool end_on_fall = true;
+  // Instances [jK, (j+1)K) share Bullet world j (K = instances_per_world); see docs/arm.md.
+  int instances_per_world = 1;
 };
 
 // Per-instance data in struct-of-arrays form ([N x k] rows), refreshed after every reset/step.
@@ -47,6 +50,8 @@ class ArmDomain final : public Domain {
 
   const DomainSpec& spec() const override { return spec_; }
   int size() const override { return n_; }
+  // A world is stepped as a whole, so the batch never splits one across threads.
+  int chunk() const override { return options_.instances_per_world; }
   void reset(int i, uint64_t seed, float* obs) override;
   void step(int begin, int end, const float* act, float* obs, float* reward, uint8_t* terminated,
             uint8_t* truncated) override;
@@ -75,6 +80,8 @@ class ArmDomain final : public Domain {
 
  private:
   void refresh(int i);
+  ArmWorld& world_of(int i) const { return *worlds_[i / options_.instances_per_world]; }
+  int slot_of(int i) const { return i % options_.instances_per_world; }
   float reward_of(double d) const;
 
   DomainSpec spec_;

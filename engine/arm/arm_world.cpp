@@ -1,5 +1,7 @@
-// The per-instance Bullet world of an arm task: building, the gripper drive and exact snapshots.
+// The Bullet world of an arm task: building its instances, the gripper drive and exact snapshots.
 #include "engine/arm/arm_world.h"
+
+#include "engine/arm/slot_world.h"
 
 #include <btBulletDynamicsCommon.h>
 
@@ -125,23 +127,34 @@ ArmShapes::ArmShapes(const ArmModel& m) {
 
 ArmShapes::~ArmShapes() = default;
 
-ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombine friction)
+ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombine friction,
+                   int slots)
     : model_(model) {
   install_friction_callback();
-  // Small pools: a world has a handful of contact pairs, and the default 4096-entry pools cost
-  // about 4 MB per world.
+  // Small pools: a world has a handful of contact pairs per instance, and the default 4096-entry
+  // pools cost about 4 MB per world.
   btDefaultCollisionConstructionInfo info;
-  info.m_defaultMaxPersistentManifoldPoolSize = 32;
-  info.m_defaultMaxCollisionAlgorithmPoolSize = 64;
+  info.m_defaultMaxPersistentManifoldPoolSize = 32 * slots;
+  info.m_defaultMaxCollisionAlgorithmPoolSize = 64 * slots;
   collision_config_ = std::make_unique<btDefaultCollisionConfiguration>(info);
   // Several contact points per call for the puck, so a resting cylinder is stable from the first
   // substep after the contact cache is rebuilt.
   collision_config_->setConvexConvexMultipointIterations(3, 3);
   dispatcher_ = std::make_unique<btCollisionDispatcher>(collision_config_.get());
-  broadphase_ = std::make_unique<btSimpleBroadphase>(8);
   solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
-  world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
-                                                     solver_.get(), collision_config_.get());
+  if (slots == 1) {
+    broadphase_ = std::make_unique<btSimpleBroadphase>(8);
+    world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
+                                                       solver_.get(), collision_config_.get());
+  } else {
+    auto broadphase = std::make_unique<SlotBroadphase>(slots, collision_config_.get());
+    slot_broadphase_ = broadphase.get();
+    broadphase_ = std::move(broadphase);
+    auto world = std::make_unique<SlotWorld>(slot_broadphase_, dispatcher_.get(), solver_.get(),
+                                             collision_config_.get());
+    slot_world_ = world.get();
+    world_ = std::move(world);
+  }
   world_->setGravity(btVector3(0, 0, btScalar(-9.81)));
   world_->setForceUpdateAllAabbs(false);  // the table and floor never move
   btContactSolverInfo& si = world_->getSolverInfo();
@@ -150,47 +163,65 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
   si.m_solverMode |= SOLVER_USE_2_FRICTION_DIRECTIONS;
   si.m_splitImpulse = true;
 
+  slots_.resize(slots);
+  for (int s = 0; s < slots; ++s) build_slot(s, shapes, friction);
+}
+
+void ArmWorld::add_body(int s, btRigidBody* body, int group, int mask) {
+  if (slot_world_) {
+    slot_world_->add_body(s, body, group, mask);
+  } else {
+    world_->addRigidBody(body, group, mask);
+  }
+}
+
+// Every slot is built at the same coordinates and in the same order as a world of its own, so
+// its bodies, pairs and island numbering match one-world-per-instance exactly.
+void ArmWorld::build_slot(int s, const ArmShapes& shapes, FrictionCombine friction) {
+  const ArmModel& model = model_;
+  Slot& sl = slots_[s];
   const bool custom = friction == FrictionCombine::kMax;
   auto material = [&](btRigidBody* b) {
     if (custom) {
       b->setCollisionFlags(b->getCollisionFlags() | btCollisionObject::CF_CUSTOM_MATERIAL_CALLBACK);
     }
   };
-  table_.reset(make_body(0.0, shapes.table.get(), model.table_center, model.table_friction));
-  floor_.reset(
+  sl.table.reset(make_body(0.0, shapes.table.get(), model.table_center, model.table_friction));
+  sl.floor.reset(
       make_body(0.0, shapes.floor.get(), {0, 0, model.floor_z - 0.1}, model.table_friction));
-  material(table_.get());
-  material(floor_.get());
-  world_->addRigidBody(table_.get(), kGroupStatic, kGroupObject | kGroupGripper);
-  world_->addRigidBody(floor_.get(), kGroupStatic, kGroupObject | kGroupGripper);
+  material(sl.table.get());
+  material(sl.floor.get());
+  add_body(s, sl.table.get(), kGroupStatic, kGroupObject | kGroupGripper);
+  add_body(s, sl.floor.get(), kGroupStatic, kGroupObject | kGroupGripper);
 
   const Vec3& g = model.gripper_start;
   const Vec3 palm_pos{g[0], g[1], g[2] + model.palm_offset_z};
   const Vec3 palm_friction{model.finger_friction[0], model.object_friction[1],
                            model.object_friction[2]};
+  auto& bodies = sl.bodies;
   if (model.fingers_actuated) {
-    bodies_[0].reset(make_body(model.palm_mass, shapes.palm.get(), palm_pos, palm_friction));
+    bodies[0].reset(make_body(model.palm_mass, shapes.palm.get(), palm_pos, palm_friction));
   } else {
-    bodies_[0].reset(
+    bodies[0].reset(
         make_body(model.palm_mass, shapes.gripper_compound.get(), palm_pos, model.finger_friction));
   }
   const Vec3 obj{model.object_settle_xy[0], model.object_settle_xy[1],
                  model.table_top() + model.object_half[2]};
-  bodies_[1].reset(make_body(model.object_mass, shapes.object.get(), obj, model.object_friction));
-  bodies_[1]->setDamping(btScalar(model.object_damping[0]), btScalar(model.object_damping[1]));
-  if (model.object_upright) bodies_[1]->setAngularFactor(btVector3(0, 0, 1));
+  bodies[1].reset(make_body(model.object_mass, shapes.object.get(), obj, model.object_friction));
+  bodies[1]->setDamping(btScalar(model.object_damping[0]), btScalar(model.object_damping[1]));
+  if (model.object_upright) bodies[1]->setAngularFactor(btVector3(0, 0, 1));
   num_bodies_ = 2;
   if (model.fingers_actuated) {
     for (int k = 0; k < 2; ++k) {
       const double side = k == 0 ? +1.0 : -1.0;  // right finger toward +y
       const Vec3 p{g[0], g[1] + side * model.finger_base_y, g[2] + model.finger_offset_z};
-      bodies_[2 + k].reset(
+      bodies[2 + k].reset(
           make_body(model.finger_mass, shapes.finger.get(), p, model.finger_friction));
     }
     num_bodies_ = 4;
   }
   for (int k = 0; k < num_bodies_; ++k) {
-    btRigidBody* b = bodies_[k].get();
+    btRigidBody* b = bodies[k].get();
     material(b);
     b->setActivationState(DISABLE_DEACTIVATION);
     if (k != 1) {
@@ -203,30 +234,42 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
   }
   // The gripper never rotates: its orientation is locked pointing down (spec §3.2), and the
   // fingers stay parallel to it (the slider's angular rows then carry nothing).
-  bodies_[0]->setAngularFactor(btVector3(0, 0, 0));
-  for (int k = 2; k < num_bodies_; ++k) bodies_[k]->setAngularFactor(btVector3(0, 0, 0));
-  add_bodies();
+  bodies[0]->setAngularFactor(btVector3(0, 0, 0));
+  for (int k = 2; k < num_bodies_; ++k) bodies[k]->setAngularFactor(btVector3(0, 0, 0));
+  for (int k = 0; k < num_bodies_; ++k) {
+    const bool object = k == 1;
+    add_body(
+        s, bodies[k].get(), object ? kGroupObject : kGroupGripper,
+        object ? (kGroupStatic | kGroupObject | kGroupGripper) : (kGroupStatic | kGroupObject));
+  }
 
   if (model.fingers_actuated) {
     for (int k = 0; k < 2; ++k) {
       auto joint = std::make_unique<FingerJoint>(
-          *bodies_[0], *bodies_[2 + k], k == 0 ? 1.0 : -1.0, model.finger_base_y,
+          *bodies[0], *bodies[2 + k], k == 0 ? 1.0 : -1.0, model.finger_base_y,
           model.finger_offset_z - model.palm_offset_z, model.finger_q_max);
-      world_->addConstraint(joint.get(), true);
-      finger_joints_[k] = std::move(joint);
+      if (slot_world_) {
+        slot_world_->add_joint(s, joint.get());
+      } else {
+        world_->addConstraint(joint.get(), true);
+      }
+      sl.finger_joints[k] = std::move(joint);
     }
   }
   const Vec3 start = model.gripper_start;
-  target_ = {start[0], start[1], start[2]};
+  sl.target = {start[0], start[1], start[2]};
 }
 
 ArmWorld::~ArmWorld() {
-  for (auto& j : finger_joints_) {
-    if (j) world_->removeConstraint(j.get());
+  for (int s = static_cast<int>(slots_.size()) - 1; s >= 0; --s) {
+    Slot& sl = slots_[s];
+    for (auto& j : sl.finger_joints) {
+      if (j) world_->removeConstraint(j.get());
+    }
+    for (int k = num_bodies_ - 1; k >= 0; --k) world_->removeRigidBody(sl.bodies[k].get());
+    world_->removeRigidBody(sl.floor.get());
+    world_->removeRigidBody(sl.table.get());
   }
-  remove_bodies();
-  world_->removeRigidBody(floor_.get());
-  world_->removeRigidBody(table_.get());
 }
 
 btRigidBody* ArmWorld::make_body(double mass, btCollisionShape* shape, const Vec3& pos,
@@ -242,87 +285,84 @@ btRigidBody* ArmWorld::make_body(double mass, btCollisionShape* shape, const Vec
   return new btRigidBody(ci);
 }
 
-void ArmWorld::add_bodies() {
-  for (int k = 0; k < num_bodies_; ++k) {
-    const bool object = k == 1;
-    world_->addRigidBody(
-        bodies_[k].get(), object ? kGroupObject : kGroupGripper,
-        object ? (kGroupStatic | kGroupObject | kGroupGripper) : (kGroupStatic | kGroupObject));
-  }
-}
-
-void ArmWorld::remove_bodies() {
-  for (int k = num_bodies_ - 1; k >= 0; --k) world_->removeRigidBody(bodies_[k].get());
-}
-
 // Bullet's contact caches (overlapping pairs, manifolds with warm-start impulses) depend on the
 // history of the world. Dropping them at every env step makes the state between env steps exactly
 // the bodies' kinematic state, so snapshots are complete and small and a restored world continues
 // bit-identically. Within the step's substeps the caches work as usual.
-void ArmWorld::canonicalize() {
-  btOverlappingPairCache* pairs = world_->getBroadphase()->getOverlappingPairCache();
+void ArmWorld::canonicalize(int s) {
+  btOverlappingPairCache* pairs = slot_broadphase_
+                                      ? slot_broadphase_->broadphase(s).getOverlappingPairCache()
+                                      : world_->getBroadphase()->getOverlappingPairCache();
+  btDispatcher* dispatcher = slot_broadphase_ ? &slot_broadphase_->dispatcher(s)
+                                              : static_cast<btDispatcher*>(dispatcher_.get());
+  const Slot& sl = slots_[s];
   for (int k = 0; k < num_bodies_; ++k) {
-    pairs->removeOverlappingPairsContainingProxy(bodies_[k]->getBroadphaseHandle(),
-                                                 dispatcher_.get());
+    pairs->removeOverlappingPairsContainingProxy(sl.bodies[k]->getBroadphaseHandle(), dispatcher);
   }
 }
 
 void ArmWorld::substep() {
   const ArmModel& m = model_;
-  btRigidBody* palm = bodies_[0].get();
-  const btVector3 p = palm->getCenterOfMassPosition();
-  const btVector3 v = palm->getLinearVelocity();
-  // Spring-damper toward the held target, per unit mass, applied to every gripper body so the
-  // joints only carry contact loads.
-  const double grip[3] = {p.x(), p.y(), p.z() - m.palm_offset_z};
-  double acc[3];
-  for (int k = 0; k < 3; ++k) acc[k] = m.drive_kp * (target_[k] - grip[k]) - m.drive_kd * v[k];
-  acc[2] -= m.gripper_sag_accel;
-  const btVector3 a{btScalar(acc[0]), btScalar(acc[1]), btScalar(acc[2])};
-  palm->applyCentralForce(a * btScalar(m.palm_mass));
-  if (m.fingers_actuated) {
-    for (int k = 0; k < 2; ++k) {
-      btRigidBody* f = bodies_[2 + k].get();
-      const double side = k == 0 ? +1.0 : -1.0;
-      const double q = side * (f->getCenterOfMassPosition().y() - p.y()) - m.finger_base_y;
-      const double qd = side * (f->getLinearVelocity().y() - v.y());
-      // Position servo without derivative term plus joint damping (spec §3.3).
-      const double force = m.finger_kp * (finger_ctrl_[k] - q) - m.finger_kd * qd;
-      const btVector3 fy(0, btScalar(side * force), 0);
-      f->applyCentralForce(a * btScalar(m.finger_mass) + fy);
-      palm->applyCentralForce(-fy);
+  for (Slot& sl : slots_) {
+    btRigidBody* palm = sl.bodies[0].get();
+    const btVector3 p = palm->getCenterOfMassPosition();
+    const btVector3 v = palm->getLinearVelocity();
+    // Spring-damper toward the held target, per unit mass, applied to every gripper body so the
+    // joints only carry contact loads.
+    const double grip[3] = {p.x(), p.y(), p.z() - m.palm_offset_z};
+    double acc[3];
+    for (int k = 0; k < 3; ++k) acc[k] = m.drive_kp * (sl.target[k] - grip[k]) - m.drive_kd * v[k];
+    acc[2] -= m.gripper_sag_accel;
+    const btVector3 a{btScalar(acc[0]), btScalar(acc[1]), btScalar(acc[2])};
+    palm->applyCentralForce(a * btScalar(m.palm_mass));
+    if (m.fingers_actuated) {
+      for (int k = 0; k < 2; ++k) {
+        btRigidBody* f = sl.bodies[2 + k].get();
+        const double side = k == 0 ? +1.0 : -1.0;
+        const double q = side * (f->getCenterOfMassPosition().y() - p.y()) - m.finger_base_y;
+        const double qd = side * (f->getLinearVelocity().y() - v.y());
+        // Position servo without derivative term plus joint damping (spec §3.3).
+        const double force = m.finger_kp * (sl.finger_ctrl[k] - q) - m.finger_kd * qd;
+        const btVector3 fy(0, btScalar(side * force), 0);
+        f->applyCentralForce(a * btScalar(m.finger_mass) + fy);
+        palm->applyCentralForce(-fy);
+      }
     }
   }
   world_->stepSimulation(btScalar(m.physics_dt), 0, btScalar(m.physics_dt));
 }
 
-void ArmWorld::step(const std::array<float, 4>& act) {
+void ArmWorld::command(int s, const std::array<float, 4>& act) {
   const ArmModel& m = model_;
-  canonicalize();
-  const WorldReadout r = read();
+  Slot& sl = slots_[s];
+  canonicalize(s);
+  const WorldReadout r = read(s);
   for (int k = 0; k < 3; ++k) {
     const double t = r.grip[k] + m.action_scale * static_cast<double>(act[k]);
-    target_[k] = std::clamp(t, m.workspace_min[k], m.workspace_max[k]);
+    sl.target[k] = std::clamp(t, m.workspace_min[k], m.workspace_max[k]);
   }
   if (m.fingers_actuated) {
     for (int k = 0; k < 2; ++k) {
-      finger_ctrl_[k] =
+      sl.finger_ctrl[k] =
           std::clamp(r.finger_q[k] + static_cast<double>(act[3]), 0.0, m.finger_ctrl_max);
     }
   }
-  for (int s = 0; s < m.substeps; ++s) substep();
 }
 
-void ArmWorld::settle(int n) {
-  canonicalize();
-  const WorldReadout r = read();
-  target_ = r.grip;
-  finger_ctrl_ = {0.0, 0.0};
-  for (int s = 0; s < n; ++s) substep();
+void ArmWorld::hold(int s) {
+  Slot& sl = slots_[s];
+  canonicalize(s);
+  const WorldReadout r = read(s);
+  sl.target = r.grip;
+  sl.finger_ctrl = {0.0, 0.0};
 }
 
-void ArmWorld::place_object(double x, double y, double z) {
-  btRigidBody* o = bodies_[1].get();
+void ArmWorld::run(int n) {
+  for (int i = 0; i < n; ++i) substep();
+}
+
+void ArmWorld::place_object(int s, double x, double y, double z) {
+  btRigidBody* o = slots_[s].bodies[1].get();
   btTransform t = btTransform::getIdentity();
   t.setOrigin(btVector3(btScalar(x), btScalar(y), btScalar(z)));
   o->setCenterOfMassTransform(t);
@@ -332,8 +372,9 @@ void ArmWorld::place_object(double x, double y, double z) {
   o->setInterpolationAngularVelocity(btVector3(0, 0, 0));
 }
 
-void ArmWorld::place_gripper(const Vec3& g) {
+void ArmWorld::place_gripper(int s, const Vec3& g) {
   const ArmModel& m = model_;
+  Slot& sl = slots_[s];
   auto put = [](btRigidBody* b, double x, double y, double z) {
     btTransform t = btTransform::getIdentity();
     t.setOrigin(btVector3(btScalar(x), btScalar(y), btScalar(z)));
@@ -341,61 +382,64 @@ void ArmWorld::place_gripper(const Vec3& g) {
     b->setLinearVelocity(btVector3(0, 0, 0));
     b->setAngularVelocity(btVector3(0, 0, 0));
   };
-  put(bodies_[0].get(), g[0], g[1], g[2] + m.palm_offset_z);
+  put(sl.bodies[0].get(), g[0], g[1], g[2] + m.palm_offset_z);
   if (m.fingers_actuated) {
     for (int k = 0; k < 2; ++k) {
       const double side = k == 0 ? +1.0 : -1.0;
-      put(bodies_[2 + k].get(), g[0], g[1] + side * m.finger_base_y, g[2] + m.finger_offset_z);
+      put(sl.bodies[2 + k].get(), g[0], g[1] + side * m.finger_base_y, g[2] + m.finger_offset_z);
     }
   }
-  target_ = {g[0], g[1], g[2]};
+  sl.target = {g[0], g[1], g[2]};
 }
 
-void ArmWorld::save(WorldState& out) const {
+void ArmWorld::save(int s, WorldState& out) const {
+  const Slot& sl = slots_[s];
   for (int k = 0; k < num_bodies_; ++k) {
-    const btRigidBody* b = bodies_[k].get();
-    BodyState& s = out.bodies[k];
+    const btRigidBody* b = sl.bodies[k].get();
+    BodyState& st = out.bodies[k];
     const btMatrix3x3& basis = b->getWorldTransform().getBasis();
     for (int r = 0; r < 3; ++r) {
-      for (int c = 0; c < 3; ++c) s.basis[3 * r + c] = basis[r][c];
+      for (int c = 0; c < 3; ++c) st.basis[3 * r + c] = basis[r][c];
     }
     const btVector3 vecs[5] = {b->getWorldTransform().getOrigin(), b->getLinearVelocity(),
                                b->getAngularVelocity(), b->getInterpolationLinearVelocity(),
                                b->getInterpolationAngularVelocity()};
-    std::array<float, 3>* dst[5] = {&s.origin, &s.lin_vel, &s.ang_vel, &s.interp_lin_vel,
-                                    &s.interp_ang_vel};
+    std::array<float, 3>* dst[5] = {&st.origin, &st.lin_vel, &st.ang_vel, &st.interp_lin_vel,
+                                    &st.interp_ang_vel};
     for (int j = 0; j < 5; ++j) {
       for (int c = 0; c < 3; ++c) (*dst[j])[c] = vecs[j][c];
     }
   }
 }
 
-void ArmWorld::load(const WorldState& in) {
+void ArmWorld::load(int s, const WorldState& in) {
+  Slot& sl = slots_[s];
   for (int k = 0; k < num_bodies_; ++k) {
-    btRigidBody* b = bodies_[k].get();
-    const BodyState& s = in.bodies[k];
+    btRigidBody* b = sl.bodies[k].get();
+    const BodyState& st = in.bodies[k];
     auto v = [](const std::array<float, 3>& a) { return btVector3(a[0], a[1], a[2]); };
     btTransform t;
-    t.getBasis().setValue(s.basis[0], s.basis[1], s.basis[2], s.basis[3], s.basis[4], s.basis[5],
-                          s.basis[6], s.basis[7], s.basis[8]);
-    t.setOrigin(v(s.origin));
+    t.getBasis().setValue(st.basis[0], st.basis[1], st.basis[2], st.basis[3], st.basis[4],
+                          st.basis[5], st.basis[6], st.basis[7], st.basis[8]);
+    t.setOrigin(v(st.origin));
     b->setCenterOfMassTransform(t);
-    b->setLinearVelocity(v(s.lin_vel));
-    b->setAngularVelocity(v(s.ang_vel));
-    b->setInterpolationLinearVelocity(v(s.interp_lin_vel));
-    b->setInterpolationAngularVelocity(v(s.interp_ang_vel));
+    b->setLinearVelocity(v(st.lin_vel));
+    b->setAngularVelocity(v(st.ang_vel));
+    b->setInterpolationLinearVelocity(v(st.interp_lin_vel));
+    b->setInterpolationAngularVelocity(v(st.interp_ang_vel));
   }
 }
 
-WorldReadout ArmWorld::read() const {
+WorldReadout ArmWorld::read(int s) const {
   const ArmModel& m = model_;
+  const Slot& sl = slots_[s];
   WorldReadout r{};
-  const btRigidBody* palm = bodies_[0].get();
+  const btRigidBody* palm = sl.bodies[0].get();
   const btVector3 p = palm->getCenterOfMassPosition();
   const btVector3 v = palm->getLinearVelocity();
   r.grip = {p.x(), p.y(), p.z() - m.palm_offset_z};
   r.grip_vel = {v.x(), v.y(), v.z()};
-  const btRigidBody* o = bodies_[1].get();
+  const btRigidBody* o = sl.bodies[1].get();
   const btTransform& ot = o->getWorldTransform();
   const btVector3 op = ot.getOrigin(), ov = o->getLinearVelocity(), ow = o->getAngularVelocity();
   r.obj = {op.x(), op.y(), op.z()};
@@ -408,7 +452,7 @@ WorldReadout ArmWorld::read() const {
   }
   if (m.fingers_actuated) {
     for (int k = 0; k < 2; ++k) {
-      const btRigidBody* f = bodies_[2 + k].get();
+      const btRigidBody* f = sl.bodies[2 + k].get();
       const double side = k == 0 ? +1.0 : -1.0;
       r.finger_q[k] =
           side * (static_cast<double>(f->getCenterOfMassPosition().y()) - p.y()) - m.finger_base_y;
@@ -418,9 +462,10 @@ WorldReadout ArmWorld::read() const {
   return r;
 }
 
-bool ArmWorld::finite() const {
+bool ArmWorld::finite(int s) const {
+  const Slot& sl = slots_[s];
   for (int k = 0; k < num_bodies_; ++k) {
-    const btRigidBody* b = bodies_[k].get();
+    const btRigidBody* b = sl.bodies[k].get();
     const btVector3 vs[3] = {b->getWorldTransform().getOrigin(), b->getLinearVelocity(),
                              b->getAngularVelocity()};
     for (const btVector3& x : vs) {

@@ -1,5 +1,6 @@
 # tests/arm/: the pick-and-place and slide domains (fast), plus the arm measuring tools of bench/.
-tp_add_gtest(test_arm_domain test_arm_domain.cpp LIBS tp_arm LABELS fast)
+tp_add_gtest(test_arm_domain test_arm_domain.cpp test_arm_world_layout.cpp LIBS tp_arm tp_batch
+             LABELS fast)
 
 # Measuring tools (plain executables, not tests): fidelity numbers and env-step throughput.
 add_executable(arm_fidelity ${TP_SOURCE_DIR}/bench/arm_fidelity.cpp)

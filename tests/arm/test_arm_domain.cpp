@@ -369,6 +369,15 @@ TEST(ArmDomain, DivergenceEndsTheEpisodeCleanly) {
   d->reset(0, 5, buf.obs.data());
   buf.step(*d, 0, 1);
   EXPECT_EQ(buf.term[0], 0) << "the instance is usable again after a reset";
+  // An object flung absurdly far (beyond Bullet's bounding-box sanity limit) ends the episode, and
+  // after the reset the instance simulates normally again: dropped in the air, the object falls.
+  d->set_object_pose(0, {1.3, 0.6, 0.5}, {1, 0, 0, 0}, {1e30f, 0, 0}, {0, 0, 0});
+  buf.step(*d, 0, 1);
+  EXPECT_EQ(buf.term[0], 1);
+  d->reset(0, 5, buf.obs.data());
+  d->set_object_pose(0, {1.3, 0.6, 0.6}, {1, 0, 0, 0}, {0, 0, 0}, {0, 0, 0});
+  buf.step(*d, 0, 1);
+  EXPECT_LT(buf.obs[5], 0.6f - 0.005f) << "the object falls";
   // A non-finite state can never be loaded.
   auto state = d->get_state(0);
   const float bad = std::numeric_limits<float>::quiet_NaN();

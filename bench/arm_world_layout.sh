@@ -1,0 +1,75 @@
+#!/usr/bin/env bash
+# Arm env-steps/s against the number of instances per Bullet world (instances_per_world = K), as
+# ratios to one world per instance; runs are interleaved over K so machine drift hits every K.
+#
+#   bench/arm_world_layout.sh [--taskphase PATH] [--n N] [--seconds S] [--repeats R]
+#                             [--ks "1 2 4 8 16 32"] [--threads "1 2"] [--tasks "pickplace slide"]
+#                             [--policy demonstrator|random|idle]
+#
+# Each configuration runs R times (`taskphase bench <task> --n N --threads T --policy P
+# --seconds S instances_per_world=K`); the table shows the best and worst run and best/best(K=1).
+set -euo pipefail
+
+tp=build/shell/taskphase
+n=1024
+seconds=3
+repeats=3
+ks="1 2 4 8 16 32"
+threads="1 2"
+tasks="pickplace slide"
+policy=demonstrator
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --taskphase) tp=$2; shift 2 ;;
+    --n) n=$2; shift 2 ;;
+    --seconds) seconds=$2; shift 2 ;;
+    --repeats) repeats=$2; shift 2 ;;
+    --ks) ks=$2; shift 2 ;;
+    --threads) threads=$2; shift 2 ;;
+    --tasks) tasks=$2; shift 2 ;;
+    --policy) policy=$2; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "arm_world_layout.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+if [ ! -x "$tp" ]; then
+  echo "arm_world_layout.sh: no taskphase binary at '$tp' (use --taskphase PATH)" >&2
+  exit 2
+fi
+case " $ks " in
+  *" 1 "*) ;;
+  *) echo "arm_world_layout.sh: --ks must include 1 (the baseline)" >&2; exit 2 ;;
+esac
+
+echo "# $(date -u '+%Y-%m-%d %H:%M UTC'), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores"
+echo "# load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "# taskphase bench <task> --n $n --threads T --policy $policy --seconds $seconds instances_per_world=K, best of $repeats, interleaved"
+
+declare -A runs
+for r in $(seq 1 "$repeats"); do
+  for task in $tasks; do
+    for t in $threads; do
+      for k in $ks; do
+        rate=$("$tp" bench "$task" --n "$n" --threads "$t" --policy "$policy" --seconds "$seconds" \
+                 "instances_per_world=$k" | sed -n 's/^env_steps_per_s=//p')
+        runs["$task $t $k"]="${runs["$task $t $k"]:-} $rate"
+        echo "# round $r: $task threads=$t K=$k env_steps_per_s=$rate" >&2
+      done
+    done
+  done
+done
+echo "# load average at end: $(cut -d' ' -f1-3 /proc/loadavg)"
+
+printf '%-10s %7s %4s %10s %10s %8s\n' task threads K best worst vs_K1
+for task in $tasks; do
+  for t in $threads; do
+    base=$(echo ${runs["$task $t 1"]} | tr ' ' '\n' | sort -n | tail -1)
+    for k in $ks; do
+      vals=$(echo ${runs["$task $t $k"]} | tr ' ' '\n' | sort -n)
+      best=$(echo "$vals" | tail -1)
+      low=$(echo "$vals" | head -1)
+      printf '%-10s %7s %4s %10s %10s %8s\n' "$task" "$t" "$k" "$best" "$low" \
+        "$(awk -v a="$best" -v b="$base" 'BEGIN { printf "%.3f", a / b }')"
+    done
+  done
+done
