@@ -144,8 +144,8 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
   solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
   if (slots == 1) {
     broadphase_ = std::make_unique<btSimpleBroadphase>(8);
-    world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
-                                                       solver_.get(), collision_config_.get());
+    world_ = std::make_unique<ArmDynamicsWorld>(dispatcher_.get(), broadphase_.get(), solver_.get(),
+                                                collision_config_.get());
   } else {
     auto broadphase = std::make_unique<SlotBroadphase>(slots, collision_config_.get());
     slot_broadphase_ = broadphase.get();

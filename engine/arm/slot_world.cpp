@@ -88,8 +88,7 @@ void SlotBroadphase::getBroadphaseAabb(btVector3& aabb_min, btVector3& aabb_max)
 
 SlotWorld::SlotWorld(SlotBroadphase* broadphase, btDispatcher* dispatcher,
                      btConstraintSolver* solver, btCollisionConfiguration* config)
-    : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, config),
-      slot_broadphase_(broadphase) {
+    : ArmDynamicsWorld(dispatcher, broadphase, solver, config), slot_broadphase_(broadphase) {
   for (int s = 0; s < broadphase->slots(); ++s) slots_.push_back(std::make_unique<Slot>());
 }
 

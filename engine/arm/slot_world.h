@@ -49,6 +49,17 @@ class SlotBroadphase final : public btBroadphaseInterface {
   btNullPairCache no_pairs_;
 };
 
+// btDiscreteDynamicsWorld without its continuous-collision pass: the arm bodies never set a CCD
+// motion threshold, so that pass only recomputed every body's predicted transform and discarded
+// it (about 2 % of a step). Results are bit-identical to the stock world.
+class ArmDynamicsWorld : public btDiscreteDynamicsWorld {
+ public:
+  using btDiscreteDynamicsWorld::btDiscreteDynamicsWorld;
+
+ protected:
+  void createPredictiveContacts(btScalar) override {}
+};
+
 // btDiscreteDynamicsWorld with per-slot collision detection, islands and constraint solving.
 // Everything Bullet does per body (gravity, damping, integration, AABBs) is the stock code; what
 // couples bodies is redone per slot in the order Bullet 3.24 uses for a world holding only that
@@ -57,7 +68,7 @@ class SlotBroadphase final : public btBroadphaseInterface {
 // joints sorted by island, and one solveGroup call per slot (so the solver's fixed body, iteration
 // count and early exit are the slot's own). Bit-identity with one world per instance is what the
 // arm tests check.
-class SlotWorld final : public btDiscreteDynamicsWorld {
+class SlotWorld final : public ArmDynamicsWorld {
  public:
   SlotWorld(SlotBroadphase* broadphase, btDispatcher* dispatcher, btConstraintSolver* solver,
             btCollisionConfiguration* config);
