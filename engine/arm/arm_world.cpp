@@ -33,6 +33,14 @@ void install_friction_callback() {
   std::call_once(once, [] { gContactAddedCallback = &max_friction_callback; });
 }
 
+// One constraint solver per stepping thread, shared by every world that thread steps. The solver
+// keeps nothing from one solveGroup call to the next (its pools are scratch, refilled by every
+// call), so results do not change; its pools then stay in cache instead of one set per world.
+btSequentialImpulseConstraintSolver& thread_solver() {
+  thread_local btSequentialImpulseConstraintSolver solver;
+  return solver;
+}
+
 btVector3 bt(const Vec3& v) {
   return btVector3(btScalar(v[0]), btScalar(v[1]), btScalar(v[2]));
 }
@@ -141,16 +149,15 @@ ArmWorld::ArmWorld(const ArmModel& model, const ArmShapes& shapes, FrictionCombi
   // substep after the contact cache is rebuilt.
   collision_config_->setConvexConvexMultipointIterations(3, 3);
   dispatcher_ = std::make_unique<btCollisionDispatcher>(collision_config_.get());
-  solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
   if (slots == 1) {
     broadphase_ = std::make_unique<btSimpleBroadphase>(8);
-    world_ = std::make_unique<ArmDynamicsWorld>(dispatcher_.get(), broadphase_.get(), solver_.get(),
-                                                collision_config_.get());
+    world_ = std::make_unique<ArmDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
+                                                &thread_solver(), collision_config_.get());
   } else {
     auto broadphase = std::make_unique<SlotBroadphase>(slots, collision_config_.get());
     slot_broadphase_ = broadphase.get();
     broadphase_ = std::move(broadphase);
-    auto world = std::make_unique<SlotWorld>(slot_broadphase_, dispatcher_.get(), solver_.get(),
+    auto world = std::make_unique<SlotWorld>(slot_broadphase_, dispatcher_.get(), &thread_solver(),
                                              collision_config_.get());
     slot_world_ = world.get();
     world_ = std::move(world);
@@ -358,6 +365,7 @@ void ArmWorld::hold(int s) {
 }
 
 void ArmWorld::run(int n) {
+  world_->setConstraintSolver(&thread_solver());
   for (int i = 0; i < n; ++i) substep();
 }
 

@@ -14,7 +14,6 @@ class btTypedConstraint;
 class btDefaultCollisionConfiguration;
 class btCollisionDispatcher;
 class btBroadphaseInterface;
-class btSequentialImpulseConstraintSolver;
 class btDiscreteDynamicsWorld;
 
 namespace tp::arm {
@@ -106,7 +105,6 @@ class ArmWorld {
   std::unique_ptr<btCollisionDispatcher> dispatcher_;
   std::unique_ptr<btBroadphaseInterface> broadphase_;
   SlotBroadphase* slot_broadphase_ = nullptr;  // = broadphase_ when there are several slots
-  std::unique_ptr<btSequentialImpulseConstraintSolver> solver_;
   std::unique_ptr<btDiscreteDynamicsWorld> world_;
   SlotWorld* slot_world_ = nullptr;  // = world_ when there are several slots
   std::vector<Slot> slots_;
