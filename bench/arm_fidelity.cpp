@@ -4,7 +4,7 @@
 //   arm_fidelity eval <pickplace|slide> <demonstrator|random|idle> [episodes=1000] [seed=1]
 //                [threads=2] [key=value ...domain options]
 //   arm_fidelity speed <pickplace|slide> <demonstrator|random|idle> [n=1024] [threads=2]
-//   [steps=100]
+//                [steps=100] [key=value ...domain options, e.g. instances_per_world=8]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -240,6 +240,19 @@ void eval(const std::string& task, const std::string& policy, int episodes, uint
       t.terminated, secs, env_steps / secs);
 }
 
+// A domain option from the command line: a number, true/false, or text.
+void set_option(Config& cfg, const std::string& key, const std::string& val) {
+  char* endp = nullptr;
+  const double num = std::strtod(val.c_str(), &endp);
+  if (endp && *endp == '\0' && !val.empty()) {
+    cfg.set(key, num);
+  } else if (val == "true" || val == "false") {
+    cfg.set(key, val == "true");
+  } else {
+    cfg.set(key, val);
+  }
+}
+
 double thread_cpu_seconds() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -259,8 +272,13 @@ void speed(const std::string& task, const std::string& policy, int n, int thread
   StepBufs buf(n);
   for (int i = 0; i < n; ++i) d->reset(i, derive_seed(1, i), buf.obs.data());
   const auto t0 = std::chrono::steady_clock::now();
+  // Thread ranges hold whole Bullet worlds (chunk() instances each).
+  auto split = [&](int t) {
+    const int c = d->chunk();
+    return std::min(n, (n * t / threads + c - 1) / c * c);
+  };
   auto work = [&](int tid) {
-    const int b0 = n * tid / threads, b1 = n * (tid + 1) / threads;
+    const int b0 = split(tid), b1 = split(tid + 1);
     const double start = thread_cpu_seconds();
     Rng rng = Rng::stream(7, tid);
     for (int s = 0; s < steps; ++s) {
@@ -312,13 +330,23 @@ int main(int argc, char** argv) {
     }
     if (argc >= 4 && std::string(argv[1]) == "speed") {
       int n = 1024, threads = 2, steps = 100;
+      Config cfg;
       for (int k = 4; k < argc; ++k) {
         const std::string a = argv[k];
-        if (a.rfind("n=", 0) == 0) n = std::stoi(a.substr(2));
-        if (a.rfind("threads=", 0) == 0) threads = std::stoi(a.substr(8));
-        if (a.rfind("steps=", 0) == 0) steps = std::stoi(a.substr(6));
+        const auto eq = a.find('=');
+        if (eq == std::string::npos) throw ConfigError("expected key=value, got " + a);
+        const std::string key = a.substr(0, eq), val = a.substr(eq + 1);
+        if (key == "n") {
+          n = std::stoi(val);
+        } else if (key == "threads") {
+          threads = std::stoi(val);
+        } else if (key == "steps") {
+          steps = std::stoi(val);
+        } else {
+          set_option(cfg, key, val);
+        }
       }
-      speed(argv[2], argv[3], n, threads, steps, Config{});
+      speed(argv[2], argv[3], n, threads, steps, cfg);
       return 0;
     }
     if (argc >= 4 && std::string(argv[1]) == "eval") {
@@ -337,15 +365,7 @@ int main(int argc, char** argv) {
         } else if (key == "threads") {
           threads = std::stoi(val);
         } else {
-          char* endp = nullptr;
-          const double num = std::strtod(val.c_str(), &endp);
-          if (endp && *endp == '\0' && !val.empty()) {
-            cfg.set(key, num);
-          } else if (val == "true" || val == "false") {
-            cfg.set(key, val == "true");
-          } else {
-            cfg.set(key, val);
-          }
+          set_option(cfg, key, val);
         }
       }
       eval(argv[2], argv[3], episodes, seed, threads, cfg);
@@ -353,7 +373,9 @@ int main(int argc, char** argv) {
     }
     std::fprintf(stderr,
                  "usage: arm_fidelity calibrate | eval <pickplace|slide> "
-                 "<demonstrator|random|idle> [episodes=N seed=S threads=T key=value...]\n");
+                 "<demonstrator|random|idle> [episodes=N seed=S threads=T key=value...] | speed "
+                 "<pickplace|slide> <demonstrator|random|idle> [n=N threads=T steps=S "
+                 "key=value...]\n");
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -2,15 +2,23 @@
 # Arm env-steps/s against the number of instances per Bullet world (instances_per_world = K), as
 # ratios to one world per instance; runs are interleaved over K so machine drift hits every K.
 #
-#   bench/arm_world_layout.sh [--taskphase PATH] [--n N] [--seconds S] [--repeats R]
+#   bench/arm_world_layout.sh [--metric wall|cpu] [--taskphase PATH] [--arm-fidelity PATH]
+#                             [--n N] [--seconds S] [--steps S] [--repeats R]
 #                             [--ks "1 2 4 8 16 32"] [--threads "1 2"] [--tasks "pickplace slide"]
 #                             [--policy demonstrator|random|idle]
 #
-# Each configuration runs R times (`taskphase bench <task> --n N --threads T --policy P
-# --seconds S instances_per_world=K`); the table shows the best and worst run and best/best(K=1).
+# Each configuration runs R times; the table shows the best and worst run and best/best(K=1).
+# --metric wall (default): `taskphase bench <task> --n N --threads T --policy P --seconds S
+#   instances_per_world=K`, env-steps per wall-clock second through the batch.
+# --metric cpu: `arm_fidelity speed <task> P n=N threads=T steps=S instances_per_world=K`,
+#   env-steps per CPU-second of the stepping threads, which other load on the machine distorts
+#   much less than wall time.
 set -euo pipefail
 
 tp=build/shell/taskphase
+fid=build/tests/arm/arm_fidelity
+metric=wall
+steps=30
 n=1024
 seconds=3
 repeats=3
@@ -20,7 +28,10 @@ tasks="pickplace slide"
 policy=demonstrator
 while [ $# -gt 0 ]; do
   case "$1" in
+    --metric) metric=$2; shift 2 ;;
     --taskphase) tp=$2; shift 2 ;;
+    --arm-fidelity) fid=$2; shift 2 ;;
+    --steps) steps=$2; shift 2 ;;
     --n) n=$2; shift 2 ;;
     --seconds) seconds=$2; shift 2 ;;
     --repeats) repeats=$2; shift 2 ;;
@@ -28,12 +39,17 @@ while [ $# -gt 0 ]; do
     --threads) threads=$2; shift 2 ;;
     --tasks) tasks=$2; shift 2 ;;
     --policy) policy=$2; shift 2 ;;
-    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "arm_world_layout.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
-if [ ! -x "$tp" ]; then
-  echo "arm_world_layout.sh: no taskphase binary at '$tp' (use --taskphase PATH)" >&2
+case "$metric" in
+  wall) tool=$tp; what="taskphase bench <task> --n $n --threads T --policy $policy --seconds $seconds instances_per_world=K (env-steps per wall second)" ;;
+  cpu) tool=$fid; what="arm_fidelity speed <task> $policy n=$n threads=T steps=$steps instances_per_world=K (env-steps per CPU-second of the stepping threads)" ;;
+  *) echo "arm_world_layout.sh: --metric must be wall or cpu" >&2; exit 2 ;;
+esac
+if [ ! -x "$tool" ]; then
+  echo "arm_world_layout.sh: no binary at '$tool' (use --taskphase / --arm-fidelity PATH)" >&2
   exit 2
 fi
 case " $ks " in
@@ -43,17 +59,22 @@ esac
 
 echo "# $(date -u '+%Y-%m-%d %H:%M UTC'), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores"
 echo "# load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "# taskphase bench <task> --n $n --threads T --policy $policy --seconds $seconds instances_per_world=K, best of $repeats, interleaved"
+echo "# $what, best of $repeats, interleaved"
 
 declare -A runs
 for r in $(seq 1 "$repeats"); do
   for task in $tasks; do
     for t in $threads; do
       for k in $ks; do
-        rate=$("$tp" bench "$task" --n "$n" --threads "$t" --policy "$policy" --seconds "$seconds" \
-                 "instances_per_world=$k" | sed -n 's/^env_steps_per_s=//p')
+        if [ "$metric" = wall ]; then
+          rate=$("$tp" bench "$task" --n "$n" --threads "$t" --policy "$policy" \
+                   --seconds "$seconds" "instances_per_world=$k" | sed -n 's/^env_steps_per_s=//p')
+        else
+          rate=$("$fid" speed "$task" "$policy" "n=$n" "threads=$t" "steps=$steps" \
+                   "instances_per_world=$k" | sed -n 's/.*per CPU-second \([0-9]*\).*/\1/p')
+        fi
         runs["$task $t $k"]="${runs["$task $t $k"]:-} $rate"
-        echo "# round $r: $task threads=$t K=$k env_steps_per_s=$rate" >&2
+        echo "# round $r: $task threads=$t K=$k $metric rate=$rate" >&2
       done
     done
   done
