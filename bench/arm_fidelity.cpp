@@ -195,11 +195,13 @@ void eval(const std::string& task, const std::string& policy, int episodes, uint
             }
           }
         }
-        // Finished (terminated) instances keep their final state: they are stepped no further.
+        // The whole range steps (a world steps as a whole anyway); an instance whose episode
+        // ended early is recorded once and its later steps are ignored. Instances never
+        // influence each other, so this counts exactly what stepping each alone would.
+        d->step(b0, b1, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),
+                buf.trunc.data());
         for (int i = b0; i < b1; ++i) {
           if (!done[i]) {
-            d->step(i, i + 1, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),
-                    buf.trunc.data());
             if (buf.term[i] || buf.trunc[i]) {
               done[i] = 1;
               double info[4];

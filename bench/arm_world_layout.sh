@@ -7,7 +7,8 @@
 #                             [--ks "1 2 4 8 16 32"] [--threads "1 2"] [--tasks "pickplace slide"]
 #                             [--policy demonstrator|random|idle]
 #
-# Each configuration runs R times; the table shows the best and worst run and best/best(K=1).
+# Each configuration runs R times; the table shows the best, median and worst run, best/best(K=1)
+# and median/median(K=1).
 # --metric wall (default): `taskphase bench <task> --n N --threads T --policy P --seconds S
 #   instances_per_world=K`, env-steps per wall-clock second through the batch.
 # --metric cpu: `arm_fidelity speed <task> P n=N threads=T steps=S instances_per_world=K`,
@@ -81,16 +82,19 @@ for r in $(seq 1 "$repeats"); do
 done
 echo "# load average at end: $(cut -d' ' -f1-3 /proc/loadavg)"
 
-printf '%-10s %7s %4s %10s %10s %8s\n' task threads K best worst vs_K1
+printf '%-10s %7s %4s %10s %10s %10s %8s %10s\n' task threads K best median worst vs_K1 median_vs
 for task in $tasks; do
   for t in $threads; do
     base=$(echo ${runs["$task $t 1"]} | tr ' ' '\n' | sort -n | tail -1)
+    base_med=$(echo ${runs["$task $t 1"]} | tr ' ' '\n' | sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
     for k in $ks; do
       vals=$(echo ${runs["$task $t $k"]} | tr ' ' '\n' | sort -n)
       best=$(echo "$vals" | tail -1)
       low=$(echo "$vals" | head -1)
-      printf '%-10s %7s %4s %10s %10s %8s\n' "$task" "$t" "$k" "$best" "$low" \
-        "$(awk -v a="$best" -v b="$base" 'BEGIN { printf "%.3f", a / b }')"
+      med=$(echo "$vals" | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }')
+      printf '%-10s %7s %4s %10s %10s %10s %8s %10s\n' "$task" "$t" "$k" "$best" "$med" "$low" \
+        "$(awk -v a="$best" -v b="$base" 'BEGIN { printf "%.3f", a / b }')" \
+        "$(awk -v a="$med" -v b="$base_med" 'BEGIN { printf "%.3f", a / b }')"
     done
   done
 done

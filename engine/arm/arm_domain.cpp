@@ -57,6 +57,9 @@ struct Cursor {
   }
 };
 constexpr uint32_t kSnapshotMagic = 0x41524D31;  // "ARM1"
+// Default layout: from this many instances on, kInstancesPerSharedWorld instances per world.
+constexpr int kSharedWorldsFrom = 128;
+constexpr int kInstancesPerSharedWorld = 8;
 
 }  // namespace
 
@@ -452,7 +455,11 @@ std::unique_ptr<Domain> make_arm(const std::string& name, Task task, int n, cons
   if (!config.flag("gripper_sag", true)) model.gripper_sag_accel = 0.0;
   model.solver_iterations =
       static_cast<int>(config.integer("solver_iterations", model.solver_iterations, 1, 1000));
-  o.instances_per_world = static_cast<int>(config.integer("instances_per_world", 1, 1, 1024));
+  // Several instances per world are about 4% faster and bit-identical (docs/arm.md); small
+  // batches keep one world per instance so they still split into many chunks across threads.
+  const int64_t per_world = n >= kSharedWorldsFrom ? kInstancesPerSharedWorld : 1;
+  o.instances_per_world =
+      static_cast<int>(config.integer("instances_per_world", per_world, 1, 1024));
   return std::make_unique<ArmDomain>(name, n, std::move(model), o);
 }
 

@@ -235,6 +235,9 @@ TEST(ArmWorldLayout, OptionIsValidatedAndSetsTheChunk) {
   }
   EXPECT_EQ(make("slide", 5, 8)->chunk(), 8);
   EXPECT_EQ(make("slide", 5, 1)->chunk(), 1);
+  // Default: one world per instance for small batches, eight instances per world from 128 on.
+  EXPECT_EQ(make_slide_domain(127, Config{})->chunk(), 1);
+  EXPECT_EQ(make_pickplace_domain(128, Config{})->chunk(), 8);
 }
 
 }  // namespace
