@@ -4,7 +4,7 @@
 //   arm_fidelity eval <pickplace|slide> <demonstrator|random|idle> [episodes=1000] [seed=1]
 //                [threads=2] [key=value ...domain options]
 //   arm_fidelity speed <pickplace|slide> <demonstrator|random|idle> [n=1024] [threads=2]
-//   [steps=100]
+//                [steps=100] [key=value ...domain options, e.g. instances_per_world=8]
 //   arm_fidelity slide_failures [episodes=1000] [seed=1] [key=value ...domain options]
 #include <algorithm>
 #include <chrono>
@@ -183,8 +183,13 @@ void eval(const std::string& task, const std::string& policy, int episodes, uint
   int64_t env_steps = 0;
   for (int base = 0; base < episodes; base += n) {
     const int m = std::min(n, episodes - base);
+    // Thread ranges hold whole Bullet worlds (chunk() instances each).
+    auto split = [&](int t) {
+      const int c = d->chunk();
+      return std::min(m, (m * t / threads + c - 1) / c * c);
+    };
     auto work = [&](int tid) {
-      const int b0 = m * tid / threads, b1 = m * (tid + 1) / threads;
+      const int b0 = split(tid), b1 = split(tid + 1);
       if (b0 == b1) return;
       StepBufs buf(n);
       std::vector<Rng> rngs;
@@ -204,11 +209,13 @@ void eval(const std::string& task, const std::string& policy, int episodes, uint
             }
           }
         }
-        // Finished (terminated) instances keep their final state: they are stepped no further.
+        // The whole range steps (a world steps as a whole anyway); an instance whose episode
+        // ended early is recorded once and its later steps are ignored. Instances never
+        // influence each other, so this counts exactly what stepping each alone would.
+        d->step(b0, b1, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),
+                buf.trunc.data());
         for (int i = b0; i < b1; ++i) {
           if (!done[i]) {
-            d->step(i, i + 1, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),
-                    buf.trunc.data());
             if (buf.term[i] || buf.trunc[i]) {
               done[i] = 1;
               double info[4];
@@ -268,8 +275,13 @@ void speed(const std::string& task, const std::string& policy, int n, int thread
   StepBufs buf(n);
   for (int i = 0; i < n; ++i) d->reset(i, derive_seed(1, i), buf.obs.data());
   const auto t0 = std::chrono::steady_clock::now();
+  // Thread ranges hold whole Bullet worlds (chunk() instances each).
+  auto split = [&](int t) {
+    const int c = d->chunk();
+    return std::min(n, (n * t / threads + c - 1) / c * c);
+  };
   auto work = [&](int tid) {
-    const int b0 = n * tid / threads, b1 = n * (tid + 1) / threads;
+    const int b0 = split(tid), b1 = split(tid + 1);
     const double start = thread_cpu_seconds();
     Rng rng = Rng::stream(7, tid);
     for (int s = 0; s < steps; ++s) {
@@ -317,18 +329,20 @@ void slide_failures(int episodes, uint64_t seed, const Config& cfg) {
   for (int base = 0; base < episodes; base += n) {
     const int m = std::min(n, episodes - base);
     std::vector<std::array<double, 4>> line(m);  // puck start xy, goal xy
+    std::vector<std::array<double, 2>> end(m);   // puck xy when the episode ended
     std::vector<double> release(m, -1.0);
-    std::vector<uint8_t> done(m, 0);
+    std::vector<uint8_t> done(m, 0), succeeded(m, 0);
     for (int i = 0; i < m; ++i) {
       d->reset(i, derive_seed(seed, base + i), buf.obs.data());
       line[i] = {in.obj[3 * i], in.obj[3 * i + 1], in.goal[3 * i], in.goal[3 * i + 1]};
     }
     for (int s = 0; s < d->spec().max_episode_steps; ++s) {
       d->demonstrate(0, m, buf.act.data());
+      // The whole range steps (worlds step whole); an ended episode's later steps are ignored.
+      d->step(0, m, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),
+              buf.trunc.data());
       for (int i = 0; i < m; ++i) {
         if (done[i]) continue;
-        d->step(i, i + 1, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),
-                buf.trunc.data());
         const float* o = &in.obj[3 * i];
         const float* g = &in.grip[3 * i];
         const double speed = std::hypot(in.obj_vel[3 * i], in.obj_vel[3 * i + 1]);
@@ -339,25 +353,27 @@ void slide_failures(int episodes, uint64_t seed, const Config& cfg) {
         if (buf.term[i] || buf.trunc[i]) {
           done[i] = 1;
           fell += buf.term[i];
+          end[i] = {o[0], o[1]};
+          double info[4];
+          d->episode_info(i, info);
+          succeeded[i] = info[0] > 0.5;
         }
       }
     }
     for (int i = 0; i < m; ++i) {
       ++total;
-      double info[4];
-      d->episode_info(i, info);
       if (release[i] > 0) {
         release_speed += release[i];
         ++released;
       }
-      if (info[0] > 0.5) {
+      if (succeeded[i]) {
         ++success;
         continue;
       }
       const auto& [ox, oy, gx, gy] = line[i];
       const double len = std::hypot(gx - ox, gy - oy);
       const double ux = (gx - ox) / len, uy = (gy - oy) / len;
-      const double ex = in.obj[3 * i] - gx, ey = in.obj[3 * i + 1] - gy;
+      const double ex = end[i][0] - gx, ey = end[i][1] - gy;
       const double along = ex * ux + ey * uy, across = -ex * uy + ey * ux;
       if (std::fabs(across) > std::fabs(along)) {
         ++beside;
@@ -391,13 +407,23 @@ int main(int argc, char** argv) {
     }
     if (argc >= 4 && std::string(argv[1]) == "speed") {
       int n = 1024, threads = 2, steps = 100;
+      Config cfg;
       for (int k = 4; k < argc; ++k) {
         const std::string a = argv[k];
-        if (a.rfind("n=", 0) == 0) n = std::stoi(a.substr(2));
-        if (a.rfind("threads=", 0) == 0) threads = std::stoi(a.substr(8));
-        if (a.rfind("steps=", 0) == 0) steps = std::stoi(a.substr(6));
+        const auto eq = a.find('=');
+        if (eq == std::string::npos) throw ConfigError("expected key=value, got " + a);
+        const std::string key = a.substr(0, eq), val = a.substr(eq + 1);
+        if (key == "n") {
+          n = std::stoi(val);
+        } else if (key == "threads") {
+          threads = std::stoi(val);
+        } else if (key == "steps") {
+          steps = std::stoi(val);
+        } else {
+          set_option(cfg, key, val);
+        }
       }
-      speed(argv[2], argv[3], n, threads, steps, Config{});
+      speed(argv[2], argv[3], n, threads, steps, cfg);
       return 0;
     }
     if (argc >= 2 && std::string(argv[1]) == "slide_failures") {
@@ -444,7 +470,9 @@ int main(int argc, char** argv) {
     }
     std::fprintf(stderr,
                  "usage: arm_fidelity calibrate | eval <pickplace|slide> "
-                 "<demonstrator|random|idle> [episodes=N seed=S threads=T key=value...]\n");
+                 "<demonstrator|random|idle> [episodes=N seed=S threads=T key=value...] | speed "
+                 "<pickplace|slide> <demonstrator|random|idle> [n=N threads=T steps=S "
+                 "key=value...]\n");
     return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -71,9 +71,10 @@ class AllocationCounter {
   long count() const { return g_allocations.load(); }
 };
 
-void run_without_allocating(const std::string& task, const std::string& physics) {
+void run_without_allocating(const std::string& task, const std::string& physics, int per_world) {
   Config cfg;
   cfg.set("physics", physics);
+  cfg.set("instances_per_world", static_cast<double>(per_world));
   const int n = 8;
   auto domain = task == "slide" ? make_slide_domain(n, cfg) : make_pickplace_domain(n, cfg);
   Domain& d = *domain;
@@ -95,12 +96,15 @@ void run_without_allocating(const std::string& task, const std::string& physics)
       if (term[i] || trunc[i]) d.reset(i, derive_seed(4, i, s), obs.data());
     }
   }
-  EXPECT_EQ(counter.count(), 0) << task << " physics=" << physics;
+  EXPECT_EQ(counter.count(), 0) << task << " physics=" << physics
+                                << " instances_per_world=" << per_world;
 }
 
 TEST(ArmAllocation, StepsAndResetsAllocateNothingAfterConstruction) {
   for (const std::string task : {"pickplace", "slide"}) {
-    for (const std::string physics : {"faithful", "fast"}) run_without_allocating(task, physics);
+    for (const std::string physics : {"faithful", "fast"}) {
+      for (int per_world : {1, 4}) run_without_allocating(task, physics, per_world);
+    }
   }
 }
 
