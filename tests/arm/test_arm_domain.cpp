@@ -284,6 +284,40 @@ TEST(ArmDomain, SlideFingersStayClosedAndPushScriptTouchesPuck) {
   EXPECT_GT(std::hypot(buf.obs[3] - x0, buf.obs[4] - y0), 0.1) << "the push script moves the puck";
 }
 
+// The finger bodies themselves, not only the observation: after every step both sit at q = 0
+// and move with the palm, also while the jaw pushes the puck sideways and a[3] asks to open.
+TEST(ArmWorld, SlideFingerBodiesAreClosedAfterEveryStep) {
+  const ArmModel model = default_arm_model(Task::kSlide);
+  ArmShapes shapes(model);
+  ArmWorld world(model, shapes, FrictionCombine::kMax);
+  world.place_gripper(0, model.gripper_start);
+  // The puck just beside the jaw in +y, so the pushes below press it against a finger.
+  world.place_object(0, model.gripper_start[0], model.gripper_start[1] + 0.045,
+                     model.table_top() + model.object_half[2]);
+  Rng rng(11);
+  const double puck_y0 = world.read(0).obj[1];
+  double pushed = 0;
+  for (int s = 0; s < 40; ++s) {
+    const float side_push = s < 20 ? 1.0f : static_cast<float>(rng.uniform(-1, 1));
+    world.command(
+        0, {static_cast<float>(rng.uniform(-0.3, 0.3)), side_push, -0.2f, s % 2 ? 1.0f : -1.0f});
+    world.run(model.substeps);
+    WorldState st;
+    world.save(0, st);
+    const auto& palm = st.bodies[0];
+    for (int k = 0; k < 2; ++k) {
+      const auto& f = st.bodies[2 + k];
+      const double side = k == 0 ? 1.0 : -1.0;
+      const double q =
+          side * (static_cast<double>(f.origin[1]) - palm.origin[1]) - model.finger_base_y;
+      EXPECT_NEAR(q, 0.0, 1e-6) << "step " << s << " finger " << k;
+      EXPECT_EQ(f.lin_vel[1], palm.lin_vel[1]) << "step " << s << " finger " << k;
+    }
+    if (s == 19) pushed = world.read(0).obj[1] - puck_y0;
+  }
+  EXPECT_GT(pushed, 0.1) << "the jaw pushed the puck sideways";
+}
+
 TEST(ArmDomain, SlidePuckKickedAtOneMetrePerSecondStopsByFriction) {
   auto d = make("slide", 1);
   Bufs buf(1);
