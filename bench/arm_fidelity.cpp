@@ -13,6 +13,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <map>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -31,18 +33,43 @@ std::unique_ptr<ArmDomain> make(const std::string& name, int n, const Config& cf
   return std::unique_ptr<ArmDomain>(static_cast<ArmDomain*>(d.release()));
 }
 
-// A command-line value as the config type it reads as: number, flag or text.
-void set_option(Config& cfg, const std::string& key, const std::string& val) {
-  char* endp = nullptr;
-  const double num = std::strtod(val.c_str(), &endp);
-  if (endp && *endp == '\0' && !val.empty()) {
-    cfg.set(key, num);
-  } else if (val == "true" || val == "false") {
-    cfg.set(key, val == "true");
-  } else {
-    cfg.set(key, val);
+// The key=value arguments of a command: each command takes its own keys, the rest are domain
+// options.
+class Options {
+ public:
+  Options(int argc, char** argv, int from) {
+    for (int k = from; k < argc; ++k) {
+      const std::string a = argv[k];
+      const auto eq = a.find('=');
+      if (eq == std::string::npos) throw ConfigError("expected key=value, got " + a);
+      values_[a.substr(0, eq)] = a.substr(eq + 1);
+    }
   }
-}
+  int integer(const std::string& key, int def) {
+    const auto v = take(key);
+    return v ? std::stoi(*v) : def;
+  }
+  uint64_t seed(uint64_t def) {
+    const auto v = take("seed");
+    return v ? std::stoull(*v) : def;
+  }
+  // What no command key took.
+  Config domain() const {
+    Config cfg;
+    for (const auto& [k, v] : values_) cfg.set_parsed(k, v);
+    return cfg;
+  }
+
+ private:
+  std::optional<std::string> take(const std::string& key) {
+    auto it = values_.find(key);
+    if (it == values_.end()) return std::nullopt;
+    std::string v = it->second;
+    values_.erase(it);
+    return v;
+  }
+  std::map<std::string, std::string> values_;
+};
 
 struct StepBufs {
   std::vector<float> act, obs, rew;
@@ -406,66 +433,24 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (argc >= 4 && std::string(argv[1]) == "speed") {
-      int n = 1024, threads = 2, steps = 100;
-      Config cfg;
-      for (int k = 4; k < argc; ++k) {
-        const std::string a = argv[k];
-        const auto eq = a.find('=');
-        if (eq == std::string::npos) throw ConfigError("expected key=value, got " + a);
-        const std::string key = a.substr(0, eq), val = a.substr(eq + 1);
-        if (key == "n") {
-          n = std::stoi(val);
-        } else if (key == "threads") {
-          threads = std::stoi(val);
-        } else if (key == "steps") {
-          steps = std::stoi(val);
-        } else {
-          set_option(cfg, key, val);
-        }
-      }
-      speed(argv[2], argv[3], n, threads, steps, cfg);
+      Options o(argc, argv, 4);
+      const int n = o.integer("n", 1024), threads = o.integer("threads", 2);
+      const int steps = o.integer("steps", 100);
+      speed(argv[2], argv[3], n, threads, steps, o.domain());
       return 0;
     }
     if (argc >= 2 && std::string(argv[1]) == "slide_failures") {
-      int episodes = 1000;
-      uint64_t seed = 1;
-      Config cfg;
-      for (int k = 2; k < argc; ++k) {
-        const std::string a = argv[k];
-        const auto eq = a.find('=');
-        if (eq == std::string::npos) throw ConfigError("expected key=value, got " + a);
-        const std::string key = a.substr(0, eq), val = a.substr(eq + 1);
-        if (key == "episodes") {
-          episodes = std::stoi(val);
-        } else if (key == "seed") {
-          seed = std::stoull(val);
-        } else {
-          set_option(cfg, key, val);
-        }
-      }
-      slide_failures(episodes, seed, cfg);
+      Options o(argc, argv, 2);
+      const int episodes = o.integer("episodes", 1000);
+      const uint64_t seed = o.seed(1);
+      slide_failures(episodes, seed, o.domain());
       return 0;
     }
     if (argc >= 4 && std::string(argv[1]) == "eval") {
-      int episodes = 1000, threads = 2;
-      uint64_t seed = 1;
-      Config cfg;
-      for (int k = 4; k < argc; ++k) {
-        std::string a = argv[k];
-        const auto eq = a.find('=');
-        if (eq == std::string::npos) throw ConfigError("expected key=value, got " + a);
-        const std::string key = a.substr(0, eq), val = a.substr(eq + 1);
-        if (key == "episodes") {
-          episodes = std::stoi(val);
-        } else if (key == "seed") {
-          seed = std::stoull(val);
-        } else if (key == "threads") {
-          threads = std::stoi(val);
-        } else {
-          set_option(cfg, key, val);
-        }
-      }
-      eval(argv[2], argv[3], episodes, seed, threads, cfg);
+      Options o(argc, argv, 4);
+      const int episodes = o.integer("episodes", 1000), threads = o.integer("threads", 2);
+      const uint64_t seed = o.seed(1);
+      eval(argv[2], argv[3], episodes, seed, threads, o.domain());
       return 0;
     }
     std::fprintf(stderr,

@@ -98,17 +98,7 @@ int bench_main(int argc, char** argv) {
   BenchArgs a;
   if (!parse(argc, argv, a)) return 2;
   Config cfg;
-  for (const auto& [k, v] : a.domain_opts) {
-    char* end = nullptr;
-    const double d = std::strtod(v.c_str(), &end);
-    if (end && *end == '\0' && !v.empty()) {
-      cfg.set(k, d);
-    } else if (v == "true" || v == "false") {
-      cfg.set(k, v == "true");
-    } else {
-      cfg.set(k, v);
-    }
-  }
+  for (const auto& [k, v] : a.domain_opts) cfg.set_parsed(k, v);
   try {
     auto env = make_vec_env(name, a.n, a.seed, a.threads, cfg);
     const int n = env->size(), ad = env->act_dim();

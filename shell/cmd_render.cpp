@@ -32,19 +32,7 @@ struct RenderArgs {
 // "true"/"false" become flags, numbers become numbers, anything else stays text.
 Config domain_config(const RenderArgs& a) {
   Config c;
-  for (const auto& [k, v] : a.options) {
-    if (v == "true" || v == "false") {
-      c.set(k, v == "true");
-      continue;
-    }
-    char* end = nullptr;
-    const double d = std::strtod(v.c_str(), &end);
-    if (!v.empty() && end && *end == '\0') {
-      c.set(k, d);
-    } else {
-      c.set(k, v);
-    }
-  }
+  for (const auto& [k, v] : a.options) c.set_parsed(k, v);
   return c;
 }
 

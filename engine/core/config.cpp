@@ -1,10 +1,11 @@
 // Config reading, validation and JSON export.
 #include "engine/core/config.h"
 
-#include "engine/core/json.h"
-
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
+
+#include "engine/core/json.h"
 
 namespace tp {
 namespace {
@@ -46,6 +47,20 @@ void json_number(std::ostringstream& os, double v) {
 }
 
 }  // namespace
+
+void Config::set_parsed(const std::string& key, const std::string& text) {
+  if (text == "true" || text == "false") {
+    set(key, text == "true");
+    return;
+  }
+  char* end = nullptr;
+  const double d = std::strtod(text.c_str(), &end);
+  if (!text.empty() && end && *end == '\0') {
+    set(key, d);
+  } else {
+    set(key, text);
+  }
+}
 
 double Config::number(const std::string& key, double def, double lo, double hi) const {
   known_.insert(key);

@@ -28,6 +28,9 @@ class Config {
   Config() = default;
 
   void set(const std::string& key, Value v) { values_[key] = std::move(v); }
+  // Sets a value given as command-line text: "true"/"false" as a flag, a number as a number,
+  // anything else as text.
+  void set_parsed(const std::string& key, const std::string& text);
   bool has(const std::string& key) const { return values_.count(key) != 0; }
   const std::map<std::string, Value>& values() const { return values_; }
 
