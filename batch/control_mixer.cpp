@@ -87,7 +87,8 @@ void ControlMixer::choose(const int64_t* step_in_episode, uint8_t* mask) {
   }
 }
 
-void ControlMixer::behave(const uint8_t* mask, float* demo_actions, float* demo_logp) {
+void ControlMixer::behave(const uint8_t* mask, float* demo_actions, float* demo_logp,
+                          uint8_t* injected) {
   const int d = spec_.action.dim();
   const float logp_scripted = static_cast<float>(d * std::log(def_.demo_density));
   const float logp_random = static_cast<float>(d * std::log(def_.random_density));
@@ -96,7 +97,9 @@ void ControlMixer::behave(const uint8_t* mask, float* demo_actions, float* demo_
   for (int i = 0; i < n_; ++i) {
     if (mask[i]) continue;
     float* a = demo_actions + static_cast<size_t>(i) * d;
+    if (injected) injected[i] = 0;
     if (def_.demo_random_prob > 0.0 && inject_rng_[i].uniform() < def_.demo_random_prob) {
+      if (injected) injected[i] = 1;
       // The whole action is replaced at once (phasing.md §2.2), uniformly over the action box.
       for (int k = 0; k < d; ++k) a[k] = lo[k] + (hi[k] - lo[k]) * inject_rng_[i].uniformf();
       demo_logp[i] = logp_random;

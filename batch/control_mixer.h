@@ -40,8 +40,10 @@ class ControlMixer {
   // agent acts. Draws come from instance i's own stream.
   void choose(const int64_t* step_in_episode, uint8_t* mask);
   // Turns deterministic demonstrator actions into the behaviour policy's actions in place for the
-  // rows where mask[i] == 0 (random injection), writing their behaviour log-probabilities.
-  void behave(const uint8_t* mask, float* demo_actions, float* demo_logp);
+  // rows where mask[i] == 0 (random injection), writing their behaviour log-probabilities and,
+  // when `injected` is given, 1 for rows whose action was replaced by a random one, else 0.
+  void behave(const uint8_t* mask, float* demo_actions, float* demo_logp,
+              uint8_t* injected = nullptr);
 
   bool always_agent() const;  // true when no instance can ever be handed to the demonstrator
 

@@ -44,7 +44,7 @@ const float* Rollout::next_obs(int t, int i) const {
 double Rollout::demo_share() const {
   if (demo.empty()) return 0.0;
   size_t c = 0;
-  for (uint8_t d : demo) c += d;
+  for (uint8_t d : demo) c += d != 0;
   return static_cast<double>(c) / static_cast<double>(demo.size());
 }
 
@@ -58,7 +58,8 @@ RolloutCollector::RolloutCollector(int n, int act_dim, uint64_t seed)
       clipped_(static_cast<size_t>(n) * act_dim),
       demo_act_(static_cast<size_t>(n) * act_dim),
       demo_logp_(n),
-      mask_(n, 1) {
+      mask_(n, 1),
+      injected_(n, 0) {
   for (int i = 0; i < n; ++i) noise_rng_[i] = Rng::stream(seed, static_cast<uint64_t>(i), 0x4E4F);
 }
 
@@ -102,12 +103,12 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
       for (int i = 0; i < N; ++i) step_in_episode[i] = env.episode_step(i);
       mixer->choose(step_in_episode.data(), mask_.data());
       env.demonstrate(demo_act_.data());
-      mixer->behave(mask_.data(), demo_act_.data(), demo_logp_.data());
+      mixer->behave(mask_.data(), demo_act_.data(), demo_logp_.data(), injected_.data());
       for (int i = 0; i < N; ++i) {
         const float* src = mask_[i] ? &agent_act_[size_t(i) * ad] : &demo_act_[size_t(i) * ad];
         std::memcpy(executed + size_t(i) * ad, src, sizeof(float) * ad);
         logp[i] = mask_[i] ? agent_logp_[i] : demo_logp_[i];
-        out.demo[base + i] = mask_[i] ? 0 : 1;
+        out.demo[base + i] = mask_[i] ? 0 : (injected_[i] ? 2 : 1);
       }
     } else {
       std::memcpy(executed, agent_act_.data(), sizeof(float) * N * ad);

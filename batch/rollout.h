@@ -24,7 +24,8 @@ struct Rollout {
                                     // reward mixer rewrote it (reward phasing)
   std::vector<uint8_t> terminated;  // [T x N] true terminal state after step t
   std::vector<uint8_t> truncated;   // [T x N] time limit reached after step t
-  std::vector<uint8_t> demo;        // [T x N] 1 if the demonstrator acted at step t
+  std::vector<uint8_t> demo;        // [T x N] 0 agent, 1 demonstrator's script, 2 demonstrator's
+                                    // randomly injected action (tank's stochastic demonstrator)
   std::vector<float> final_values;  // [T x N] V(final observation) where truncated, else 0
   std::vector<int32_t> final_row;   // [T x N] row into final_obs where the episode ended, else -1
   std::vector<float> final_obs;    // [F x obs_dim] last observations of episodes ended in the batch
@@ -59,7 +60,7 @@ class RolloutCollector {
   int n_, act_dim_;
   std::vector<Rng> noise_rng_;
   std::vector<float> noise_, agent_act_, agent_logp_, clipped_, demo_act_, demo_logp_;
-  std::vector<uint8_t> mask_;
+  std::vector<uint8_t> mask_, injected_;
 };
 
 }  // namespace tp

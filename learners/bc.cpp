@@ -15,7 +15,8 @@ namespace tp {
 
 BcDef read_bc_def(const Config& c) {
   BcDef d;
-  d.loss = c.choice("loss", "mse", {"mse", "nll"}) == "mse" ? BcLoss::mse : BcLoss::nll;
+  const std::string loss = c.choice("loss", "mse", {"mse", "nll", "nll_clipped"});
+  d.loss = loss == "mse" ? BcLoss::mse : (loss == "nll" ? BcLoss::nll : BcLoss::nll_clipped);
   d.lr = c.number("lr", 1e-3, 0.0, 1.0);
   d.epochs = static_cast<int>(c.integer("epochs", 20, 1, 100000));
   d.minibatch = static_cast<int>(c.integer("minibatch", 256, 1, 1 << 24));
@@ -130,7 +131,7 @@ BcStats behaviour_clone(ActorCritic& policy, const BcData& data, const BcDef& de
       ++cnt;
       policy.backward(mb_obs.data(), M, dmean.data(), nullptr);
       adam.step(policy.params().data(), policy.grads().data(), 1.0, ad);
-      if (def.loss == BcLoss::nll)
+      if (def.loss != BcLoss::mse)
         for (int j = 0; j < A; ++j)
           policy.log_std()[j] = std::max(policy.log_std()[j], float(def.log_std_floor));
     }

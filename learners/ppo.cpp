@@ -16,7 +16,7 @@ namespace tp {
 namespace {
 
 constexpr uint32_t kPpoMagic = 0x4F505054;  // "TPPO"
-constexpr uint32_t kPpoVersion = 1;
+constexpr uint32_t kPpoVersion = 2;  // 2: demo_likelihood, demo_injected
 constexpr size_t kParamBlock = 16384;  // fixed blocks for the norm and Adam passes
 
 }  // namespace
@@ -58,6 +58,20 @@ const char* demo_term_name(DemoTerm d) {
 const char* is_norm_name(IsNorm n) {
   return n == IsNorm::demo_only ? "demo_only" : (n == IsNorm::code ? "code" : "all");
 }
+DemoLikelihood demo_likelihood_from_name(const std::string& s) {
+  if (s == "gaussian") return DemoLikelihood::gaussian;
+  if (s == "clipped") return DemoLikelihood::clipped;
+  throw std::invalid_argument("demo_likelihood '" + s + "' is not one of gaussian, clipped");
+}
+DemoInjected demo_injected_from_name(const std::string& s) {
+  if (s == "in") return DemoInjected::in;
+  if (s == "out") return DemoInjected::out;
+  throw std::invalid_argument("demo_injected '" + s + "' is not one of in, out");
+}
+const char* demo_likelihood_name(DemoLikelihood l) {
+  return l == DemoLikelihood::gaussian ? "gaussian" : "clipped";
+}
+const char* demo_injected_name(DemoInjected d) { return d == DemoInjected::in ? "in" : "out"; }
 const char* value_loss_name(ValueLoss v) {
   switch (v) {
     case ValueLoss::half_mse:
@@ -113,6 +127,9 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
   d.logz_weight = c.number("logz_weight", 1e-3, 0.0, 1e3);
   d.rho_bar = c.number("rho_bar", 1.0, 1e-6, 1e6);
   d.target_kl = c.number("target_kl", 0.0, 0.0, 1e3);
+  d.demo_likelihood = demo_likelihood_from_name(
+      c.choice("demo_likelihood", "gaussian", {"gaussian", "clipped"}));
+  d.demo_injected = demo_injected_from_name(c.choice("demo_injected", "in", {"in", "out"}));
   d.seed = static_cast<uint64_t>(c.integer("seed", 1, 0, INT64_MAX));
   d.net.seed = derive_seed(d.seed, 0x4E4554);  // "NET"
   return d;
@@ -139,9 +156,11 @@ void write_ppo_def(ByteWriter& w, const PpoDef& d) {
   w.put<int32_t>(static_cast<int32_t>(d.demo_term));
   w.put<int32_t>(static_cast<int32_t>(d.is_norm));
   w.put<uint64_t>(d.seed);
+  w.put<int32_t>(static_cast<int32_t>(d.demo_likelihood));
+  w.put<int32_t>(static_cast<int32_t>(d.demo_injected));
 }
 
-PpoDef read_ppo_def(ByteReader& r) {
+PpoDef read_ppo_def(ByteReader& r, uint32_t version) {
   PpoDef d;
   d.net.obs_dim = r.get<int32_t>();
   d.net.act_dim = r.get<int32_t>();
@@ -164,6 +183,10 @@ PpoDef read_ppo_def(ByteReader& r) {
   d.demo_term = static_cast<DemoTerm>(r.get<int32_t>());
   d.is_norm = static_cast<IsNorm>(r.get<int32_t>());
   d.seed = r.get<uint64_t>();
+  if (version >= 2) {
+    d.demo_likelihood = static_cast<DemoLikelihood>(r.get<int32_t>());
+    d.demo_injected = static_cast<DemoInjected>(r.get<int32_t>());
+  }
   return d;
 }
 
@@ -221,7 +244,7 @@ PpoStats Ppo::update(const Rollout& ro) {
   b.demo = ro.demo.data();
   PpoStats st = train(b);
   size_t nd = 0;
-  for (uint8_t d : ro.demo) nd += d;
+  for (uint8_t d : ro.demo) nd += d != 0;
   st.demo_share = B > 0 ? double(nd) / B : 0.0;
   policy_.obs_normalizer().update(ro.obs.data(), B, N);
   st.reward_scale = 1.0 / std::sqrt(reward_norm_.var() + 1e-8);
@@ -311,6 +334,8 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   ld.norm = def_.is_norm;
   ld.logz_weight = def_.logz_weight;
   ld.rho_bar = def_.rho_bar;
+  ld.likelihood = def_.demo_likelihood;
+  ld.injected = def_.demo_injected;
   PolicyLossStats ps;
   const double clip_v = def_.value_loss == ValueLoss::clipped_only ? def_.vf_clip : def_.clip;
   double lp = 0, lv = 0, norm = 0;
@@ -407,7 +432,7 @@ std::vector<uint8_t> Ppo::save(const std::map<std::string, std::vector<uint8_t>>
   ByteWriter w;
   w.put<uint32_t>(kPpoMagic);
   w.put<uint32_t>(kPpoVersion);
-  write_ppo_def(w, def_);
+  write_ppo_def(w, def_);  // always the newest version's layout
   w.put<int32_t>(n_envs_);
   w.put_vector(policy_.params());
   w.put_vector(adam_.m());
@@ -430,10 +455,10 @@ std::unique_ptr<Ppo> Ppo::load(const std::vector<uint8_t>& bytes, ThreadPool* po
   ByteReader r(bytes, "PPO checkpoint");
   if (r.get<uint32_t>() != kPpoMagic) throw std::runtime_error("not a taskphase PPO checkpoint");
   const uint32_t version = r.get<uint32_t>();
-  if (version != kPpoVersion)
+  if (version < 1 || version > kPpoVersion)
     throw std::runtime_error("PPO checkpoint version " + std::to_string(version) +
                              " is not supported (expected " + std::to_string(kPpoVersion) + ")");
-  const PpoDef def = read_ppo_def(r);
+  const PpoDef def = read_ppo_def(r, version);
   const int n_envs = r.get<int32_t>();
   auto ppo = std::make_unique<Ppo>(def, n_envs, pool);
   auto params = r.get_vector<float>();

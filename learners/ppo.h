@@ -33,6 +33,8 @@ struct PpoDef {
   IsNorm is_norm = IsNorm::demo_only;
   double logz_weight = 1e-3, rho_bar = 1.0;
   double target_kl = 0.0;  // > 0: stop the epochs early once an epoch's mean approx_kl exceeds it
+  DemoLikelihood demo_likelihood = DemoLikelihood::gaussian;
+  DemoInjected demo_injected = DemoInjected::in;
   uint64_t seed = 0;
 };
 
@@ -126,6 +128,7 @@ class Ppo {
 
 // Writes/reads a PpoDef field by field (checkpoint format).
 void write_ppo_def(ByteWriter& w, const PpoDef& d);
-PpoDef read_ppo_def(ByteReader& r);
+// `version` is the checkpoint's format version (older ones lack the later fields: defaults).
+PpoDef read_ppo_def(ByteReader& r, uint32_t version);
 
 }  // namespace tp

@@ -27,6 +27,14 @@ enum class IsNorm { demo_only, code, all };
 // with Vc = V_old + clamp(V - V_old, -eps, eps);  mse  SB3 default avg (V - R)^2;
 // clipped_only  SB3 with clip_range_vf: avg (Vc - R)^2.
 enum class ValueLoss { half_mse, clipped, mse, clipped_only };
+// How log pi(a|s) of a demonstrator action is computed: the plain Gaussian density of the action,
+// or the clipped-action likelihood (gaussian.h), under which an action on the box edge has the
+// probability that a sample lands beyond that edge.
+enum class DemoLikelihood { gaussian, clipped };
+// Demonstrator rows carry flag 1 (the script's action) or 2 (a randomly injected action, tank).
+// in: both form the demonstrator set D (the paper's code); out: injected rows stay in the
+// trajectory (GAE, value targets) but get no policy gradient and do not enter Z.
+enum class DemoInjected { in, out };
 
 DemoTerm demo_term_from_name(const std::string& s);
 IsNorm is_norm_from_name(const std::string& s);
@@ -34,6 +42,10 @@ ValueLoss value_loss_from_name(const std::string& s);
 const char* demo_term_name(DemoTerm d);
 const char* is_norm_name(IsNorm n);
 const char* value_loss_name(ValueLoss v);
+DemoLikelihood demo_likelihood_from_name(const std::string& s);
+DemoInjected demo_injected_from_name(const std::string& s);
+const char* demo_likelihood_name(DemoLikelihood l);
+const char* demo_injected_name(DemoInjected d);
 
 struct PolicyLossDef {
   double clip = 0.2;
@@ -44,6 +56,8 @@ struct PolicyLossDef {
   double logz_weight = 1e-3;
   double rho_bar = 1.0;
   double log_ratio_limit = 20.0;  // |log pi - log b| is clamped here before exp (no inf/NaN)
+  DemoLikelihood likelihood = DemoLikelihood::gaussian;
+  DemoInjected injected = DemoInjected::in;
 };
 
 // Statistics of one minibatch (means over the samples they concern).
@@ -67,7 +81,7 @@ struct PolicyBatch {
   const S* act = nullptr;         // A x M, raw (unclipped) actions
   const S* logp_b = nullptr;      // M behaviour log-probs (log pi_old or log mu)
   const S* adv = nullptr;         // M raw advantages (normalised here, per minibatch)
-  const uint8_t* demo = nullptr;  // M flags, null = no demonstrator steps
+  const uint8_t* demo = nullptr;  // M flags (0 agent, 1 scripted, 2 injected), null = none
 };
 
 // Per-sample intermediates, kept so tests can compare them with hand-computed values.
@@ -99,7 +113,10 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
   const double eps = def.clip;
   for (int i = 0; i < M; ++i) {
     w.advn[i] = (double(b.adv[i]) - shift) / sd;
-    w.logp[i] = gaussian_logp(A, b.act + size_t(i) * A, b.mean + size_t(i) * A, b.log_std);
+    const bool clipped_lik = def.likelihood == DemoLikelihood::clipped && b.demo && b.demo[i] != 0;
+    w.logp[i] = clipped_lik
+                    ? clipped_logp(A, b.act + size_t(i) * A, b.mean + size_t(i) * A, b.log_std)
+                    : gaussian_logp(A, b.act + size_t(i) * A, b.mean + size_t(i) * A, b.log_std);
     double d = w.logp[i] - double(b.logp_b[i]);
     const bool limited = std::abs(d) > def.log_ratio_limit;
     if (limited) {
@@ -120,6 +137,10 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
   };
   const bool has_demo = b.demo != nullptr && def.demo != DemoTerm::ppo_clip;
   auto is_demo = [&](int i) { return has_demo && b.demo[i] != 0; };
+  // Members of the demonstrator set D of the loss (injected rows may be left out of it).
+  auto in_d = [&](int i) {
+    return b.demo[i] == 1 || (b.demo[i] == 2 && def.injected == DemoInjected::in);
+  };
 
   // Agent steps (and, for ppo_clip, every step): plain PPO-clip averaged over |M|.
   double agent_sum = 0;
@@ -143,13 +164,13 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
   // Demonstrator steps.
   int nd = 0;
   if (has_demo) {
-    for (int i = 0; i < M; ++i) nd += b.demo[i] != 0;
+    for (int i = 0; i < M; ++i) nd += in_d(i);
     st.demo = nd;
   }
   if (nd > 0) {
     double sw = 0, sw2 = 0, rho_sum = 0, lp_sum = 0;
     for (int i = 0; i < M; ++i) {
-      if (!b.demo[i]) continue;
+      if (!in_d(i)) continue;
       const double r = w.ratio[i];
       rho_sum += r;
       lp_sum += w.logp[i];
@@ -171,17 +192,17 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
     if (def.demo == DemoTerm::sn_clip) {
       double z = 0, sum = 0;
       for (int i = 0; i < M; ++i) {
-        const bool d = b.demo[i] != 0;
+        const bool d = in_d(i);
         if (d) sum += w.ell[i];
-        if (d || def.norm == IsNorm::all) z += std::max(w.ratio[i], 1.0 - eps);
+        if (d || (def.norm == IsNorm::all && b.demo[i] == 0)) z += std::max(w.ratio[i], 1.0 - eps);
       }
       if (def.norm == IsNorm::code) z += (1.0 - eps) * (M - nd);
       st.z = z;
       st.demo_part = sum / z + def.logz_weight * std::log(z);
       const double dz = def.logz_weight / z - sum / (z * z);  // dL_demo/dZ
       for (int i = 0; i < M; ++i) {
-        const bool d = b.demo[i] != 0;
-        const bool in_z = d || def.norm == IsNorm::all;
+        const bool d = in_d(i);
+        const bool in_z = d || (def.norm == IsNorm::all && b.demo[i] == 0);
         if (!in_z) continue;
         const double r = w.ratio[i];
         if (std::abs(w.logp[i] - double(b.logp_b[i])) > def.log_ratio_limit) continue;
@@ -192,7 +213,7 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
     } else if (def.demo == DemoTerm::truncated) {
       double sum = 0;
       for (int i = 0; i < M; ++i) {
-        if (!b.demo[i]) continue;
+        if (!in_d(i)) continue;
         const double c = std::min(w.ratio[i], def.rho_bar);
         sum += -w.advn[i] * c * w.logp[i];
         g[i] = -w.advn[i] * c / M;
@@ -208,6 +229,12 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
     double gls = 0;
     for (int i = 0; i < M; ++i) {
       const size_t k = size_t(i) * A + j;
+      if (def.likelihood == DemoLikelihood::clipped && b.demo && b.demo[i] != 0) {
+        const ClippedLogp c = clipped_logp_dim(double(b.act[k]), double(b.mean[k]), double(b.log_std[j]));
+        dmean[k] = S(g[i] * c.dmean);
+        gls += g[i] * c.dlog_std;
+        continue;
+      }
       const double z = (double(b.act[k]) - double(b.mean[k])) * inv_sigma;
       dmean[k] = S(g[i] * z * inv_sigma);
       gls += g[i] * (z * z - 1.0);
@@ -256,7 +283,9 @@ double value_loss(int M, const S* v, const S* v_old, const S* ret, ValueLoss kin
 
 // Behaviour cloning. mse: avg_i ||mean_i - a_i||^2 (log-std untouched); nll: -avg_i log
 // pi(a_i|s_i).
-enum class BcLoss { mse, nll };
+// nll_clipped: -avg_i log of the clipped-action likelihood (edge actions as tail probabilities),
+// so the mean may move beyond an edge the demonstrator saturates and sigma fits the rest.
+enum class BcLoss { mse, nll, nll_clipped };
 template <class S>
 double bc_loss(int M, int A, const S* mean, const S* log_std, const S* act, BcLoss kind, S* dmean,
                S* dlog_std) {
@@ -268,6 +297,20 @@ double bc_loss(int M, int A, const S* mean, const S* log_std, const S* act, BcLo
       dmean[k] = S(2.0 * e / M);
     }
     for (int j = 0; j < A; ++j) dlog_std[j] = S(0);
+    return sum / M;
+  }
+  if (kind == BcLoss::nll_clipped) {
+    for (int j = 0; j < A; ++j) {
+      double gls = 0;
+      for (int i = 0; i < M; ++i) {
+        const size_t k = size_t(i) * A + j;
+        const ClippedLogp c = clipped_logp_dim(double(act[k]), double(mean[k]), double(log_std[j]));
+        sum -= c.logp;
+        dmean[k] = S(-c.dmean / M);
+        gls -= c.dlog_std / M;
+      }
+      dlog_std[j] = S(gls);
+    }
     return sum / M;
   }
   for (int i = 0; i < M; ++i)

@@ -28,6 +28,16 @@ local function field_values(episodes, key)
   return out
 end
 
+-- Standard error of the mean of xs (0 for fewer than two values).
+function M.standard_error(xs)
+  local n = #xs
+  if n < 2 then return 0 end
+  local m = mean(xs)
+  local ss = 0
+  for _, x in ipairs(xs) do ss = ss + (x - m) * (x - m) end
+  return math.sqrt(ss / (n - 1) / n)
+end
+
 -- Headline value of a list of evaluation episodes: mean game score (tank) or final success (arm).
 function M.episode_score(episodes)
   local s = field_values(episodes, "score")
@@ -42,7 +52,10 @@ function M.evaluate(env, policy, episodes, seed)
   local eps = taskphase.evaluate(env.name, {
     policy = policy, episodes = episodes, seed = seed, config = cfg, threads = env.threads,
   })
-  local out = { eval_score = M.episode_score(eps), eval_return = mean(field_values(eps, "return")) }
+  local scores = field_values(eps, "score")
+  if #scores == 0 then scores = field_values(eps, "success") end
+  local out = { eval_score = M.episode_score(eps), eval_return = mean(field_values(eps, "return")),
+    eval_score_se = M.standard_error(scores) }
   local any = field_values(eps, "success_any")
   if #any > 0 then out.eval_success_any = mean(any) end
   local caps = field_values(eps, "blue_captures")
@@ -82,7 +95,7 @@ function M.run(o)
   local env, agent, schedule, run = o.env, o.agent, o.schedule, o.run
   local eval_every = o.eval_every or 10
   local ckpt_every = o.checkpoint_every or 10
-  local loop = { iter = 0, env_steps = 0, wall_s = 0, annealed = false }
+  local loop = { iter = 0, env_steps = 0, wall_s = 0, annealed = false, recent = {} }
   if o.resume then
     loop = o.resume.loop
     schedule:restore(o.resume.schedule)
@@ -117,11 +130,24 @@ function M.run(o)
     metrics.beta = beta
     local train_score = M.episode_score(episodes)
     if train_score then metrics.train_score = train_score end
+    -- The paper's curves: mean score of the last 300 training episodes of the phased task.
+    loop.recent = loop.recent or {}
+    for _, s in ipairs(field_values(episodes, "score")) do loop.recent[#loop.recent + 1] = s end
+    if #loop.recent == 0 then
+      for _, s in ipairs(field_values(episodes, "success")) do loop.recent[#loop.recent + 1] = s end
+    end
+    while #loop.recent > 300 do table.remove(loop.recent, 1) end
+    if #loop.recent > 0 then metrics.train_score_300 = mean(loop.recent) end
+    -- Training throughput of the whole run so far (rollout, AIRL and learner; no evaluation).
+    if loop.wall_s > 0 then metrics.train_steps_per_s = loop.env_steps / loop.wall_s end
 
     local logged = {}
     for _, ep in ipairs(episodes) do logged[#logged + 1] = ep end
     if loop.iter % eval_every == 0 or loop.env_steps >= o.budget then
-      local ev, eval_eps = M.evaluate(env, agent, o.eval_episodes or 8, o.eval_seed or 1000003)
+      -- Fresh evaluation episodes each time (seed varies with the iteration), so successive
+      -- evaluations are independent samples of the agent's score.
+      local seed = (o.eval_seed or 1000003) + 7919 * loop.iter
+      local ev, eval_eps = M.evaluate(env, agent, o.eval_episodes or 32, seed)
       for k, v in pairs(ev) do metrics[k] = v end
       -- Evaluation episodes are stored beside the training ones, marked eval = 1 in `info`.
       for _, ep in ipairs(eval_eps) do

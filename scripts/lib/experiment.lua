@@ -5,18 +5,21 @@
 --   budget=ENV_STEPS  steps=ROLLOUT_STEPS  n=INSTANCES  threads=T  eval_every=I  eval_episodes=K
 --   mixer=random_step|random_block|fixed_step  block=M  name=RUN_NAME  experiment=NAME
 --   checkpoint_every=I  resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)
---   ppo.KEY=VALUE, env.KEY=VALUE: override one learner or domain option (e.g. ppo.lr=3e-5)
+--   ppo.KEY=VALUE, env.KEY=VALUE, bc.KEY=VALUE, airl.KEY=VALUE: override one learner, domain,
+--     behaviour-cloning or discriminator option (e.g. ppo.lr=3e-5 bc.loss=nll airl.lr=7e-5)
+--   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
 
 local curriculum = require("lib.curriculum")
 local checkpoint = require("lib.checkpoint")
 local presets = require("lib.presets")
+local schedules = require("lib.schedules")
 
 local M = {}
 
 local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
-  ppo = true, env = true }
+  ppo = true, env = true, bc = true, airl = true, fixed_beta = true }
 
 local function copy(t)
   local out = {}
@@ -61,6 +64,22 @@ function M.main(method, args)
   -- ppo.KEY=VALUE and env.KEY=VALUE override single learner or domain options of the preset.
   for k, v in pairs(args.ppo or {}) do p.ppo[k] = v end
   for k, v in pairs(args.env or {}) do p.env[k] = v end
+  if args.bc then
+    if not p.pretrain_steps then error("bc.KEY=VALUE: this method and preset have no behaviour-cloning warm start", 2) end
+    p.bc = p.bc or {}
+    for k, v in pairs(args.bc) do p.bc[k] = v end
+  end
+  if args.airl then
+    if not p.airl then error("airl.KEY=VALUE: only reward phasing has a discriminator", 2) end
+    for k, v in pairs(args.airl) do p.airl[k] = v end
+  end
+  if args.fixed_beta ~= nil then
+    local b = args.fixed_beta
+    if method ~= "temporal" or type(b) ~= "number" or b < 0 or b > 1 then
+      error("argument fixed_beta must be a number in [0, 1], with temporal phasing", 2)
+    end
+    p.schedule = function() return schedules.constant(b) end
+  end
   local env_opts = copy(p.env)
   env_opts.n, env_opts.seed, env_opts.threads = n, seed, threads
   local env = taskphase.make(domain, env_opts)
@@ -68,7 +87,8 @@ function M.main(method, args)
   ppo_opts.seed = seed
   local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
     steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl),
-    mixer = args.mixer or "random_step", block = args.block }
+    mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc),
+    fixed_beta = args.fixed_beta }
 
   local db = taskphase.store.open(db_path)
   local run, resume_state, agent, airl
@@ -103,10 +123,16 @@ function M.main(method, args)
     end
     if p.pretrain_steps then
       -- Training on the initial task K_s (beta = 0): behaviour cloning of the demonstrator.
-      local bc = agent:bc { steps = p.pretrain_steps }
-      run:log(0, { bc_val_agreement = bc.val_agreement, bc_val_loss = bc.val_loss }, { env_steps = 0 })
+      local bc_opts = copy(p.bc)
+      bc_opts.steps = p.pretrain_steps
+      local bc = agent:bc(bc_opts)
+      -- The cloned agent alone on the evaluation episodes: where the curriculum starts from.
+      local bc_eval = curriculum.evaluate(env, agent, args.eval_episodes or p.eval_episodes, 1000003)
+      run:log(0, { bc_val_agreement = bc.val_agreement, bc_val_loss = bc.val_loss,
+        bc_eval_score = bc_eval.eval_score }, { env_steps = 0 })
       if not args.quiet then
-        print(("behaviour cloning on %d demonstrator steps: agreement %.3f"):format(p.pretrain_steps, bc.val_agreement))
+        print(("behaviour cloning on %d demonstrator steps: agreement %.3f, agent alone %.3f"):format(
+          p.pretrain_steps, bc.val_agreement, bc_eval.eval_score))
       end
     end
     -- The demonstrator's level, measured on the same evaluation episodes as the agent.

@@ -21,13 +21,13 @@ local function tank(method, preset)
     p.n = 1     -- one environment, one whole episode per rollout, as in the code
     p.steps = 20480
     p.budget = 30000 * 20480  -- the appendix's curves span up to 30,000 episodes
-    p.eval_every, p.eval_episodes = 50, 8
+    p.eval_every, p.eval_episodes = 50, 32
   else
     p.env = { episode_steps = 2048 }
     p.n = 16
     p.steps = 16 * 512
     p.budget = 3000000
-    p.eval_every, p.eval_episodes = 20, 8
+    p.eval_every, p.eval_episodes = 40, 32
   end
   p.checkpoint_every = 10
   if method == "temporal" or method == "ppo" then

@@ -1,6 +1,7 @@
 # tests/learners: gradient checks, hand-computed vectors, PPO properties and tiny learning tasks.
 tp_add_gtest(test_learners_vectors test_learners_vectors.cpp LIBS tp_learners LABELS fast)
 tp_add_gtest(test_learners_gradcheck test_learners_gradcheck.cpp LIBS tp_learners LABELS fast)
+tp_add_gtest(test_demo_term test_demo_term.cpp LIBS tp_learners LABELS fast)
 tp_add_gtest(test_learners_ppo test_learners_ppo.cpp LIBS tp_learners tp_batch LABELS fast)
 # A few seconds in Release, too long under the sanitizers: `slow`.
 tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_batch LABELS slow)
