@@ -16,7 +16,7 @@ namespace tp {
 namespace {
 
 constexpr uint32_t kPpoMagic = 0x4F505054;  // "TPPO"
-constexpr uint32_t kPpoVersion = 2;  // 2: demo_likelihood, demo_injected
+constexpr uint32_t kPpoVersion = 2;  // 2: demo_likelihood, demo_injected, update_obs_norm
 constexpr size_t kParamBlock = 16384;  // fixed blocks for the norm and Adam passes
 
 }  // namespace
@@ -130,6 +130,11 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
   d.demo_likelihood = demo_likelihood_from_name(
       c.choice("demo_likelihood", "gaussian", {"gaussian", "clipped"}));
   d.demo_injected = demo_injected_from_name(c.choice("demo_injected", "in", {"in", "out"}));
+  d.update_obs_norm = c.flag("norm_obs_update", true);
+  d.critic_warmup = static_cast<int>(c.integer("critic_warmup", 0, 0, 1 << 30));
+  d.demo_logp = c.choice("demo_logp", "behaviour", {"behaviour", "policy"}) == "behaviour"
+                    ? DemoLogp::behaviour
+                    : DemoLogp::policy;
   d.seed = static_cast<uint64_t>(c.integer("seed", 1, 0, INT64_MAX));
   d.net.seed = derive_seed(d.seed, 0x4E4554);  // "NET"
   return d;
@@ -158,6 +163,9 @@ void write_ppo_def(ByteWriter& w, const PpoDef& d) {
   w.put<uint64_t>(d.seed);
   w.put<int32_t>(static_cast<int32_t>(d.demo_likelihood));
   w.put<int32_t>(static_cast<int32_t>(d.demo_injected));
+  w.put<uint8_t>(d.update_obs_norm);
+  w.put<int32_t>(d.critic_warmup);
+  w.put<int32_t>(static_cast<int32_t>(d.demo_logp));
 }
 
 PpoDef read_ppo_def(ByteReader& r, uint32_t version) {
@@ -186,6 +194,9 @@ PpoDef read_ppo_def(ByteReader& r, uint32_t version) {
   if (version >= 2) {
     d.demo_likelihood = static_cast<DemoLikelihood>(r.get<int32_t>());
     d.demo_injected = static_cast<DemoInjected>(r.get<int32_t>());
+    d.update_obs_norm = r.get<uint8_t>() != 0;
+    d.critic_warmup = r.get<int32_t>();
+    d.demo_logp = static_cast<DemoLogp>(r.get<int32_t>());
   }
   return d;
 }
@@ -201,6 +212,9 @@ Ppo::Ppo(const PpoDef& def, int n_envs, ThreadPool* pool)
   if (n_envs < 1) throw std::invalid_argument("PPO needs at least one environment instance");
   const size_t nb = (policy_.params().size() + kParamBlock - 1) / kParamBlock;
   partial_.assign(nb, 0.0);
+  for (const auto& b : policy_.layout())
+    if (b.name.rfind("critic.", 0) == 0 || b.name.rfind("value_head.", 0) == 0)
+      critic_ranges_.emplace_back(b.offset, b.offset + b.size);
 }
 
 void Ppo::set_lr(double lr) {
@@ -238,6 +252,11 @@ PpoStats Ppo::update(const Rollout& ro) {
   b.obs = obs_.data();
   b.act = ro.actions.data();
   b.logp = ro.logp.data();
+  if (def_.demo_logp == DemoLogp::policy) {
+    logp_ = ro.logp;
+    old_policy_logp(ro);
+    b.logp = logp_.data();
+  }
   b.values = ro.values.data();
   b.adv = adv_.data();
   b.ret = ret_.data();
@@ -246,10 +265,36 @@ PpoStats Ppo::update(const Rollout& ro) {
   size_t nd = 0;
   for (uint8_t d : ro.demo) nd += d != 0;
   st.demo_share = B > 0 ? double(nd) / B : 0.0;
-  policy_.obs_normalizer().update(ro.obs.data(), B, N);
+  if (def_.update_obs_norm) policy_.obs_normalizer().update(ro.obs.data(), B, N);
   st.reward_scale = 1.0 / std::sqrt(reward_norm_.var() + 1e-8);
   if (!def_.normalize_reward) st.reward_scale = 1.0;
   return st;
+}
+
+void Ppo::old_policy_logp(const Rollout& ro) {
+  // log pi_old of each demonstrator row's action, from the parameters that collected the rollout
+  // (training has not started), on the same normalised observations the loss will see.
+  const int od = policy_.obs_dim(), A = policy_.act_dim();
+  std::vector<int> rows;
+  for (int k = 0; k < int(ro.demo.size()); ++k)
+    if (ro.demo[k] != 0) rows.push_back(k);
+  constexpr int kChunk = 4096;
+  std::vector<float> buf;
+  for (size_t s = 0; s < rows.size(); s += kChunk) {
+    const int n = int(std::min<size_t>(kChunk, rows.size() - s));
+    buf.resize(size_t(n) * od);
+    for (int j = 0; j < n; ++j)
+      std::memcpy(&buf[size_t(j) * od], &obs_[size_t(rows[s + j]) * od], sizeof(float) * od);
+    policy_.forward(buf.data(), n, true, false);
+    const float* m = policy_.mean();
+    for (int j = 0; j < n; ++j) {
+      const float* a = ro.actions.data() + size_t(rows[s + j]) * A;
+      logp_[rows[s + j]] = static_cast<float>(
+          def_.demo_likelihood == DemoLikelihood::clipped
+              ? clipped_logp(A, a, m + size_t(j) * A, policy_.log_std())
+              : gaussian_logp(A, a, m + size_t(j) * A, policy_.log_std()));
+    }
+  }
 }
 
 PpoStats Ppo::train(const PpoBatch& b) {
@@ -368,6 +413,17 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
     lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss, clip_v,
                     def_.vf_coef, dvalue_.data());
     policy_.backward(mb_obs_.data(), M, dmean_.data(), dvalue_.data());
+    norm = global_norm();
+  }
+  if (iteration_ < def_.critic_warmup) {
+    // Critic warm-up: every gradient outside the critic is dropped before the norm and the step.
+    std::vector<float>& g = policy_.grads();
+    size_t from = 0;
+    for (const auto& [b, e] : critic_ranges_) {
+      std::fill(g.begin() + from, g.begin() + b, 0.0f);
+      from = e;
+    }
+    std::fill(g.begin() + from, g.end(), 0.0f);
     norm = global_norm();
   }
   adam_step(clip_factor(norm, def_.max_grad_norm));

@@ -35,6 +35,14 @@ struct PpoDef {
   double target_kl = 0.0;  // > 0: stop the epochs early once an epoch's mean approx_kl exceeds it
   DemoLikelihood demo_likelihood = DemoLikelihood::gaussian;
   DemoInjected demo_injected = DemoInjected::in;
+  // false: the observation statistics stay as they are (e.g. as behaviour cloning fitted them),
+  // so the inputs of a warm-started network do not drift with the agent's own state visits.
+  bool update_obs_norm = true;
+  // The first `critic_warmup` updates train the critic alone (the value head on the shared
+  // trunk's features, or the whole critic network), so a warm-started actor is not moved by
+  // advantages from an untrained critic, nor its trunk by the first large value-loss gradients.
+  int critic_warmup = 0;
+  DemoLogp demo_logp = DemoLogp::behaviour;
   uint64_t seed = 0;
 };
 
@@ -106,6 +114,7 @@ class Ppo {
 
  private:
   void minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc, double& kl_epoch);
+  void old_policy_logp(const Rollout& ro);
   double global_norm();
   void adam_step(double factor);
 
@@ -119,11 +128,12 @@ class Ppo {
   int64_t iteration_ = 0;
   PolicyLossWork work_;
   // Preallocated per-update and per-minibatch buffers.
-  std::vector<float> obs_, rew_, adv_, ret_;
+  std::vector<float> obs_, rew_, adv_, ret_, logp_;
   std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_val_, mb_adv_, mb_ret_, dmean_, dvalue_;
   std::vector<uint8_t> mb_demo_;
   std::vector<int> perm_;
   std::vector<double> partial_;
+  std::vector<std::pair<size_t, size_t>> critic_ranges_;  // [begin, end) trained in warm-up
 };
 
 // Writes/reads a PpoDef field by field (checkpoint format).

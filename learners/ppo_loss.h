@@ -35,6 +35,11 @@ enum class DemoLikelihood { gaussian, clipped };
 // in: both form the demonstrator set D (the paper's code); out: injected rows stay in the
 // trajectory (GAE, value targets) but get no policy gradient and do not enter Z.
 enum class DemoInjected { in, out };
+// The behaviour log-probability of a demonstrator row in the ratio: `behaviour` is the stored
+// log mu (the nominal densities of phasing.md §2.2, 0 on the arm); `policy` is the agent's own
+// log pi_old(a_demo|s) at the start of the update, so r = pi / pi_old starts at 1 and PPO's clip
+// bounds how far one update moves the policy towards or away from a demonstrator action.
+enum class DemoLogp { behaviour, policy };
 
 DemoTerm demo_term_from_name(const std::string& s);
 IsNorm is_norm_from_name(const std::string& s);

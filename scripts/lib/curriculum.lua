@@ -46,9 +46,11 @@ function M.episode_score(episodes)
 end
 
 -- Evaluates `policy` alone on fresh episodes of the env's domain with the env's own options.
-function M.evaluate(env, policy, episodes, seed)
+-- `overrides` replaces domain options for the evaluation episodes only (e.g. longer games).
+function M.evaluate(env, policy, episodes, seed, overrides)
   local cfg = env:config()
   cfg.n, cfg.seed, cfg.threads = nil, nil, nil
+  for k, v in pairs(overrides or {}) do cfg[k] = v end
   local eps = taskphase.evaluate(env.name, {
     policy = policy, episodes = episodes, seed = seed, config = cfg, threads = env.threads,
   })
@@ -76,6 +78,7 @@ end
 --   method = "temporal" | "reward" | "ppo", env =, agent =, schedule =, run = (store run or nil),
 --   steps = rollout steps per iteration (all instances together),
 --   budget = total env steps, mixer = "random_step" | "random_block" | "fixed_step", block = m,
+--   demo_random_prob = share of demonstrator steps replaced by a random action (nil: domain's),
 --   airl = (reward phasing), anneal = {after = 0.75, lr =, ent_coef =},
 --   eval_every = iterations, eval_episodes = K, eval_seed = S,
 --   checkpoint_every = iterations, label = progress label, resume = checkpoint table or nil,
@@ -109,7 +112,8 @@ function M.run(o)
     local beta = schedule:value()
     local stats
     if method == "temporal" then
-      stats = agent:iterate { steps = o.steps, beta = beta, mixer = o.mixer or "random_step", block = o.block }
+      stats = agent:iterate { steps = o.steps, beta = beta, mixer = o.mixer or "random_step", block = o.block,
+        demo_random_prob = o.demo_random_prob }
     elseif method == "reward" then
       stats = agent:iterate { steps = o.steps, reward = o.airl, reward_beta = beta }
     else

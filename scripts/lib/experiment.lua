@@ -7,6 +7,7 @@
 --   checkpoint_every=I  resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)
 --   ppo.KEY=VALUE, env.KEY=VALUE, bc.KEY=VALUE, airl.KEY=VALUE: override one learner, domain,
 --     behaviour-cloning or discriminator option (e.g. ppo.lr=3e-5 bc.loss=nll airl.lr=7e-5)
+--   demo_random_prob=P: share of the demonstrator's steps replaced by a random action (tank: 0.2)
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
 
 local curriculum = require("lib.curriculum")
@@ -19,7 +20,7 @@ local M = {}
 local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
-  ppo = true, env = true, bc = true, airl = true, fixed_beta = true }
+  ppo = true, env = true, bc = true, airl = true, fixed_beta = true, demo_random_prob = true }
 
 local function copy(t)
   local out = {}
@@ -60,6 +61,11 @@ function M.main(method, args)
   local budget = positive_int(args, "budget", p.budget)
   local threads = positive_int(args, "threads", 2)
   local db_path = args.db or "results.db"
+  local demo_random_prob = args.demo_random_prob
+  if demo_random_prob == nil then demo_random_prob = p.demo_random_prob end
+  if demo_random_prob ~= nil and (type(demo_random_prob) ~= "number" or demo_random_prob < 0 or demo_random_prob > 1) then
+    error("argument demo_random_prob must be a number in [0, 1]", 2)
+  end
 
   -- ppo.KEY=VALUE and env.KEY=VALUE override single learner or domain options of the preset.
   for k, v in pairs(args.ppo or {}) do p.ppo[k] = v end
@@ -87,7 +93,7 @@ function M.main(method, args)
   ppo_opts.seed = seed
   local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
     steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl),
-    mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc),
+    mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc), demo_random_prob = demo_random_prob,
     fixed_beta = args.fixed_beta }
 
   local db = taskphase.store.open(db_path)
@@ -143,11 +149,24 @@ function M.main(method, args)
   local final, loop = curriculum.run {
     method = method, env = env, agent = agent, airl = airl, schedule = p.schedule(), run = run,
     steps = steps, budget = budget, mixer = args.mixer or "random_step", block = args.block,
-    anneal = p.anneal, eval_every = positive_int(args, "eval_every", p.eval_every),
+    demo_random_prob = demo_random_prob, anneal = p.anneal, eval_every = positive_int(args, "eval_every", p.eval_every),
     eval_episodes = positive_int(args, "eval_episodes", p.eval_episodes), eval_seed = 1000003,
     checkpoint_every = positive_int(args, "checkpoint_every", p.checkpoint_every), resume = resume_state,
     label = ("%s %s s%d"):format(method, domain, seed),
   }
+  if p.final_eval then
+    -- The headline measurement at the end of the run: the agent alone on fresh episodes of the
+    -- paper's length (tank: 20480-step games, whatever length the training games had).
+    local fe = p.final_eval
+    local ev = curriculum.evaluate(env, agent, fe.episodes, 2000003, fe.env)
+    final.final_eval_score, final.final_eval_se = ev.eval_score, ev.eval_score_se
+    run:log(loop.iter, { final_eval_score = ev.eval_score, final_eval_se = ev.eval_score_se },
+      { env_steps = loop.env_steps })
+    if not args.quiet then
+      print(("final evaluation, %d episodes (%s): %.3f ± %.3f (standard error)"):format(
+        fe.episodes, fe.label, ev.eval_score, ev.eval_score_se))
+    end
+  end
   run:finish()
   if not args.quiet then
     print(("run %d finished: %d iterations, %d env steps, final eval_score %s, beta %s"):format(

@@ -30,6 +30,8 @@ local function tank(method, preset)
     p.eval_every, p.eval_episodes = 40, 32
   end
   p.checkpoint_every = 10
+  -- Every tank run ends with the agent alone on 32 games of the paper's 20480 steps.
+  p.final_eval = { episodes = 32, env = { episode_steps = 20480 }, label = "20480-step games" }
   if method == "temporal" or method == "ppo" then
     -- Table A.1; shared tanh trunk as in the code; lambda 0.94 and ent 0.005 as stated (the code's
     -- construction order gave 0.95 / 0.01 by accident).
