@@ -4,5 +4,7 @@ add_library(tp_batch STATIC
   vec_env.cpp
   control_mixer.cpp
   reward_mixer.cpp
-  rollout.cpp)
+  rollout.cpp
+  builtin_policies.cpp
+  evaluate.cpp)
 target_link_libraries(tp_batch PUBLIC tp_engine tp_core Threads::Threads)

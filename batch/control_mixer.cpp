@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string_view>
 
 #include "engine/core/bytes.h"
 
@@ -13,10 +14,6 @@ constexpr uint64_t kSwitchStream = 0x5357;  // distinct purposes get distinct st
 constexpr uint64_t kInjectStream = 0x494E;
 
 void check_def(const ControlMixerDef& d) {
-  if (d.variant != "random_step" && d.variant != "random_block" && d.variant != "fixed_step") {
-    throw ConfigError("config key 'mixer' = '" + d.variant +
-                      "' is not allowed; choose one of random_step | random_block | fixed_step");
-  }
   if (!(d.beta >= 0.0 && d.beta <= 1.0)) {
     throw ConfigError("config key 'beta' = " + std::to_string(d.beta) +
                       " is out of range; allowed [0, 1]");
@@ -25,13 +22,111 @@ void check_def(const ControlMixerDef& d) {
     throw ConfigError("config key 'block' = " + std::to_string(d.block) +
                       " is out of range; allowed [1, 1000000]");
   }
-  if (d.fixed_rule != "paper" && d.fixed_rule != "prefix") {
-    throw ConfigError("config key 'fixed_rule' = '" + d.fixed_rule +
-                      "' is not allowed; choose one of paper | prefix");
-  }
+}
+
+// Per-type readers and codecs of the field list.
+void read_field(const Config& c, const char* key, double& v, double lo, double hi) {
+  v = c.number(key, v, lo, hi);
+}
+void read_field(const Config& c, const char* key, int& v, double lo, double hi) {
+  v = static_cast<int>(c.integer(key, v, static_cast<int64_t>(lo), static_cast<int64_t>(hi)));
+}
+void read_field(const Config& c, const char* key, MixerVariant& v, double, double) {
+  v = mixer_variant_from_name(
+      c.choice(key, mixer_variant_name(v), {"random_step", "random_block", "fixed_step"}));
+}
+void read_field(const Config& c, const char* key, FixedRule& v, double, double) {
+  v = fixed_rule_from_name(c.choice(key, fixed_rule_name(v), {"paper", "prefix"}));
+}
+void put_field(ByteWriter& w, double v) {
+  w.put<double>(v);
+}
+void put_field(ByteWriter& w, int v) {
+  w.put<int32_t>(v);
+}
+void put_field(ByteWriter& w, MixerVariant v) {
+  w.put_string(mixer_variant_name(v));
+}
+void put_field(ByteWriter& w, FixedRule v) {
+  w.put_string(fixed_rule_name(v));
+}
+void get_field(ByteReader& r, double& v) {
+  v = r.get<double>();
+}
+void get_field(ByteReader& r, int& v) {
+  v = r.get<int32_t>();
+}
+void get_field(ByteReader& r, MixerVariant& v) {
+  v = mixer_variant_from_name(r.get_string());
+}
+void get_field(ByteReader& r, FixedRule& v) {
+  v = fixed_rule_from_name(r.get_string());
 }
 
 }  // namespace
+
+MixerVariant mixer_variant_from_name(const std::string& name) {
+  if (name == "random_step") return MixerVariant::random_step;
+  if (name == "random_block") return MixerVariant::random_block;
+  if (name == "fixed_step") return MixerVariant::fixed_step;
+  throw ConfigError("config key 'mixer' = '" + name +
+                    "' is not allowed; choose one of random_step | random_block | fixed_step");
+}
+const char* mixer_variant_name(MixerVariant v) {
+  switch (v) {
+    case MixerVariant::random_step:
+      return "random_step";
+    case MixerVariant::random_block:
+      return "random_block";
+    default:
+      return "fixed_step";
+  }
+}
+FixedRule fixed_rule_from_name(const std::string& name) {
+  if (name == "paper") return FixedRule::paper;
+  if (name == "prefix") return FixedRule::prefix;
+  throw ConfigError("config key 'fixed_rule' = '" + name +
+                    "' is not allowed; choose one of paper | prefix");
+}
+const char* fixed_rule_name(FixedRule r) {
+  return r == FixedRule::paper ? "paper" : "prefix";
+}
+
+ControlMixerDef read_control_mixer_def(const Config& c, const ControlMixerDef& defaults) {
+  ControlMixerDef d = defaults;
+  const double beta = d.beta;
+#define TP_MIXER_READ(type, name, key, init, lo, hi) read_field(c, key, d.name, lo, hi);
+  // beta is not an option of its own here: skip its key by reading it only if present below.
+#define TP_MIXER_READ_NOT_BETA(type, name, key, init, lo, hi) \
+  if (std::string_view(#name) != "beta") TP_MIXER_READ(type, name, key, init, lo, hi)
+  TP_CONTROL_MIXER_FIELDS(TP_MIXER_READ_NOT_BETA)
+#undef TP_MIXER_READ_NOT_BETA
+#undef TP_MIXER_READ
+  d.beta = beta;
+  return d;
+}
+
+bool same_kind(const ControlMixerDef& a, const ControlMixerDef& b) {
+#define TP_MIXER_SAME(type, name, key, init, lo, hi) \
+  if (std::string_view(#name) != "beta" && !(a.name == b.name)) return false;
+  TP_CONTROL_MIXER_FIELDS(TP_MIXER_SAME)
+#undef TP_MIXER_SAME
+  return true;
+}
+
+void write_control_mixer_def(ByteWriter& w, const ControlMixerDef& d) {
+#define TP_MIXER_PUT(type, name, key, init, lo, hi) put_field(w, d.name);
+  TP_CONTROL_MIXER_FIELDS(TP_MIXER_PUT)
+#undef TP_MIXER_PUT
+}
+
+ControlMixerDef read_control_mixer_def(ByteReader& r) {
+  ControlMixerDef d;
+#define TP_MIXER_GET(type, name, key, init, lo, hi) get_field(r, d.name);
+  TP_CONTROL_MIXER_FIELDS(TP_MIXER_GET)
+#undef TP_MIXER_GET
+  return d;
+}
 
 ControlMixer::ControlMixer(const DomainSpec& spec, int n, uint64_t seed, const ControlMixerDef& def)
     : def_(def), spec_(spec), n_(n), switch_rng_(n), inject_rng_(n), block_agent_(n, 1) {
@@ -57,18 +152,18 @@ void ControlMixer::set_beta(double beta) {
 }
 
 bool ControlMixer::always_agent() const {
-  return def_.variant != "fixed_step" && def_.beta >= 1.0;
+  return def_.variant != MixerVariant::fixed_step && def_.beta >= 1.0;
 }
 
 void ControlMixer::choose(const int64_t* step_in_episode, uint8_t* mask) {
   const double beta = def_.beta;
-  if (def_.variant == "random_step") {
+  if (def_.variant == MixerVariant::random_step) {
     if (beta >= 1.0) {
       for (int i = 0; i < n_; ++i) mask[i] = 1;
       return;
     }
     for (int i = 0; i < n_; ++i) mask[i] = switch_rng_[i].uniform() < beta ? 1 : 0;
-  } else if (def_.variant == "random_block") {
+  } else if (def_.variant == MixerVariant::random_block) {
     for (int i = 0; i < n_; ++i) {
       if (step_in_episode[i] % def_.block == 0) {
         block_agent_[i] = beta >= 1.0 ? 1 : (switch_rng_[i].uniform() < beta ? 1 : 0);
@@ -77,7 +172,7 @@ void ControlMixer::choose(const int64_t* step_in_episode, uint8_t* mask) {
     }
   } else {  // fixed_step
     const double T = static_cast<double>(spec_.max_episode_steps);
-    if (def_.fixed_rule == "paper") {
+    if (def_.fixed_rule == FixedRule::paper) {
       const int64_t period = std::max<int64_t>(1, std::llround(beta * T));
       for (int i = 0; i < n_; ++i) mask[i] = (step_in_episode[i] % period) != 0 ? 1 : 0;
     } else {

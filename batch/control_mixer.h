@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/core/bytes.h"
 #include "engine/core/domain.h"
 #include "engine/core/rng.h"
 
@@ -17,16 +18,41 @@ namespace tp {
 //   fixed_step   V3: the demonstrator acts when t mod P == 0, P = max(1, round(beta * T)) (paper);
 //                    rule "prefix": the agent acts on the first floor(beta * T) steps of an
 //                    episode.
+enum class MixerVariant { random_step, random_block, fixed_step };
+enum class FixedRule { paper, prefix };
+
+// The definition's one field list: X(type, member, config key, default, lo, hi). It drives the
+// Config reader, the checkpoint codec and the comparison of two mixers' kinds. Enums are stored
+// by name; lo/hi bound numbers only. beta is read apart (agent:iterate's own `beta` key).
+#define TP_CONTROL_MIXER_FIELDS(X)                                                 \
+  X(MixerVariant, variant, "mixer", MixerVariant::random_step, 0, 0)               \
+  X(double, beta, "beta", 1.0, 0.0, 1.0) /* agent's share of control */            \
+  X(int, block, "block", 4, 1, 1 << 20)  /* m for random_block */                  \
+  X(FixedRule, fixed_rule, "fixed_rule", FixedRule::paper, 0, 0)                   \
+  /* Stochastic demonstrator (random injection); < 0: the DomainSpec's constant */ \
+  X(double, demo_random_prob, "demo_random_prob", -1.0, -1.0, 1.0)                 \
+  X(double, demo_density, "demo_density", -1.0, -1.0, 1e6)                         \
+  X(double, random_density, "random_density", -1.0, -1.0, 1e6)
+
 struct ControlMixerDef {
-  std::string variant = "random_step";  // random_step | random_block | fixed_step
-  double beta = 1.0;                    // agent's share of control, [0, 1]
-  int block = 4;                        // m for random_block
-  std::string fixed_rule = "paper";     // paper | prefix
-  // Stochastic demonstrator (random injection): defaults come from the DomainSpec.
-  double demo_random_prob = -1.0;  // < 0: use DomainSpec::demo_random_prob
-  double demo_density = -1.0;
-  double random_density = -1.0;
+#define TP_MIXER_DECLARE(type, name, key, init, lo, hi) type name = init;
+  TP_CONTROL_MIXER_FIELDS(TP_MIXER_DECLARE)
+#undef TP_MIXER_DECLARE
 };
+
+MixerVariant mixer_variant_from_name(const std::string& name);  // throws ConfigError
+const char* mixer_variant_name(MixerVariant v);
+FixedRule fixed_rule_from_name(const std::string& name);  // throws ConfigError
+const char* fixed_rule_name(FixedRule r);
+
+// Every field but beta from `c` (keys as in TP_CONTROL_MIXER_FIELDS), each defaulting to
+// `defaults`; beta is copied from `defaults`.
+ControlMixerDef read_control_mixer_def(const Config& c, const ControlMixerDef& defaults);
+// True when two definitions differ at most in beta (the same mixer, its share changed).
+bool same_kind(const ControlMixerDef& a, const ControlMixerDef& b);
+// Checkpoint codec, field by field in list order (enums as their names).
+void write_control_mixer_def(ByteWriter& w, const ControlMixerDef& d);
+ControlMixerDef read_control_mixer_def(ByteReader& r);
 
 class ControlMixer {
  public:

@@ -5,7 +5,8 @@
 
 namespace tp {
 
-// Implemented by learners (e.g. PPO's actor-critic). Rows are independent: row i's outputs depend
+// Implemented by learners (e.g. PPO's actor-critic) and by the built-in policies
+// (batch/builtin_policies.h). Rows are independent: row i's outputs depend
 // only on row i's inputs, so results never depend on how many rows are evaluated together.
 class BatchPolicy {
  public:
@@ -18,6 +19,8 @@ class BatchPolicy {
   // With deterministic = true the mean action is written and noise is ignored.
   virtual void act(const float* obs, int n, const float* noise, bool deterministic, float* action,
                    float* logp, float* value) = 0;
+  // False for policies that ignore `noise` (the built-ins), so callers need not draw it.
+  virtual bool uses_noise() const { return true; }
   // V(obs) only (used to bootstrap at truncations and at the rollout end).
   virtual void value(const float* obs, int n, float* value) = 0;
   // log pi(action | obs) of given (unclipped) actions under the current parameters, without

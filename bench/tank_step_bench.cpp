@@ -2,6 +2,7 @@
 // thread pool.
 //
 //   tank_step_bench [--n 4096] [--threads 2] [--steps 2000] [--policy random|demonstrator|idle]
+//   (the built-in policies of batch/builtin_policies.h, acting for all instances each step)
 //                   [--collision_mode centre_distance|box2d_circles|box2d_true_shapes]
 //   tank_step_bench --episodes 7 --seed 1 --policy demonstrator   (one full episode per seed)
 #include <chrono>
@@ -11,28 +12,12 @@
 #include <string>
 #include <vector>
 
+#include "batch/builtin_policies.h"
 #include "batch/thread_pool.h"
 #include "engine/core/rng.h"
 #include "engine/tank/tank_domain.h"
 
-namespace {
-
 using tp::tank::TankDomain;
-
-void fill_actions(TankDomain& d, const std::string& policy, int b, int e, float* act,
-                  std::vector<tp::Rng>& rng) {
-  if (policy == "demonstrator") {
-    d.demonstrate(b, e, act);
-  } else if (policy == "random") {
-    for (int i = b; i < e; ++i) {
-      for (int k = 0; k < 3; ++k) act[3 * i + k] = rng[i].uniformf() * 2.0f - 1.0f;
-    }
-  } else {
-    for (int i = b; i < e; ++i) act[3 * i] = -1.0f, act[3 * i + 1] = 0.0f, act[3 * i + 2] = -1.0f;
-  }
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   int n = 4096, threads = 2, steps = 2000, episodes = 0;
@@ -60,8 +45,8 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (policy != "random" && policy != "demonstrator" && policy != "idle") {
-    std::fprintf(stderr, "--policy must be random, demonstrator or idle\n");
+  if (!tp::is_builtin_policy_name(policy)) {
+    std::fprintf(stderr, "--policy must be %s\n", tp::builtin_policy_names());
     return 2;
   }
   tp::tank::TankOptions opt;
@@ -71,18 +56,16 @@ int main(int argc, char** argv) {
   const int dim = d.spec().observation.dim();
   std::vector<float> act(3 * static_cast<size_t>(n)), obs(static_cast<size_t>(n) * dim), rew(n);
   std::vector<uint8_t> term(n), trunc(n);
-  std::vector<tp::Rng> rng;
+  std::vector<float> logp(n), value(n);
   std::vector<int64_t> episode(n, 0);
-  for (int i = 0; i < n; ++i) {
-    rng.push_back(tp::Rng::stream(seed, i, 1000));
-    d.reset(i, tp::derive_seed(seed, i, 0), obs.data());
-  }
+  for (int i = 0; i < n; ++i) d.reset(i, tp::derive_seed(seed, i, 0), obs.data());
   tp::ThreadPool pool(threads);
+  auto pi = tp::make_builtin_policy(tp::builtin_policy_from_name(policy), d, n, seed, &pool);
   std::vector<double> info(d.spec().episode_keys.size());
   auto run = [&](int count) {
     for (int s = 0; s < count; ++s) {
+      pi->act(obs.data(), n, nullptr, true, act.data(), logp.data(), value.data());
       pool.parallel_for(n, 1, [&](int, int b, int e) {
-        fill_actions(d, policy, b, e, act.data(), rng);
         d.step(b, e, act.data(), obs.data(), rew.data(), term.data(), trunc.data());
         if (episodes > 0) return;
         for (int i = b; i < e; ++i) {  // auto-reset, as the batch does

@@ -7,6 +7,7 @@ add_library(tp_learners STATIC
   actor_critic.cpp
   ppo.cpp
   bc.cpp
+  agent.cpp
   ppo_bench.cpp)
 target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_core Threads::Threads ${CMAKE_DL_LIBS})
 # sqrt/exp without errno let the element-wise passes (Adam above all) vectorise; this changes no

@@ -108,6 +108,13 @@ AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs) {
   return d;
 }
 
+void Airl::report(std::vector<std::pair<std::string, double>>& out) const {
+  out.emplace_back("disc_loss", stats_.disc_loss);
+  out.emplace_back("disc_acc_expert", stats_.disc_acc_expert);
+  out.emplace_back("disc_acc_policy", stats_.disc_acc_policy);
+  out.emplace_back("dense_reward_mean", stats_.dense_reward_mean);
+}
+
 Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int threads)
     : def_(def),
       expert_(std::move(expert)),

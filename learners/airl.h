@@ -216,6 +216,8 @@ class Airl : public RewardHook {
   const std::vector<float>& last_dense() const { return dense_; }
 
   void process(Rollout& rollout, BatchPolicy& policy, double beta) override;
+  // disc_loss, disc_acc_expert, disc_acc_policy and dense_reward_mean of the last process().
+  void report(std::vector<std::pair<std::string, double>>& out) const override;
 
   // One discriminator step: a batch of min(batch, T*N) policy transitions from `rollout` (all of
   // them when the rollout is no larger than the batch) against as many expert transitions drawn

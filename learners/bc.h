@@ -34,11 +34,28 @@ struct BcData {
   int size() const { return static_cast<int>(episode.size()); }
 };
 
+// X(type, name): the statistics of one cloning run.
+#define TP_BC_STATS(X)                                                                      \
+  X(double, train_loss)                                                                     \
+  X(double, val_loss)                                                                       \
+  X(double, val_agreement) /* share of validation rows whose clipped mean action matches */ \
+  X(int, epochs)                                                                            \
+  X(int, best_epoch)                                                                        \
+  X(int, train_rows)                                                                        \
+  X(int, val_rows)
+
 struct BcStats {
-  double train_loss = 0, val_loss = 0;
-  double val_agreement = 0;  // share of validation rows whose clipped mean action matches
-  int epochs = 0, best_epoch = 0, train_rows = 0, val_rows = 0;
+#define TP_BC_STATS_DECLARE(type, name) type name = 0;
+  TP_BC_STATS(TP_BC_STATS_DECLARE)
+#undef TP_BC_STATS_DECLARE
 };
+
+template <class F>
+void for_each_field(const BcStats& s, F&& f) {
+#define TP_BC_STATS_VISIT(type, name) f(#name, s.name);
+  TP_BC_STATS(TP_BC_STATS_VISIT)
+#undef TP_BC_STATS_VISIT
+}
 
 // Trains the policy's mean (and, for nll, its log-std) on the data with Adam over shuffled
 // minibatches, keeping the parameters of the best validation epoch.

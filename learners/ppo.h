@@ -40,20 +40,47 @@ struct PpoDef {
 // caller calls c.reject_unknown() once all layers have read their keys.
 PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim);
 
-// Statistics of one update (means over its minibatch steps unless noted).
+// Statistics of one update (means over its minibatch steps unless noted), as one field list:
+// X(type, name, initial value). Lua tables and logs are made from it field by field.
+#define TP_PPO_STATS(X)                                                                  \
+  X(double, policy_loss, 0.0)                                                            \
+  X(double, value_loss, 0.0)                                                             \
+  X(double, entropy, 0.0)                                                                \
+  X(double, total_loss, 0.0)                                                             \
+  X(double, approx_kl, 0.0)                                                              \
+  X(double, clip_frac, 0.0)                                                              \
+  X(double, explained_variance, 0.0)                                                     \
+  X(double, grad_norm, 0.0) /* pre-clip global norm */                                   \
+  X(double, lr, 0.0)                                                                     \
+  X(double, ent_coef, 0.0)                                                               \
+  X(double, demo_share, 0.0)                                                             \
+  X(double, demo_rho_mean, 0.0)                                                          \
+  X(double, demo_rho_max, 0.0)                                                           \
+  X(double, demo_clipped, 0.0)                                                           \
+  X(double, demo_ess, 0.0)                                                               \
+  X(double, demo_logp, 0.0)                                                              \
+  X(double, demo_z, 0.0)                                                                 \
+  X(double, demo_loss_share, 0.0)                                                        \
+  X(double, reward_scale, 1.0) /* 1 / sqrt(var + 1e-8) of the reward normaliser after */ \
+  X(int64_t, ratio_limited, 0)                                                           \
+  X(int, minibatch_steps, 0)                                                             \
+  X(int, epochs, 0)
+
 struct PpoStats {
-  double policy_loss = 0, value_loss = 0, entropy = 0, total_loss = 0;
-  double approx_kl = 0, clip_frac = 0, explained_variance = 0;
-  double grad_norm = 0;  // pre-clip global norm
-  double lr = 0, ent_coef = 0;
-  double demo_share = 0, demo_rho_mean = 0, demo_rho_max = 0, demo_clipped = 0, demo_ess = 0;
-  double demo_logp = 0, demo_z = 0, demo_loss_share = 0;
-  double reward_scale = 1;  // 1 / sqrt(var + 1e-8) of the reward normaliser after the update
-  int64_t ratio_limited = 0;
-  int minibatch_steps = 0, epochs = 0;
+#define TP_PPO_STATS_DECLARE(type, name, init) type name = init;
+  TP_PPO_STATS(TP_PPO_STATS_DECLARE)
+#undef TP_PPO_STATS_DECLARE
   double seconds = 0, samples_per_s = 0;  // update only: epochs * batch / seconds
   std::vector<double> log_std;
 };
+
+// f(name, value) for every field of TP_PPO_STATS (not the timings or log_std).
+template <class F>
+void for_each_field(const PpoStats& s, F&& f) {
+#define TP_PPO_STATS_VISIT(type, name, init) f(#name, s.name);
+  TP_PPO_STATS(TP_PPO_STATS_VISIT)
+#undef TP_PPO_STATS_VISIT
+}
 
 // One training batch, already normalised: obs is obs_dim x B column-major (the rollout's
 // row-major [T x N x obs_dim] array is exactly that layout).

@@ -24,7 +24,7 @@ add_library(tp_shell STATIC
 target_sources(tp_shell PRIVATE lua_array.cpp lua_env.cpp cmd_bench_env.cpp)  # batched core
 target_sources(tp_shell PRIVATE cmd_plot.cpp)  # learning curves
 target_sources(tp_shell PRIVATE lua_learners.cpp cmd_bench_ppo.cpp)  # PPO, BC, bench ppo
-target_sources(tp_shell PRIVATE cmd_render.cpp)  # pictures of one episode
+target_sources(tp_shell PRIVATE cmd_render.cpp trained_policy.cpp)  # pictures of one episode
 target_sources(tp_shell PRIVATE lua_airl.cpp)  # AIRL for reward phasing
 
 target_link_libraries(tp_shell PUBLIC tp_store tp_engine tp_core PkgConfig::LUA PkgConfig::LIBEDIT)

@@ -8,8 +8,8 @@
 #include <thread>
 #include <vector>
 
+#include "batch/builtin_policies.h"
 #include "batch/vec_env.h"
-#include "engine/core/rng.h"
 #include "shell/commands.h"
 
 namespace tp::shell {
@@ -67,9 +67,9 @@ bool parse(int argc, char** argv, BenchArgs& a) {
     } else if (k == "--policy") {
       if (!(v = value("--policy"))) return false;
       a.policy = v;
-      if (a.policy != "random" && a.policy != "demonstrator" && a.policy != "idle") {
-        std::fprintf(stderr, "taskphase %s: --policy must be random | demonstrator | idle\n",
-                     argv[0]);
+      if (!is_builtin_policy_name(a.policy)) {
+        std::fprintf(stderr, "taskphase %s: --policy must be %s\n", argv[0],
+                     builtin_policy_names());
         return false;
       }
     } else if (k == "--seconds") {
@@ -102,23 +102,20 @@ int bench_main(int argc, char** argv) {
   try {
     auto env = make_vec_env(name, a.n, a.seed, a.threads, cfg);
     const int n = env->size(), ad = env->act_dim();
-    // Random actions are drawn ahead of time into a ring of blocks so the timing measures the
-    // environment, not the random number generator; the ring is long enough to avoid repetition
-    // effects on any dynamics.
-    const int blocks = a.policy == "random" ? 64 : 1;
-    std::vector<float> acts(static_cast<size_t>(blocks) * n * ad, 0.0f);
-    const auto& lo = env->spec().action.low;
-    const auto& hi = env->spec().action.high;
-    if (a.policy == "random") {
-      Rng rng(a.seed);
-      for (size_t j = 0; j < acts.size(); ++j) {
-        const int k = static_cast<int>(j % ad);
-        acts[j] = lo[k] + (hi[k] - lo[k]) * rng.uniformf();
-      }
-    } else if (a.policy == "idle") {
-      const auto& idle = env->spec().idle_action;
-      for (size_t j = 0; j < acts.size(); ++j) acts[j] = idle.empty() ? 0.0f : idle[j % ad];
-    }
+    // Policies without state (random, idle) are drawn ahead of time into a ring of blocks, so
+    // the timing measures the environment, not the random number generator; the ring is long
+    // enough to avoid repetition effects on any dynamics. The demonstrators read the state and
+    // act on every step, inside the timing (their share is printed).
+    const BuiltinPolicy kind = builtin_policy_from_name(a.policy);
+    auto policy = make_builtin_policy(kind, env->domain(), n, a.seed, &env->pool());
+    const bool per_step =
+        kind == BuiltinPolicy::demonstrator || kind == BuiltinPolicy::stochastic_demonstrator;
+    const int blocks = kind == BuiltinPolicy::random ? 64 : 1;
+    std::vector<float> acts(static_cast<size_t>(blocks) * n * ad, 0.0f), logp(n), value(n);
+    if (!per_step)
+      for (int b = 0; b < blocks; ++b)
+        policy->act(env->obs(), n, nullptr, true, &acts[size_t(b) * n * ad], logp.data(),
+                    value.data());
     using clock = std::chrono::steady_clock;
     auto run = [&](double seconds, int64_t& steps, double& demo_s) {
       steps = 0;
@@ -127,9 +124,9 @@ int bench_main(int argc, char** argv) {
       int b = 0;
       for (;;) {
         float* block = &acts[static_cast<size_t>(b) * n * ad];
-        if (a.policy == "demonstrator") {
+        if (per_step) {
           const auto d0 = clock::now();
-          env->demonstrate(block);
+          policy->act(env->obs(), n, nullptr, true, block, logp.data(), value.data());
           demo_s += std::chrono::duration<double>(clock::now() - d0).count();
         }
         env->step(block);
@@ -161,17 +158,19 @@ int bench_main(int argc, char** argv) {
 }
 
 constexpr const char* kUsage =
-    "[--n N] [--threads T] [--policy random|demonstrator|idle] [--seconds S] [--seed S] [key=value "
-    "...]";
+    "[--n N] [--threads T] [--policy random|demonstrator|stochastic_demonstrator|idle] "
+    "[--seconds S] [--seed S] [key=value ...]";
 constexpr const char* kHelp =
     "Steps N instances of the domain for S seconds (after a short warm-up) and prints, last,\n"
     "env_steps_per_s=<number>: instance-steps per second, including observation writing and\n"
-    "auto-reset. With --policy demonstrator the scripted demonstrator's time is included (its "
-    "share\n"
-    "is printed). key=value pairs are domain options (e.g. collision_mode=box2d_true_shapes).\n"
+    "auto-reset. With the demonstrators their time is included (its share is printed); random\n"
+    "actions are drawn ahead of the timing. key=value pairs are domain options (e.g.\n"
+    "collision_mode=box2d_true_shapes).\n"
     "  --n N          instances (default 4096)\n"
     "  --threads T    worker threads (default 2)\n"
-    "  --policy P     random (uniform over the action box; default), demonstrator, idle\n"
+    "  --policy P     random (uniform over the action box; default), demonstrator,\n"
+    "                 stochastic_demonstrator (with random injection), idle; the policies of\n"
+    "                 taskphase.evaluate and render\n"
     "  --seconds S    timed duration (default 3)\n"
     "  --seed S       base seed (default 1)\n";
 

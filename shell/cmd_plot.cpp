@@ -131,6 +131,29 @@ std::string quote(const std::string& s) {
   return out + "'";
 }
 
+// At most about six x tick labels on a 560-pixel panel: a 1/2/5 step, labelled with SI prefixes
+// and a decimal only where the step needs one (gnuplot's own choice ran "20.0M" labels into each
+// other at 100M steps).
+std::string x_tics(double xmax) {
+  if (!(xmax > 0)) return "set xtics autofreq\nset format x '%.1s%c'\n";
+  const double raw = xmax / 5.0;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = mag;
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * mag >= raw) {
+      step = m * mag;
+      break;
+    }
+  // The SI unit the labels use is 1000^k <= the largest tick; whole multiples need no decimal.
+  const double unit = std::pow(1000.0, std::floor(std::log10(std::max(xmax, 1.0)) / 3.0));
+  const double ratio = step / unit;
+  const bool whole = std::fabs(ratio - std::round(ratio)) < 1e-9 && ratio >= 1.0;
+  std::ostringstream os;
+  os.precision(17);
+  os << "set xtics 0," << step << "\nset format x '" << (whole ? "%.0s%c" : "%.1s%c") << "'\n";
+  return os.str();
+}
+
 int plot_main(int argc, char** argv) {
   PlotArgs a;
   if (!parse(argc, argv, a)) return 2;
@@ -184,7 +207,7 @@ int plot_main(int argc, char** argv) {
     // Metric names contain underscores: no enhanced-text subscripts. SI prefixes keep step
     // counts readable (2.5M rather than 2.5x10^6).
     gp << "\nset termoption noenhanced\nset key below font ',9'\nset grid\n"
-       << "set style fill transparent solid 0.2 noborder\nset format x '%.1s%c'\n";
+       << "set style fill transparent solid 0.2 noborder\n";
     // One colour per algorithm across every panel.
     std::map<std::string, int> colour_of;
     for (const auto& [domain, algs] : groups)
@@ -193,6 +216,10 @@ int plot_main(int argc, char** argv) {
     for (auto& [alg, c] : colour_of) c = next_colour++;
     int file_no = 0;
     for (const auto& [domain, algs] : groups) {
+      double panel_xmax = 0.0;
+      for (const auto& [alg, members] : algs)
+        for (const RunCurve* r : members) panel_xmax = std::max(panel_xmax, r->metric.back().x);
+      gp << x_tics(panel_xmax);
       std::ostringstream plots;
       bool any_beta = false;
       double demo_sum = 0.0;

@@ -1,19 +1,26 @@
-// `taskphase render DOMAIN`: plays one episode of a domain with a built-in policy and draws it to
-// PNG files.
+// `taskphase render DOMAIN`: plays one episode of a domain with a built-in policy or a trained
+// agent and draws it to PNG files.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "batch/builtin_policies.h"
+#include "batch/evaluate.h"
+#include "engine/arm/arm_domain.h"
 #include "engine/arm/arm_render.h"
 #include "engine/core/config.h"
 #include "engine/core/domain.h"
 #include "engine/core/rng.h"
 #include "engine/tank/tank_domain.h"
 #include "engine/tank/tank_render.h"
+#include "learners/agent.h"
 #include "shell/commands.h"
+#include "shell/trained_policy.h"
 
 namespace tp::shell {
 namespace {
@@ -50,10 +57,6 @@ bool parse(int argc, char** argv, RenderArgs& a) {
     if (k == "--policy") {
       if (!(v = value())) return false;
       a.policy = v;
-      if (a.policy != "demonstrator" && a.policy != "random" && a.policy != "idle") {
-        std::fprintf(stderr, "taskphase render: --policy must be demonstrator, random or idle\n");
-        return false;
-      }
     } else if (k == "--seed") {
       if (!(v = value())) return false;
       a.seed = std::strtoull(v, nullptr, 10);
@@ -102,20 +105,47 @@ std::string frame_path(const std::string& dir, int index) {
   return (std::filesystem::path(dir) / name).string();
 }
 
+// The policy --policy names for a one-instance `domain`: a built-in one, or a trained agent's
+// (a checkpoint file or DB:RUN) acting with its mean action.
+std::shared_ptr<BatchPolicy> make_policy(const RenderArgs& a, Domain& domain) {
+  if (is_builtin_policy_name(a.policy))
+    return make_builtin_policy(builtin_policy_from_name(a.policy), domain, 1, a.seed);
+  const auto bytes = trained_checkpoint(a.policy);
+  if (!bytes)
+    throw ConfigError("--policy '" + a.policy + "' is not " + builtin_policy_names() +
+                      ", a checkpoint file or DB:RUN");
+  const DomainSpec& spec = domain.spec();
+  return policy_from_checkpoint(*bytes, spec.observation.dim(), spec.action.dim(), nullptr);
+}
+
+// Instance 0's next action from `policy` (mean action, clamped into the box like evaluation's).
+void next_action(BatchPolicy& policy, const DomainSpec& spec, const float* obs, float* act) {
+  std::vector<float> noise(spec.action.dim(), 0.0f);
+  float logp = 0, value = 0;
+  policy.act(obs, 1, noise.data(), true, act, &logp, &value);
+  clamp_actions(spec.action, 1, act);
+}
+
+// A short name of the policy for captions (a file's name without its folders).
+std::string policy_label(const std::string& policy) {
+  return std::filesystem::path(policy).filename().string();
+}
+
 int render_tank(const RenderArgs& a) {
   auto domain = make_domain("tank", 1, domain_config(a));
   auto& game = dynamic_cast<tank::TankDomain&>(*domain);
+  auto policy = make_policy(a, game);
   std::vector<float> obs(game.spec().observation.dim());
   float act[3], reward;
   uint8_t terminated, truncated;
   // Instance 0, episode 0 of the batch's seeding scheme, so pictures match evaluations.
   game.reset(0, derive_seed(a.seed, 0, 0), obs.data());
-  Rng policy_rng = Rng::stream(a.seed, 0, 1000);
   tank::TankPainter painter(game.model());
+  const std::string label = policy_label(a.policy);
   auto caption = [&](const tank::TankSnapshot& s) {
     char text[160];
-    std::snprintf(text, sizeof text, "tank   step %d   policy %s   seed %llu", s.t,
-                  a.policy.c_str(), static_cast<unsigned long long>(a.seed));
+    std::snprintf(text, sizeof text, "tank   step %d   policy %s   seed %llu", s.t, label.c_str(),
+                  static_cast<unsigned long long>(a.seed));
     return std::string(text);
   };
   if (!a.frames_dir.empty()) std::filesystem::create_directories(a.frames_dir);
@@ -124,13 +154,7 @@ int render_tank(const RenderArgs& a) {
   int frames = 0;
   if (!a.frames_dir.empty()) painter.write_png(s, caption(s), frame_path(a.frames_dir, frames++));
   for (int t = 1; t <= a.steps; ++t) {
-    if (a.policy == "demonstrator") {
-      game.demonstrate(0, 1, act);
-    } else if (a.policy == "random") {
-      for (float& v : act) v = static_cast<float>(policy_rng.uniform(-1.0, 1.0));
-    } else {
-      act[0] = -1.0f, act[1] = 0.0f, act[2] = -1.0f;
-    }
+    next_action(*policy, game.spec(), obs.data(), act);
     game.step(0, 1, act, obs.data(), &reward, &terminated, &truncated);
     s = game.snapshot(0);
     painter.record(s);
@@ -153,16 +177,36 @@ int render_tank(const RenderArgs& a) {
 
 // pickplace / slide: one 50-step episode, top view and side view with the trails.
 int render_arm(const RenderArgs& a) {
-  arm::ArmRenderOptions o;
-  o.policy = a.policy;
-  o.seed = a.seed;
-  o.out = a.out;
-  o.frames_dir = a.frames_dir;
-  o.every = a.every;
-  o.max_steps = a.steps;
-  const std::vector<double> info = arm::render_arm_episode(a.domain, domain_config(a), o);
+  auto domain = make_domain(a.domain, 1, domain_config(a));
+  auto& d = dynamic_cast<arm::ArmDomain&>(*domain);
+  auto policy = make_policy(a, d);
+  std::vector<float> act(d.spec().action.dim(), 0.0f), obs(d.spec().observation.dim()), rew(1);
+  std::vector<uint8_t> term(1), trunc(1);
+  d.reset(0, derive_seed(a.seed, 0, 0), obs.data());
+  std::vector<arm::ArmFrame> frames{arm::capture_frame(d, 0, 0.0)};
+  const int steps = std::min(d.spec().max_episode_steps, a.steps);
+  for (int s = 0; s < steps; ++s) {
+    next_action(*policy, d.spec(), obs.data(), act.data());
+    d.step(0, 1, act.data(), obs.data(), rew.data(), term.data(), trunc.data());
+    frames.push_back(arm::capture_frame(d, 0, rew[0]));
+    if (term[0] || trunc[0]) break;
+  }
+  const std::string label = policy_label(a.policy);
+  const std::string title = a.domain + "  policy " + label + "  seed " + std::to_string(a.seed);
+  const double thr = d.options().distance_threshold;
+  if (!a.frames_dir.empty()) {
+    std::filesystem::create_directories(a.frames_dir);
+    int index = 0;
+    for (size_t k = 0; k < frames.size(); k += std::max(1, a.every))
+      arm::draw_arm_png(d.model(), thr, frames, static_cast<int>(k), title,
+                        frame_path(a.frames_dir, index++));
+  }
+  if (!a.out.empty())
+    arm::draw_arm_png(d.model(), thr, frames, static_cast<int>(frames.size()) - 1, title, a.out);
+  std::vector<double> info(d.spec().episode_keys.size());
+  d.episode_info(0, info.data());
   std::printf("%s  %s  seed %llu: success %g  success_any %g  final_distance %.4f\n",
-              a.domain.c_str(), a.policy.c_str(), static_cast<unsigned long long>(a.seed), info[0],
+              a.domain.c_str(), label.c_str(), static_cast<unsigned long long>(a.seed), info[0],
               info[1], info[2]);
   if (!a.out.empty()) std::printf("wrote %s\n", a.out.c_str());
   if (!a.frames_dir.empty()) std::printf("wrote frames to %s\n", a.frames_dir.c_str());
@@ -205,10 +249,13 @@ extern const Command command_render{
     "render",
     "DOMAIN [--policy P] [--seed S] [--steps T] [-o FILE.png] [--frames DIR] [--every K] "
     "[key=value ...]",
-    "play one episode with a built-in policy and draw it to PNG",
+    "play one episode with a built-in policy or a trained agent and draw it to PNG",
     "Plays instance 0 of DOMAIN from episode seed derive_seed(S, 0, 0) (the same game as\n"
     "instance 0 of a batch seeded with S) and draws it with Cairo.\n\n"
-    "  --policy P     demonstrator (default) | random (uniform over the action box) | idle\n"
+    "  --policy P     demonstrator (default) | stochastic_demonstrator | random (uniform over\n"
+    "                 the action box) | idle, or a trained agent: a checkpoint file\n"
+    "                 (agent:save) or DB:RUN, the latest checkpoint of run RUN in results\n"
+    "                 database DB (its mean action, as evaluation plays it)\n"
     "  --seed S       base seed (default 1)\n"
     "  --steps T      steps to play (default 600); stops early at the episode's time limit\n"
     "  -o FILE.png    the picture after the last step (default game.png unless --frames)\n"

@@ -7,7 +7,7 @@
 #include <thread>
 #include <vector>
 
-#include "engine/core/rng.h"
+#include "batch/evaluate.h"
 #include "shell/lua_array.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
@@ -254,7 +254,6 @@ int l_evaluate(lua_State* L) {
   if (!lua_isnoneornil(L, 2)) luaL_checktype(L, 2, LUA_TTABLE);
   // `policy` and `config` are read separately: they are not plain options.
   int policy_idx = 0;
-  std::string builtin = "demonstrator";
   Config domain_cfg;
   Config cfg;
   if (lua_istable(L, 2)) {
@@ -264,7 +263,7 @@ int l_evaluate(lua_State* L) {
         return luaL_error(L, "taskphase.evaluate: options take string keys");
       const std::string key = lua_tostring(L, -2);
       if (key == "policy") {
-        if (lua_type(L, -1) == LUA_TSTRING) builtin = lua_tostring(L, -1);
+        // read below
       } else if (key == "config") {
         domain_cfg = config_from_table(L, lua_gettop(L));
       } else {
@@ -278,91 +277,38 @@ int l_evaluate(lua_State* L) {
       }
       lua_pop(L, 1);
     }
-    if (lua_getfield(L, 2, "policy") != LUA_TNIL && lua_type(L, -1) != LUA_TSTRING) {
+    if (lua_getfield(L, 2, "policy") != LUA_TNIL) {
       policy_idx = lua_gettop(L);
-      builtin.clear();
     } else {
       lua_pop(L, 1);
     }
   }
-  const int episodes = static_cast<int>(cfg.integer("episodes", 10, 1, 1000000));
-  const uint64_t seed = static_cast<uint64_t>(cfg.integer("seed", 1, 0, int64_t(1) << 53));
-  const int threads = static_cast<int>(cfg.integer("threads", default_threads(), 1, 256));
-  const bool deterministic = cfg.flag("deterministic", true);
+  const EvaluateDef def = read_evaluate_def(cfg, default_threads());
   cfg.reject_unknown("taskphase.evaluate");
 
-  auto env = make_vec_env(name, episodes, seed, threads, domain_cfg);
-  std::shared_ptr<BatchPolicy> policy;
-  if (policy_idx) {
-    for (auto& r : resolvers()) {
-      if ((policy = r(L, policy_idx, *env))) break;
-    }
-    if (!policy)
-      return luaL_error(L,
-                        "taskphase.evaluate: 'policy' must be \"demonstrator\", \"random\", "
-                        "\"idle\", an agent or a checkpoint path");
-  } else if (builtin != "demonstrator" && builtin != "random" && builtin != "idle") {
-    lua_pushstring(L, builtin.c_str());
-    const int idx = lua_gettop(L);
-    for (auto& r : resolvers()) {
-      if ((policy = r(L, idx, *env))) break;
-    }
-    if (!policy) {
-      return luaL_error(L,
-                        "taskphase.evaluate: policy '%s' is not demonstrator | random | idle, nor "
-                        "a loadable checkpoint",
-                        builtin.c_str());
-    }
+  Evaluation ev;
+  const bool builtin = policy_idx == 0 || (lua_type(L, policy_idx) == LUA_TSTRING &&
+                                           is_builtin_policy_name(lua_tostring(L, policy_idx)));
+  if (builtin) {
+    const std::string p = policy_idx ? lua_tostring(L, policy_idx) : "demonstrator";
+    ev = evaluate(name, domain_cfg, def, builtin_policy_from_name(p));
+  } else {
+    ev = evaluate(name, domain_cfg, def, [&](VecEnv& env) -> std::shared_ptr<BatchPolicy> {
+      for (auto& r : resolvers())
+        if (auto policy = r(L, policy_idx, env)) return policy;
+      if (lua_type(L, policy_idx) == LUA_TSTRING)
+        luaL_error(L, "taskphase.evaluate: policy '%s' is not %s, nor a loadable checkpoint",
+                   lua_tostring(L, policy_idx), builtin_policy_names());
+      luaL_error(L, "taskphase.evaluate: 'policy' must be %s, an agent or a checkpoint",
+                 builtin_policy_names());
+      return nullptr;
+    });
   }
-
-  const int n = env->size(), ad = env->act_dim(), od = env->obs_dim();
-  std::vector<float> act(static_cast<size_t>(n) * ad), noise(act.size(), 0.0f), logp(n), value(n);
-  std::vector<Rng> rng(n);
-  for (int i = 0; i < n; ++i) rng[i] = Rng::stream(seed, static_cast<uint64_t>(i), 0x4556);
-  std::vector<EpisodeRecord> first(n);
-  std::vector<uint8_t> done(n, 0);
-  int remaining = n;
-  const auto& lo = env->spec().action.low;
-  const auto& hi = env->spec().action.high;
-  (void)od;
-  while (remaining > 0) {
-    if (policy) {
-      if (!deterministic)
-        for (int i = 0; i < n; ++i)
-          for (int k = 0; k < ad; ++k)
-            noise[size_t(i) * ad + k] = static_cast<float>(rng[i].normal());
-      policy->act(env->obs(), n, noise.data(), deterministic, act.data(), logp.data(),
-                  value.data());
-      for (int i = 0; i < n; ++i)
-        for (int k = 0; k < ad; ++k) {
-          float& a = act[size_t(i) * ad + k];
-          a = std::clamp(a, lo[k], hi[k]);
-        }
-    } else if (builtin == "demonstrator") {
-      env->demonstrate(act.data());
-    } else if (builtin == "random") {
-      for (int i = 0; i < n; ++i)
-        for (int k = 0; k < ad; ++k)
-          act[size_t(i) * ad + k] = lo[k] + (hi[k] - lo[k]) * rng[i].uniformf();
-    } else {  // idle: the domain's "do nothing" action
-      const auto& idle = env->spec().idle_action;
-      for (int i = 0; i < n; ++i)
-        for (int k = 0; k < ad; ++k)
-          act[size_t(i) * ad + k] = idle.empty() ? 0.0f : idle[static_cast<size_t>(k)];
-    }
-    env->step(act.data());
-    for (auto& r : env->take_episodes()) {
-      if (r.episode == 0 && !done[r.instance]) {
-        done[r.instance] = 1;
-        first[r.instance] = std::move(r);
-        --remaining;
-      }
-    }
-  }
+  const int n = static_cast<int>(ev.episodes.size());
   lua_createtable(L, n, 0);
   for (int i = 0; i < n; ++i) {
-    push_episode(L, env->spec(), first[i]);
-    lua_pushinteger(L, static_cast<lua_Integer>(seed));
+    push_episode(L, ev.episode_keys, ev.episodes[i]);
+    lua_pushinteger(L, static_cast<lua_Integer>(def.seed));
     lua_setfield(L, -2, "seed");
     lua_rawseti(L, -2, i + 1);
   }
@@ -382,6 +328,10 @@ int l_domains(lua_State* L) {
 }  // namespace
 
 void push_episode(lua_State* L, const DomainSpec& spec, const EpisodeRecord& r) {
+  push_episode(L, spec.episode_keys, r);
+}
+
+void push_episode(lua_State* L, const std::vector<std::string>& keys, const EpisodeRecord& r) {
   lua_createtable(L, 0, 6 + static_cast<int>(r.info.size()));
   lua_pushinteger(L, r.instance + 1);
   lua_setfield(L, -2, "instance");
@@ -393,14 +343,14 @@ void push_episode(lua_State* L, const DomainSpec& spec, const EpisodeRecord& r) 
   lua_setfield(L, -2, "length");
   lua_pushboolean(L, r.terminated);
   lua_setfield(L, -2, "terminated");
-  for (size_t k = 0; k < r.info.size() && k < spec.episode_keys.size(); ++k) {
+  for (size_t k = 0; k < r.info.size() && k < keys.size(); ++k) {
     const double v = r.info[k];
     if (std::floor(v) == v && std::fabs(v) < 9e15) {
       lua_pushinteger(L, static_cast<lua_Integer>(v));
     } else {
       lua_pushnumber(L, v);
     }
-    lua_setfield(L, -2, spec.episode_keys[k].c_str());
+    lua_setfield(L, -2, keys[k].c_str());
   }
 }
 

@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "batch/policy.h"
 #include "batch/vec_env.h"
@@ -21,8 +22,10 @@ struct LuaEnv {
 
 LuaEnv& check_env(lua_State* L, int idx);
 
-// Pushes one finished episode as a table {instance, episode, return, length, terminated, <info keys>}.
+// Pushes one finished episode as a table {instance, episode, return, length, terminated, <info
+// keys>}.
 void push_episode(lua_State* L, const DomainSpec& spec, const EpisodeRecord& r);
+void push_episode(lua_State* L, const std::vector<std::string>& keys, const EpisodeRecord& r);
 LuaEnv* test_env(lua_State* L, int idx);
 
 // Learner modules teach taskphase.evaluate how a Lua value (an agent userdata, a checkpoint

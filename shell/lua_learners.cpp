@@ -1,131 +1,39 @@
 // Lua bindings of the learners: taskphase.ppo / taskphase.load and the agent's methods.
 #include <lua.hpp>
 
-#include <algorithm>
-#include <chrono>
-#include <cmath>
 #include <cstring>
-#include <map>
 #include <memory>
+#include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
-#include "batch/control_mixer.h"
-#include "batch/rollout.h"
-#include "engine/core/bytes.h"
-#include "learners/airl.h"
-#include "learners/bc.h"
-#include "learners/ppo.h"
+#include "learners/agent.h"
 #include "shell/lua_airl.h"
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
+#include "shell/trained_policy.h"
 
 namespace tp::lua {
 namespace {
 
 constexpr const char* kAgentMeta = "taskphase.Agent";
 
-// Everything an agent needs between iterations. The env it trains on is kept alive by the
-// agent userdata's user value.
-struct AgentState {
-  VecEnv* env = nullptr;
-  std::unique_ptr<Ppo> ppo;
-  std::unique_ptr<RolloutCollector> collector;
-  std::unique_ptr<ControlMixer> mixer;
-  ControlMixerDef mixer_def;
-  uint64_t mixer_generation = 0;  // bumped whenever the variant changes (new streams)
-  Rollout ro;
-  int64_t total_env_steps = 0;
-  double beta = 1.0;
-};
-
+// The env the agent trains on is kept alive by the agent userdata's user value.
 struct LuaAgent {
-  std::shared_ptr<AgentState> state;
+  std::shared_ptr<Agent> agent;
 };
 
-LuaAgent& check_agent(lua_State* L, int idx) {
-  return *static_cast<LuaAgent*>(luaL_checkudata(L, idx, kAgentMeta));
+Agent& check_agent(lua_State* L, int idx) {
+  return *static_cast<LuaAgent*>(luaL_checkudata(L, idx, kAgentMeta))->agent;
 }
 
-uint64_t mixer_seed(const AgentState& a) {
-  return derive_seed(a.ppo->def().seed, 0x4D4958, a.mixer_generation);  // "MIX"
-}
-
-void write_mixer_def(ByteWriter& w, const ControlMixerDef& d) {
-  w.put_string(d.variant);
-  w.put<double>(d.beta);
-  w.put<int32_t>(d.block);
-  w.put_string(d.fixed_rule);
-  w.put<double>(d.demo_random_prob);
-  w.put<double>(d.demo_density);
-  w.put<double>(d.random_density);
-}
-
-ControlMixerDef read_mixer_def(ByteReader& r) {
-  ControlMixerDef d;
-  d.variant = r.get_string();
-  d.beta = r.get<double>();
-  d.block = r.get<int32_t>();
-  d.fixed_rule = r.get_string();
-  d.demo_random_prob = r.get<double>();
-  d.demo_density = r.get<double>();
-  d.random_density = r.get<double>();
-  return d;
-}
-
-std::vector<uint8_t> agent_checkpoint(const AgentState& a) {
-  std::map<std::string, std::vector<uint8_t>> extras;
-  extras["collector"] = a.collector->save_state();
-  ByteWriter w;
-  w.put<int64_t>(a.total_env_steps);
-  w.put<double>(a.beta);
-  w.put<uint64_t>(a.mixer_generation);
-  w.put<uint8_t>(a.mixer != nullptr);
-  write_mixer_def(w, a.mixer_def);
-  if (a.mixer) w.put_vector(a.mixer->save_state());
-  extras["agent"] = w.take();
-  return a.ppo->save(extras);
-}
-
-// Builds an agent for `env` from a checkpoint blob; the env must have the same sizes.
-std::shared_ptr<AgentState> agent_from_checkpoint(const std::vector<uint8_t>& bytes, VecEnv& env) {
-  auto a = std::make_shared<AgentState>();
-  a->env = &env;
-  std::map<std::string, std::vector<uint8_t>> extras;
-  a->ppo = Ppo::load(bytes, &env.pool(), &extras);
-  if (a->ppo->policy().obs_dim() != env.obs_dim() || a->ppo->policy().act_dim() != env.act_dim())
-    throw std::runtime_error("checkpoint is for obs " + std::to_string(a->ppo->policy().obs_dim()) +
-                             " / act " + std::to_string(a->ppo->policy().act_dim()) +
-                             ", the env has " + std::to_string(env.obs_dim()) + " / " +
-                             std::to_string(env.act_dim()));
-  if (a->ppo->n_envs() != env.size())
-    throw std::runtime_error("checkpoint was trained with " + std::to_string(a->ppo->n_envs()) +
-                             " instances, the env has " + std::to_string(env.size()));
-  a->collector = std::make_unique<RolloutCollector>(env.size(), env.act_dim(), 0);
-  if (extras.count("collector")) a->collector->load_state(extras["collector"]);
-  if (extras.count("agent")) {
-    ByteReader r(extras["agent"], "agent state");
-    a->total_env_steps = r.get<int64_t>();
-    a->beta = r.get<double>();
-    a->mixer_generation = r.get<uint64_t>();
-    const bool has_mixer = r.get<uint8_t>() != 0;
-    a->mixer_def = read_mixer_def(r);
-    if (has_mixer) {
-      a->mixer =
-          std::make_unique<ControlMixer>(env.spec(), env.size(), mixer_seed(*a), a->mixer_def);
-      a->mixer->load_state(r.get_vector<uint8_t>());
-    }
-    r.expect_done();
-  }
-  return a;
-}
-
-void push_agent(lua_State* L, std::shared_ptr<AgentState> state, int env_idx) {
+void push_agent(lua_State* L, std::shared_ptr<Agent> agent, int env_idx) {
   env_idx = lua_absindex(L, env_idx);
   void* mem = lua_newuserdatauv(L, sizeof(LuaAgent), 1);
-  new (mem) LuaAgent{std::move(state)};
+  new (mem) LuaAgent{std::move(agent)};
   luaL_setmetatable(L, kAgentMeta);
   lua_pushvalue(L, env_idx);
   lua_setiuservalue(L, -2, 1);
@@ -138,12 +46,7 @@ int l_ppo(lua_State* L) {
   VecEnv& env = *e.env;
   PpoDef d = read_ppo_def(c, env.obs_dim(), env.act_dim());
   c.reject_unknown("taskphase.ppo");
-  auto a = std::make_shared<AgentState>();
-  a->env = &env;
-  a->ppo = std::make_unique<Ppo>(d, env.size(), &env.pool());
-  a->collector =
-      std::make_unique<RolloutCollector>(env.size(), env.act_dim(), derive_seed(d.seed, 0x434F4C));
-  push_agent(L, std::move(a), 1);
+  push_agent(L, std::make_shared<Agent>(d, env), 1);
   return 1;
 }
 
@@ -151,6 +54,20 @@ void set_number(lua_State* L, const char* k, double v) {
   lua_pushnumber(L, v);
   lua_setfield(L, -2, k);
 }
+
+// Sets t[name] = value on the table at the top, integers as Lua integers.
+struct SetField {
+  lua_State* L;
+  template <class T>
+  void operator()(const char* name, T value) const {
+    if constexpr (std::is_integral_v<T>) {
+      lua_pushinteger(L, static_cast<lua_Integer>(value));
+    } else {
+      lua_pushnumber(L, value);
+    }
+    lua_setfield(L, -2, name);
+  }
+};
 
 // The options of agent:iterate without `reward` (an object, not a plain option), and that hook.
 Config iterate_options(lua_State* L, int idx, std::shared_ptr<RewardHook>& hook) {
@@ -176,138 +93,35 @@ Config iterate_options(lua_State* L, int idx, std::shared_ptr<RewardHook>& hook)
 
 // ---- agent:iterate{steps=, beta=, mixer=, reward=, reward_beta=, ...} ----
 int a_iterate(lua_State* L) {
-  AgentState& a = *check_agent(L, 1).state;
-  VecEnv& env = *a.env;
+  Agent& a = check_agent(L, 1);
   std::shared_ptr<RewardHook> hook;
   Config c = iterate_options(L, 2, hook);
-  // Reward phasing: R = R_f + (1 - reward_beta) R_d; its own continuum, apart from control's beta.
-  const double reward_beta = c.number("reward_beta", 1.0, 0.0, 1.0);
-  if (hook && !c.has("reward_beta"))
-    throw ConfigError(
-        "agent:iterate: 'reward' needs 'reward_beta' in [0, 1] (the dense reward's "
-        "weight is 1 - reward_beta)");
-  const int N = env.size();
-  const int64_t steps = c.integer("steps", int64_t(N) * 128, 1, int64_t(1) << 31);
-  const double beta = c.number("beta", 1.0, 0.0, 1.0);
-  ControlMixerDef md = a.mixer_def;
-  md.variant = c.choice("mixer", md.variant, {"random_step", "random_block", "fixed_step"});
-  md.block = static_cast<int>(c.integer("block", md.block, 1, 1 << 20));
-  md.fixed_rule = c.choice("fixed_rule", md.fixed_rule, {"paper", "prefix"});
-  md.demo_random_prob = c.number("demo_random_prob", md.demo_random_prob, -1.0, 1.0);
-  md.demo_density = c.number("demo_density", md.demo_density, -1.0, 1e6);
-  md.random_density = c.number("random_density", md.random_density, -1.0, 1e6);
-  const bool deterministic = c.flag("deterministic", false);
+  IterateDef d = a.read_iterate_def(c, hook != nullptr);
   c.reject_unknown("agent:iterate");
-  if (steps % N != 0)
-    throw ConfigError("agent:iterate: steps = " + std::to_string(steps) +
-                      " must be a multiple of the env's " + std::to_string(N) + " instances");
-  const int T = static_cast<int>(steps / N);
-  md.beta = beta;
-  const bool same_kind = a.mixer && md.variant == a.mixer_def.variant &&
-                         md.block == a.mixer_def.block && md.fixed_rule == a.mixer_def.fixed_rule &&
-                         md.demo_random_prob == a.mixer_def.demo_random_prob &&
-                         md.demo_density == a.mixer_def.demo_density &&
-                         md.random_density == a.mixer_def.random_density;
-  if (beta < 1.0 || a.mixer) {
-    if (!same_kind) {
-      ++a.mixer_generation;
-      a.mixer = std::make_unique<ControlMixer>(env.spec(), N, mixer_seed(a), md);
-    }
-    a.mixer->set_beta(beta);
-  }
-  a.mixer_def = md;
-  a.beta = beta;
+  d.reward = std::move(hook);
+  const IterationStats st = a.iterate(d);
 
-  const auto t0 = std::chrono::steady_clock::now();
-  a.collector->collect(env, a.ppo->policy(), beta < 1.0 ? a.mixer.get() : nullptr, T, a.ro,
-                       deterministic);
-  const double collect_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (hook) hook->process(a.ro, a.ppo->policy(), reward_beta);
-  const PpoStats st = a.ppo->update(a.ro);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  a.total_env_steps += a.ro.env_steps;
-
+  const DomainSpec& spec = a.env().spec();
   lua_newtable(L);
-  const auto& keys = env.spec().episode_keys;
-  std::vector<double> info(keys.size(), 0.0);
-  double ret = 0;
-  for (const auto& ep : a.ro.episodes) {
-    ret += ep.ret;
-    for (size_t k = 0; k < info.size() && k < ep.info.size(); ++k) info[k] += ep.info[k];
-  }
-  const size_t ne = a.ro.episodes.size();
-  lua_pushinteger(L, static_cast<lua_Integer>(ne));
+  for_each_scalar(st, SetField{L});
+  lua_pushinteger(L, static_cast<lua_Integer>(st.episodes.size()));
   lua_setfield(L, -2, "episodes");
   // Each finished episode as a table, for curriculum schedules and the results store.
-  lua_createtable(L, static_cast<int>(ne), 0);
-  for (size_t k = 0; k < ne; ++k) {
-    push_episode(L, env.spec(), a.ro.episodes[k]);
+  lua_createtable(L, static_cast<int>(st.episodes.size()), 0);
+  for (size_t k = 0; k < st.episodes.size(); ++k) {
+    push_episode(L, spec, st.episodes[k]);
     lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
   }
   lua_setfield(L, -2, "episode_list");
-  {
-    // Mean per-step target reward of the rollout (the arm schedule's test statistic).
-    double s = 0;
-    for (float r : a.ro.env_rewards) s += r;
-    set_number(L, "mean_reward", a.ro.env_rewards.empty() ? 0.0 : s / a.ro.env_rewards.size());
-  }
-  if (ne > 0) {
-    set_number(L, "mean_return", ret / ne);
+  if (!st.episodes.empty()) {
     lua_newtable(L);
-    for (size_t k = 0; k < keys.size(); ++k) set_number(L, keys[k].c_str(), info[k] / ne);
+    for (const auto& [k, v] : st.info) set_number(L, k.c_str(), v);
     lua_setfield(L, -2, "info");
-    for (size_t k = 0; k < keys.size(); ++k)
-      if (keys[k] == "score") set_number(L, "score", info[k] / ne);
   }
-  set_number(L, "policy_loss", st.policy_loss);
-  set_number(L, "value_loss", st.value_loss);
-  set_number(L, "entropy", st.entropy);
-  set_number(L, "total_loss", st.total_loss);
-  set_number(L, "approx_kl", st.approx_kl);
-  set_number(L, "clip_frac", st.clip_frac);
-  set_number(L, "explained_variance", st.explained_variance);
-  set_number(L, "grad_norm", st.grad_norm);
-  set_number(L, "lr", st.lr);
-  set_number(L, "ent_coef", st.ent_coef);
-  set_number(L, "beta", beta);
-  set_number(L, "demo_share", st.demo_share);
-  set_number(L, "demo_rho_mean", st.demo_rho_mean);
-  set_number(L, "demo_rho_max", st.demo_rho_max);
-  set_number(L, "demo_clipped", st.demo_clipped);
-  set_number(L, "demo_ess", st.demo_ess);
-  set_number(L, "demo_logp", st.demo_logp);
-  set_number(L, "demo_z", st.demo_z);
-  set_number(L, "demo_loss_share", st.demo_loss_share);
-  set_number(L, "reward_scale", st.reward_scale);
-  if (const auto* airl = dynamic_cast<const Airl*>(hook.get())) {
-    set_number(L, "reward_beta", reward_beta);
-    set_number(L, "disc_loss", airl->stats().disc_loss);
-    set_number(L, "disc_acc_expert", airl->stats().disc_acc_expert);
-    set_number(L, "disc_acc_policy", airl->stats().disc_acc_policy);
-    set_number(L, "dense_reward_mean", airl->stats().dense_reward_mean);
-  }
-  lua_pushinteger(L, st.ratio_limited);
-  lua_setfield(L, -2, "ratio_limited");
-  lua_pushinteger(L, st.epochs);
-  lua_setfield(L, -2, "epochs");
-  lua_pushinteger(L, st.minibatch_steps);
-  lua_setfield(L, -2, "minibatch_steps");
-  lua_pushinteger(L, a.ro.env_steps);
-  lua_setfield(L, -2, "env_steps");
-  lua_pushinteger(L, a.total_env_steps);
-  lua_setfield(L, -2, "total_env_steps");
-  lua_pushinteger(L, a.ppo->iteration());
-  lua_setfield(L, -2, "iteration");
-  set_number(L, "collect_seconds", collect_s);
-  set_number(L, "update_seconds", st.seconds);
-  set_number(L, "wall_seconds", wall);
-  set_number(L, "samples_per_s", wall > 0 ? a.ro.env_steps / wall : 0.0);
-  set_number(L, "collect_steps_per_s", collect_s > 0 ? a.ro.env_steps / collect_s : 0.0);
-  set_number(L, "update_samples_per_s", st.samples_per_s);
-  lua_createtable(L, static_cast<int>(st.log_std.size()), 0);
-  for (size_t j = 0; j < st.log_std.size(); ++j) {
-    lua_pushnumber(L, st.log_std[j]);
+  const auto& log_std = st.update.log_std;
+  lua_createtable(L, static_cast<int>(log_std.size()), 0);
+  for (size_t j = 0; j < log_std.size(); ++j) {
+    lua_pushnumber(L, log_std[j]);
     lua_rawseti(L, -2, static_cast<lua_Integer>(j + 1));
   }
   lua_setfield(L, -2, "log_std");
@@ -316,72 +130,31 @@ int a_iterate(lua_State* L) {
 
 // ---- agent:bc{steps=, epochs=, loss=, lr=, ...}: clone the env's scripted demonstrator ----
 int a_bc(lua_State* L) {
-  AgentState& a = *check_agent(L, 1).state;
-  VecEnv& env = *a.env;
+  Agent& a = check_agent(L, 1);
   Config c = lua_isnoneornil(L, 2) ? Config{} : config_from_table(L, 2);
-  const int N = env.size();
-  const int64_t steps = c.integer("steps", int64_t(N) * 256, 1, int64_t(1) << 31);
-  BcDef d = read_bc_def(c);
+  const BcWarmStartDef d = a.read_bc_def(c);
   c.reject_unknown("agent:bc");
-  if (steps % N != 0)
-    throw ConfigError("agent:bc: steps = " + std::to_string(steps) +
-                      " must be a multiple of the env's " + std::to_string(N) + " instances");
-  // Pure scripted demonstrator: beta = 0 and no random injection.
-  ControlMixerDef md;
-  md.beta = 0.0;
-  md.demo_random_prob = 0.0;
-  ControlMixer mixer(env.spec(), N, derive_seed(d.seed, 0x4243), md);
-  Rollout ro;
-  RolloutCollector col(N, env.act_dim(), derive_seed(d.seed, 0x424343));
-  const int T = static_cast<int>(steps / N);
-  col.collect(env, a.ppo->policy(), &mixer, T, ro);
-  BcData data;
-  data.obs_dim = env.obs_dim();
-  data.act_dim = env.act_dim();
-  data.obs = ro.obs;
-  data.act = ro.actions;
-  data.episode.resize(size_t(T) * N);
-  std::vector<int64_t> ep(N, 0);
-  for (int t = 0; t < T; ++t)
-    for (int i = 0; i < N; ++i) {
-      const size_t k = size_t(t) * N + i;
-      data.episode[k] = int64_t(i) * (int64_t(1) << 32) + ep[i];
-      if (ro.terminated[k] || ro.truncated[k]) ++ep[i];
-    }
-  const BcStats st = behaviour_clone(a.ppo->policy(), data, d);
-  a.total_env_steps += ro.env_steps;
+  const BcWarmStartStats st = a.behaviour_clone(d);
   lua_newtable(L);
-  set_number(L, "train_loss", st.train_loss);
-  set_number(L, "val_loss", st.val_loss);
-  set_number(L, "val_agreement", st.val_agreement);
-  lua_pushinteger(L, st.epochs);
-  lua_setfield(L, -2, "epochs");
-  lua_pushinteger(L, st.best_epoch);
-  lua_setfield(L, -2, "best_epoch");
-  lua_pushinteger(L, st.train_rows);
-  lua_setfield(L, -2, "train_rows");
-  lua_pushinteger(L, st.val_rows);
-  lua_setfield(L, -2, "val_rows");
-  lua_pushinteger(L, static_cast<lua_Integer>(ro.episodes.size()));
-  lua_setfield(L, -2, "demo_episodes");
+  for_each_field(st.bc, SetField{L});
+  SetField{L}("demo_episodes", st.demo_episodes);
   return 1;
 }
 
 // ---- agent:set{lr=, ent_coef=, clip=} ----
 int a_set(lua_State* L) {
-  AgentState& a = *check_agent(L, 1).state;
+  Ppo& ppo = check_agent(L, 1).ppo();
   Config c = config_from_table(L, 2);
-  if (c.has("lr")) a.ppo->set_lr(c.number("lr", 0, 0.0, 1.0));
-  if (c.has("ent_coef")) a.ppo->set_ent_coef(c.number("ent_coef", 0, -1.0, 10.0));
-  if (c.has("clip")) a.ppo->set_clip(c.number("clip", 0.2, 1e-4, 10.0));
+  if (c.has("lr")) ppo.set_lr(c.number("lr", 0, 0.0, 1.0));
+  if (c.has("ent_coef")) ppo.set_ent_coef(c.number("ent_coef", 0, -1.0, 10.0));
+  if (c.has("clip")) ppo.set_clip(c.number("clip", 0.2, 1e-4, 10.0));
   c.reject_unknown("agent:set");
   return 0;
 }
 
 // ---- agent:act(obs [, {deterministic = true}]) -> actions [n x act], values [n] ----
 int a_act(lua_State* L) {
-  AgentState& a = *check_agent(L, 1).state;
-  ActorCritic& pi = a.ppo->policy();
+  ActorCritic& pi = check_agent(L, 1).policy();
   const int od = pi.obs_dim(), ad = pi.act_dim();
   // Rows: a 2-D array's first dimension, a table of row tables' length, else one flat row.
   int n = 1;
@@ -412,32 +185,30 @@ int a_act(lua_State* L) {
 }
 
 int a_save(lua_State* L) {
-  AgentState& a = *check_agent(L, 1).state;
+  const Agent& a = check_agent(L, 1);
   const std::string path = luaL_checkstring(L, 2);
-  const auto bytes = agent_checkpoint(a);
-  const std::string tmp = path + ".tmp";
-  FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) return luaL_error(L, "agent:save: cannot write '%s'", path.c_str());
-  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  if (std::fclose(f) != 0 || !ok || std::rename(tmp.c_str(), path.c_str()) != 0)
-    return luaL_error(L, "agent:save: writing '%s' failed", path.c_str());
+  try {
+    a.save_file(path);
+  } catch (const std::exception& e) {
+    return luaL_error(L, "agent:save: %s", e.what());
+  }
   return 0;
 }
 
 int a_checkpoint(lua_State* L) {
-  const auto bytes = agent_checkpoint(*check_agent(L, 1).state);
+  const auto bytes = check_agent(L, 1).checkpoint();
   lua_pushlstring(L, reinterpret_cast<const char*>(bytes.data()), bytes.size());
   return 1;
 }
 
 int a_checksum(lua_State* L) {
-  lua_pushnumber(L, check_agent(L, 1).state->ppo->policy().checksum());
+  lua_pushnumber(L, check_agent(L, 1).policy().checksum());
   return 1;
 }
 
 int a_info(lua_State* L) {
-  const AgentState& a = *check_agent(L, 1).state;
-  const PpoDef& d = a.ppo->def();
+  Agent& a = check_agent(L, 1);
+  const PpoDef& d = a.ppo().def();
   lua_newtable(L);
   lua_createtable(L, static_cast<int>(d.net.hidden.size()), 0);
   for (size_t k = 0; k < d.net.hidden.size(); ++k) {
@@ -457,7 +228,7 @@ int a_info(lua_State* L) {
                       {"vf_coef", d.vf_coef},
                       {"max_grad_norm", d.max_grad_norm},
                       {"logz_weight", d.logz_weight},
-                      {"beta", a.beta}})
+                      {"beta", a.beta()}})
     set_number(L, k, v);
   lua_pushinteger(L, d.epochs);
   lua_setfield(L, -2, "epochs");
@@ -469,37 +240,38 @@ int a_info(lua_State* L) {
   lua_setfield(L, -2, "demo_term");
   lua_pushstring(L, is_norm_name(d.is_norm));
   lua_setfield(L, -2, "is_norm");
-  lua_pushinteger(L, static_cast<lua_Integer>(a.ppo->policy().params().size()));
+  lua_pushinteger(L, static_cast<lua_Integer>(a.policy().params().size()));
   lua_setfield(L, -2, "params");
-  lua_pushinteger(L, a.ppo->iteration());
+  lua_pushinteger(L, a.ppo().iteration());
   lua_setfield(L, -2, "iteration");
-  lua_pushinteger(L, a.total_env_steps);
+  lua_pushinteger(L, a.total_env_steps());
   lua_setfield(L, -2, "total_env_steps");
   return 1;
 }
 
 int a_tostring(lua_State* L) {
-  const AgentState& a = *check_agent(L, 1).state;
-  const PpoDef& d = a.ppo->def();
+  Agent& a = check_agent(L, 1);
+  const PpoDef& d = a.ppo().def();
   std::string h;
   for (int x : d.net.hidden) h += (h.empty() ? "" : "x") + std::to_string(x);
   lua_pushfstring(L, "ppo agent (%s %s, %d params, iteration %d)", h.c_str(),
                   d.net.shared ? "shared" : "separate",
-                  static_cast<int>(a.ppo->policy().params().size()),
-                  static_cast<int>(a.ppo->iteration()));
+                  static_cast<int>(a.policy().params().size()),
+                  static_cast<int>(a.ppo().iteration()));
   return 1;
 }
 
 int a_gc(lua_State* L) {
-  check_agent(L, 1).~LuaAgent();
+  static_cast<LuaAgent*>(luaL_checkudata(L, 1, kAgentMeta))->~LuaAgent();
   return 0;
 }
 
-bool looks_like_checkpoint(const char* s, size_t n) {
-  uint32_t magic = 0;
-  if (n < 8) return false;
-  std::memcpy(&magic, s, 4);
-  return magic == 0x4F505054;
+// A checkpoint given as its bytes or as a file name.
+std::vector<uint8_t> checkpoint_bytes(const char* s, size_t n) {
+  if (looks_like_checkpoint(s, n))
+    return std::vector<uint8_t>(reinterpret_cast<const uint8_t*>(s),
+                                reinterpret_cast<const uint8_t*>(s) + n);
+  return read_checkpoint_file(std::string(s, n));
 }
 
 // ---- taskphase.load(path_or_blob, env) ----
@@ -507,13 +279,7 @@ int l_load(lua_State* L) {
   size_t n = 0;
   const char* s = luaL_checklstring(L, 1, &n);
   LuaEnv& e = check_env(L, 2);
-  std::vector<uint8_t> bytes;
-  if (looks_like_checkpoint(s, n)) {
-    bytes.assign(reinterpret_cast<const uint8_t*>(s), reinterpret_cast<const uint8_t*>(s) + n);
-  } else {
-    bytes = Ppo::read_file(std::string(s, n));
-  }
-  push_agent(L, agent_from_checkpoint(bytes, *e.env), 2);
+  push_agent(L, Agent::load(checkpoint_bytes(s, n), *e.env), 2);
   return 1;
 }
 
@@ -543,31 +309,22 @@ void open_learners_module(lua_State* L) {
   TP_LUA_FIELD(L, "ppo", l_ppo);
   TP_LUA_FIELD(L, "load", l_load);
   lua_pop(L, 1);
-  // taskphase.evaluate{policy = agent | checkpoint path}.
+  // taskphase.evaluate{policy = agent | checkpoint (bytes or path)}.
   register_policy_resolver([](lua_State* L, int idx, VecEnv& env) -> std::shared_ptr<BatchPolicy> {
     if (auto* a = static_cast<LuaAgent*>(luaL_testudata(L, idx, kAgentMeta))) {
-      ActorCritic& pi = a->state->ppo->policy();
-      if (pi.obs_dim() != env.obs_dim() || pi.act_dim() != env.act_dim())
-        throw std::runtime_error("the agent's policy does not fit this env's spaces");
-      return std::shared_ptr<BatchPolicy>(a->state, &pi);
+      return std::shared_ptr<BatchPolicy>(a->agent, &a->agent->policy());
     }
     if (lua_type(L, idx) != LUA_TSTRING) return nullptr;
     size_t n = 0;
     const char* s = lua_tolstring(L, idx, &n);
-    std::vector<uint8_t> bytes;
+    std::optional<std::vector<uint8_t>> bytes;
     if (looks_like_checkpoint(s, n)) {
-      bytes.assign(reinterpret_cast<const uint8_t*>(s), reinterpret_cast<const uint8_t*>(s) + n);
+      bytes = checkpoint_bytes(s, n);
     } else {
-      FILE* f = std::fopen(std::string(s, n).c_str(), "rb");
-      if (!f) return nullptr;
-      std::fclose(f);
-      bytes = Ppo::read_file(std::string(s, n));
+      bytes = tp::shell::trained_checkpoint(std::string(s, n));  // a file or DB:RUN
     }
-    std::shared_ptr<Ppo> ppo(Ppo::load(bytes, &env.pool()).release());
-    ActorCritic& pi = ppo->policy();
-    if (pi.obs_dim() != env.obs_dim() || pi.act_dim() != env.act_dim())
-      throw std::runtime_error("the checkpoint's policy does not fit this env's spaces");
-    return std::shared_ptr<BatchPolicy>(ppo, &pi);
+    if (!bytes) return nullptr;
+    return policy_from_checkpoint(*bytes, env.obs_dim(), env.act_dim(), &env.pool());
   });
 }
 

@@ -65,10 +65,7 @@ void json_scalar(lua_State* L, std::string& out, int idx, const char* key) {
       if (lua_isinteger(L, idx)) {
         out += std::to_string(lua_tointeger(L, idx));
       } else {
-        const double d = lua_tonumber(L, idx);
-        char buf[64];
-        std::snprintf(buf, sizeof buf, "%.17g", d);
-        out += std::isfinite(d) ? buf : "null";
+        append_json_number(out, lua_tonumber(L, idx));
       }
       return;
     }

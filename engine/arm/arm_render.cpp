@@ -6,10 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <stdexcept>
-
-#include "engine/core/rng.h"
 
 namespace tp::arm {
 namespace {
@@ -319,50 +316,6 @@ void draw_arm_png(const ArmModel& m, double threshold, const std::vector<ArmFram
   if (st != CAIRO_STATUS_SUCCESS) {
     throw std::runtime_error("cannot write PNG '" + path + "': " + cairo_status_to_string(st));
   }
-}
-
-std::vector<double> render_arm_episode(const std::string& task, const Config& config,
-                                       const ArmRenderOptions& o) {
-  if (o.policy != "demonstrator" && o.policy != "random" && o.policy != "idle") {
-    throw ConfigError("--policy '" + o.policy + "'; allowed: demonstrator | random | idle");
-  }
-  auto base = task == "slide" ? make_slide_domain(1, config) : make_pickplace_domain(1, config);
-  config.reject_unknown("render " + task);
-  auto& d = static_cast<ArmDomain&>(*base);
-  std::vector<float> act(4, 0.0f), obs(kPolicyDim), rew(1);
-  std::vector<uint8_t> term(1), trunc(1);
-  d.reset(0, derive_seed(o.seed, 0, 0), obs.data());
-  Rng rng = Rng::stream(o.seed, 0, 1000);
-  std::vector<ArmFrame> frames{capture_frame(d, 0, 0.0)};
-  const int steps = std::min(d.spec().max_episode_steps, o.max_steps);
-  for (int s = 0; s < steps; ++s) {
-    if (o.policy == "demonstrator") {
-      d.demonstrate(0, 1, act.data());
-    } else {
-      for (float& a : act) a = o.policy == "random" ? static_cast<float>(rng.uniform(-1, 1)) : 0.0f;
-    }
-    d.step(0, 1, act.data(), obs.data(), rew.data(), term.data(), trunc.data());
-    frames.push_back(capture_frame(d, 0, rew[0]));
-    if (term[0] || trunc[0]) break;
-  }
-  const std::string title = task + "  policy " + o.policy + "  seed " + std::to_string(o.seed);
-  const double thr = d.options().distance_threshold;
-  if (!o.frames_dir.empty()) {
-    std::filesystem::create_directories(o.frames_dir);
-    int index = 0;
-    for (size_t k = 0; k < frames.size(); k += std::max(1, o.every)) {
-      char name[32];
-      std::snprintf(name, sizeof name, "frame_%06d.png", index++);
-      draw_arm_png(d.model(), thr, frames, static_cast<int>(k), title,
-                   (std::filesystem::path(o.frames_dir) / name).string());
-    }
-  }
-  if (!o.out.empty()) {
-    draw_arm_png(d.model(), thr, frames, static_cast<int>(frames.size()) - 1, title, o.out);
-  }
-  std::vector<double> info(d.spec().episode_keys.size());
-  d.episode_info(0, info.data());
-  return info;
 }
 
 }  // namespace tp::arm

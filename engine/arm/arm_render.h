@@ -26,18 +26,4 @@ ArmFrame capture_frame(const ArmDomain& domain, int i, double reward);
 void draw_arm_png(const ArmModel& model, double threshold, const std::vector<ArmFrame>& frames,
                   int upto, const std::string& title, const std::string& path);
 
-struct ArmRenderOptions {
-  std::string policy = "demonstrator";  // demonstrator | random | idle
-  uint64_t seed = 1;
-  std::string out = "arm.png";  // empty: no final picture
-  std::string frames_dir;       // non-empty: also write frame_000000.png ... every `every` steps
-  int every = 1;
-  int max_steps = 1 << 30;  // stop earlier than the episode's time limit
-};
-
-// Runs one episode of "pickplace" or "slide" (options in `config`) and draws it. Returns the
-// episode statistics in the domain's episode_keys order.
-std::vector<double> render_arm_episode(const std::string& task, const Config& config,
-                                       const ArmRenderOptions& options);
-
 }  // namespace tp::arm

@@ -11,10 +11,7 @@ namespace tp {
 namespace {
 
 std::string fmt(double v) {
-  std::ostringstream os;
-  os.precision(17);
-  os << v;
-  return os.str();
+  return shortest_number(v);
 }
 
 std::string range_text(double lo, double hi) {
@@ -39,11 +36,9 @@ void json_string(std::ostringstream& os, const std::string& s) {
 }
 
 void json_number(std::ostringstream& os, double v) {
-  if (std::isfinite(v)) {
-    os << fmt(v);
-  } else {
-    os << "null";  // JSON has no NaN/Inf; config values are range-checked before this anyway
-  }
+  std::string s;
+  append_json_number(s, v);  // config values are range-checked, so null (NaN/Inf) is rare
+  os << s;
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 // --json`).
 #pragma once
 
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <string_view>
@@ -40,6 +42,25 @@ inline void append_json_string(std::string& out, std::string_view s) {
     }
   }
   out += '"';
+}
+
+// Appends a finite double in the shortest form that reads back to the same value (0.3, not
+// 0.29999999999999999); NaN and infinities, which JSON lacks, become null.
+inline void append_json_number(std::string& out, double v) {
+  if (!std::isfinite(v)) {
+    out += "null";
+    return;
+  }
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+// The shortest round-trip text of a double (as append_json_number, without the null).
+inline std::string shortest_number(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 inline std::string json_quote(std::string_view s) {

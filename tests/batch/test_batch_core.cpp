@@ -159,7 +159,7 @@ TEST(ControlMixer, RandomStepGivesAgentTheStatedShare) {
 TEST(ControlMixer, RandomBlockHoldsControlForBlocks) {
   WalkDomain d(100, 1000);
   ControlMixerDef def;
-  def.variant = "random_block";
+  def.variant = MixerVariant::random_block;
   def.block = 4;
   def.beta = 0.6;
   ControlMixer mixer(d.spec(), 100, 5, def);
@@ -180,7 +180,7 @@ TEST(ControlMixer, RandomBlockHoldsControlForBlocks) {
 TEST(ControlMixer, FixedStepPaperAndPrefixRules) {
   WalkDomain d(1, 100);  // T = 100
   ControlMixerDef def;
-  def.variant = "fixed_step";
+  def.variant = MixerVariant::fixed_step;
   def.beta = 0.2;  // period P = 20: demonstrator at t = 0, 20, 40, ...
   ControlMixer paper(d.spec(), 1, 1, def);
   int demo = 0;
@@ -191,7 +191,7 @@ TEST(ControlMixer, FixedStepPaperAndPrefixRules) {
     EXPECT_EQ(m == 0, t % 20 == 0) << "t=" << t;
   }
   EXPECT_EQ(demo, 5);
-  def.fixed_rule = "prefix";
+  def.fixed_rule = FixedRule::prefix;
   ControlMixer prefix(d.spec(), 1, 1, def);
   for (int64_t t = 0; t < 100; ++t) {
     uint8_t m;
@@ -232,8 +232,9 @@ TEST(ControlMixer, RejectsBadDefinitions) {
   def.beta = 1.5;
   EXPECT_THROW(ControlMixer(d.spec(), 1, 1, def), ConfigError);
   def.beta = 0.5;
-  def.variant = "sometimes";
+  def.block = 0;
   EXPECT_THROW(ControlMixer(d.spec(), 1, 1, def), ConfigError);
+  EXPECT_THROW(mixer_variant_from_name("sometimes"), ConfigError);
 }
 
 TEST(RewardMixer, ConstantAndRandomHaveTheStatedExpectation) {

@@ -1,0 +1,239 @@
+// The training agent: collect -> reward hook -> PPO update, its checkpoint and its BC warm start.
+#include "learners/agent.h"
+
+#include <chrono>
+#include <cstring>
+#include <map>
+#include <stdexcept>
+
+#include "engine/core/bytes.h"
+
+namespace tp {
+namespace {
+
+constexpr uint32_t kCheckpointMagic = 0x4F505054;  // Ppo::save's "TPPO"
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void check_steps(const char* what, int64_t steps, int n) {
+  if (steps % n != 0)
+    throw ConfigError(std::string(what) + ": steps = " + std::to_string(steps) +
+                      " must be a multiple of the env's " + std::to_string(n) + " instances");
+}
+
+}  // namespace
+
+Agent::Agent(const PpoDef& def, VecEnv& env)
+    : env_(&env),
+      ppo_(std::make_unique<Ppo>(def, env.size(), &env.pool())),
+      collector_(std::make_unique<RolloutCollector>(env.size(), env.act_dim(),
+                                                    derive_seed(def.seed, 0x434F4C))) {}
+
+uint64_t Agent::mixer_seed() const {
+  return derive_seed(ppo_->def().seed, 0x4D4958, mixer_generation_);  // "MIX"
+}
+
+std::unique_ptr<Agent> Agent::load(const std::vector<uint8_t>& bytes, VecEnv& env) {
+  std::unique_ptr<Agent> a(new Agent());
+  a->env_ = &env;
+  std::map<std::string, std::vector<uint8_t>> extras;
+  a->ppo_ = Ppo::load(bytes, &env.pool(), &extras);
+  const ActorCritic& pi = a->ppo_->policy();
+  if (pi.obs_dim() != env.obs_dim() || pi.act_dim() != env.act_dim())
+    throw std::runtime_error("checkpoint is for obs " + std::to_string(pi.obs_dim()) + " / act " +
+                             std::to_string(pi.act_dim()) + ", the env has " +
+                             std::to_string(env.obs_dim()) + " / " + std::to_string(env.act_dim()));
+  if (a->ppo_->n_envs() != env.size())
+    throw std::runtime_error("checkpoint was trained with " + std::to_string(a->ppo_->n_envs()) +
+                             " instances, the env has " + std::to_string(env.size()));
+  a->collector_ = std::make_unique<RolloutCollector>(env.size(), env.act_dim(), 0);
+  if (extras.count("collector")) a->collector_->load_state(extras["collector"]);
+  if (extras.count("agent")) {
+    ByteReader r(extras["agent"], "agent state");
+    a->total_env_steps_ = r.get<int64_t>();
+    const double beta = r.get<double>();
+    a->mixer_generation_ = r.get<uint64_t>();
+    const bool has_mixer = r.get<uint8_t>() != 0;
+    a->mixer_def_ = read_control_mixer_def(r);
+    // The format stores beta beside the mixer's settings; the agent keeps the one value.
+    a->mixer_def_.beta = beta;
+    if (has_mixer) {
+      a->mixer_ =
+          std::make_unique<ControlMixer>(env.spec(), env.size(), a->mixer_seed(), a->mixer_def_);
+      a->mixer_->load_state(r.get_vector<uint8_t>());
+    }
+    r.expect_done();
+  }
+  return a;
+}
+
+std::vector<uint8_t> Agent::checkpoint() const {
+  std::map<std::string, std::vector<uint8_t>> extras;
+  extras["collector"] = collector_->save_state();
+  ByteWriter w;
+  w.put<int64_t>(total_env_steps_);
+  w.put<double>(mixer_def_.beta);
+  w.put<uint64_t>(mixer_generation_);
+  w.put<uint8_t>(mixer_ != nullptr);
+  write_control_mixer_def(w, mixer_def_);
+  if (mixer_) w.put_vector(mixer_->save_state());
+  extras["agent"] = w.take();
+  return ppo_->save(extras);
+}
+
+void Agent::save_file(const std::string& path) const {
+  const auto bytes = checkpoint();
+  const std::string tmp = path + ".tmp";
+  FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw std::runtime_error("cannot write '" + path + "'");
+  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  if (std::fclose(f) != 0 || !ok || std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw std::runtime_error("writing '" + path + "' failed");
+}
+
+IterateDef Agent::read_iterate_def(const Config& c, bool has_reward) const {
+  IterateDef d;
+  // Reward phasing: R = R_f + (1 - reward_beta) R_d; its own continuum, apart from control's beta.
+  d.reward_beta = c.number("reward_beta", 1.0, 0.0, 1.0);
+  if (has_reward && !c.has("reward_beta"))
+    throw ConfigError(
+        "agent:iterate: 'reward' needs 'reward_beta' in [0, 1] (the dense reward's "
+        "weight is 1 - reward_beta)");
+  d.steps = c.integer("steps", int64_t(env_->size()) * 128, 1, int64_t(1) << 31);
+  const double beta = c.number("beta", 1.0, 0.0, 1.0);
+  d.mixer = read_control_mixer_def(c, mixer_def_);
+  d.mixer.beta = beta;
+  d.deterministic = c.flag("deterministic", false);
+  return d;
+}
+
+IterationStats Agent::iterate(const IterateDef& def) {
+  VecEnv& env = *env_;
+  const int N = env.size();
+  const int64_t steps = def.steps > 0 ? def.steps : int64_t(N) * 128;
+  check_steps("agent:iterate", steps, N);
+  const int T = static_cast<int>(steps / N);
+  const ControlMixerDef& md = def.mixer;
+  const double beta = md.beta;
+  if (beta < 1.0 || mixer_) {
+    if (!mixer_ || !same_kind(md, mixer_def_)) {
+      ++mixer_generation_;
+      mixer_ = std::make_unique<ControlMixer>(env.spec(), N, mixer_seed(), md);
+    }
+    mixer_->set_beta(beta);
+  }
+  mixer_def_ = md;
+
+  const auto t0 = Clock::now();
+  collector_->collect(env, ppo_->policy(), beta < 1.0 ? mixer_.get() : nullptr, T, ro_,
+                      def.deterministic);
+  const double collect_s = seconds_since(t0);
+  if (def.reward) def.reward->process(ro_, ppo_->policy(), def.reward_beta);
+  IterationStats s;
+  s.update = ppo_->update(ro_);
+  const double wall = seconds_since(t0);
+  total_env_steps_ += ro_.env_steps;
+
+  s.beta = beta;
+  double r = 0;
+  for (float x : ro_.env_rewards) r += x;
+  // Mean per-step target reward of the rollout (the arm schedule's test statistic).
+  s.mean_reward = ro_.env_rewards.empty() ? 0.0 : r / ro_.env_rewards.size();
+  s.env_steps = ro_.env_steps;
+  s.total_env_steps = total_env_steps_;
+  s.iteration = ppo_->iteration();
+  s.collect_seconds = collect_s;
+  s.update_seconds = s.update.seconds;
+  s.wall_seconds = wall;
+  s.samples_per_s = wall > 0 ? ro_.env_steps / wall : 0.0;
+  s.collect_steps_per_s = collect_s > 0 ? ro_.env_steps / collect_s : 0.0;
+  s.update_samples_per_s = s.update.samples_per_s;
+  s.episodes = ro_.episodes;
+  const auto& keys = env.spec().episode_keys;
+  if (!s.episodes.empty()) {
+    std::vector<double> info(keys.size(), 0.0);
+    double ret = 0;
+    for (const auto& ep : s.episodes) {
+      ret += ep.ret;
+      for (size_t k = 0; k < info.size() && k < ep.info.size(); ++k) info[k] += ep.info[k];
+    }
+    const double ne = static_cast<double>(s.episodes.size());
+    s.mean_return = ret / ne;
+    for (size_t k = 0; k < keys.size(); ++k) {
+      s.info.emplace_back(keys[k], info[k] / ne);
+      if (keys[k] == "score") s.score = info[k] / ne;
+    }
+  }
+  if (def.reward) {
+    s.reward.emplace_back("reward_beta", def.reward_beta);
+    def.reward->report(s.reward);
+  }
+  return s;
+}
+
+BcWarmStartDef Agent::read_bc_def(const Config& c) const {
+  BcWarmStartDef d;
+  d.steps = c.integer("steps", int64_t(env_->size()) * 256, 1, int64_t(1) << 31);
+  d.bc = tp::read_bc_def(c);
+  return d;
+}
+
+BcWarmStartStats Agent::behaviour_clone(const BcWarmStartDef& def) {
+  VecEnv& env = *env_;
+  const int N = env.size();
+  const int64_t steps = def.steps > 0 ? def.steps : int64_t(N) * 256;
+  check_steps("agent:bc", steps, N);
+  // Pure scripted demonstrator: beta = 0 and no random injection.
+  ControlMixerDef md;
+  md.beta = 0.0;
+  md.demo_random_prob = 0.0;
+  ControlMixer mixer(env.spec(), N, derive_seed(def.bc.seed, 0x4243), md);
+  Rollout ro;
+  RolloutCollector col(N, env.act_dim(), derive_seed(def.bc.seed, 0x424343));
+  const int T = static_cast<int>(steps / N);
+  col.collect(env, ppo_->policy(), &mixer, T, ro);
+  BcData data;
+  data.obs_dim = env.obs_dim();
+  data.act_dim = env.act_dim();
+  data.obs = ro.obs;
+  data.act = ro.actions;
+  data.episode.resize(size_t(T) * N);
+  // Episode ids for the train/validation split: instance in the high bits, its count below.
+  std::vector<int64_t> ep(N, 0);
+  for (int t = 0; t < T; ++t)
+    for (int i = 0; i < N; ++i) {
+      const size_t k = size_t(t) * N + i;
+      data.episode[k] = int64_t(i) * (int64_t(1) << 32) + ep[i];
+      if (ro.terminated[k] || ro.truncated[k]) ++ep[i];
+    }
+  BcWarmStartStats out;
+  out.bc = tp::behaviour_clone(ppo_->policy(), data, def.bc);
+  out.demo_episodes = static_cast<int64_t>(ro.episodes.size());
+  total_env_steps_ += ro.env_steps;
+  return out;
+}
+
+std::shared_ptr<BatchPolicy> policy_from_checkpoint(const std::vector<uint8_t>& bytes, int obs_dim,
+                                                    int act_dim, ThreadPool* pool) {
+  std::shared_ptr<Ppo> ppo(Ppo::load(bytes, pool).release());
+  ActorCritic& pi = ppo->policy();
+  if (pi.obs_dim() != obs_dim || pi.act_dim() != act_dim)
+    throw std::runtime_error("the checkpoint's policy does not fit this env's spaces");
+  return std::shared_ptr<BatchPolicy>(ppo, &pi);
+}
+
+std::vector<uint8_t> read_checkpoint_file(const std::string& path) {
+  return Ppo::read_file(path);
+}
+
+bool looks_like_checkpoint(const void* bytes, size_t size) {
+  uint32_t magic = 0;
+  if (size < 8) return false;
+  std::memcpy(&magic, bytes, 4);
+  return magic == kCheckpointMagic;
+}
+
+}  // namespace tp
