@@ -8,6 +8,7 @@
 --   ppo.KEY=VALUE, env.KEY=VALUE, bc.KEY=VALUE, airl.KEY=VALUE: override one learner, domain,
 --     behaviour-cloning or discriminator option (e.g. ppo.lr=3e-5 bc.loss=nll airl.lr=7e-5)
 --   demo_random_prob=P: share of the demonstrator's steps replaced by a random action (tank: 0.2)
+--   final_eval=K: games of the closing evaluation of the agent alone (tank: 32 of 20480 steps; 0: none)
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
 
 local curriculum = require("lib.curriculum")
@@ -20,7 +21,8 @@ local M = {}
 local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
-  ppo = true, env = true, bc = true, airl = true, fixed_beta = true, demo_random_prob = true }
+  ppo = true, env = true, bc = true, airl = true, fixed_beta = true, demo_random_prob = true,
+  final_eval = true }
 
 local function copy(t)
   local out = {}
@@ -61,6 +63,11 @@ function M.main(method, args)
   local budget = positive_int(args, "budget", p.budget)
   local threads = positive_int(args, "threads", 2)
   local db_path = args.db or "results.db"
+  if args.final_eval ~= nil then
+    local k = args.final_eval
+    if math.type(k) ~= "integer" or k < 0 then error("argument final_eval must be an integer >= 0", 2) end
+    if k == 0 then p.final_eval = nil elseif p.final_eval then p.final_eval.episodes = k end
+  end
   local demo_random_prob = args.demo_random_prob
   if demo_random_prob == nil then demo_random_prob = p.demo_random_prob end
   if demo_random_prob ~= nil and (type(demo_random_prob) ~= "number" or demo_random_prob < 0 or demo_random_prob > 1) then

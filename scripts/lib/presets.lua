@@ -38,12 +38,24 @@ local function tank(method, preset)
     p.ppo = { hidden = { 512, 512 }, topology = "shared", value_clip = true, gamma = 0.99, lam = 0.94, lr = 3e-5, clip = 0.3,
       ent_coef = 0.005, epochs = 3, minibatch = 2048 }
     if preset ~= "paper" then
+      -- Separate actor and critic (docs/phasing.md, "quick preset"): with a shared trunk the
+      -- critic's first value-loss gradients reshape the features a warm-started actor relies on.
       p.ppo.hidden, p.ppo.lr, p.ppo.minibatch = { 128, 128 }, 3e-4, 1024
+      p.ppo.topology = "separate"
     end
     if method == "temporal" and preset ~= "paper" then
       -- Algorithm 1's line 1, train(pi, K_s) at beta = 0, done as behaviour cloning of the
       -- demonstrator (4 episodes per instance); the paper preset starts at 0.1 as the code did.
+      -- The clone fits sigma too, with box-edge actions as tail probabilities (nll_clipped); PPO
+      -- then keeps the observation statistics the clone was fitted with and trains the critic
+      -- alone for its first 20 updates. The demonstrator acts without random injection: with it,
+      -- the mixed-control games of beta = 0.1 score -0.33 per game (demonstrator alone 0), below
+      -- the threshold of 0 before the agent has done anything.
       p.pretrain_steps = 16 * 2048 * 4
+      p.bc = { loss = "nll_clipped" }
+      p.ppo.norm_obs_update = false
+      p.ppo.critic_warmup = 20
+      p.demo_random_prob = 0
     end
     if method == "temporal" then
       local window = preset == "paper" and 50 or 10

@@ -194,31 +194,61 @@ TEST(PpoLearning, TimeLimitBootstrapping) {
 }
 
 // §10.4: PPO trained on a stream where a (stochastic, known-density) demonstrator controls half
-// the steps learns a deterministic policy that reaches the sparse-reward target by itself.
-TEST(PpoLearning, DemonstratorStepsTeachSparseTask) {
+// the steps learns a deterministic policy that reaches the sparse-reward target by itself. The
+// task needs 14 or more full-speed steps towards the goal, which undirected exploration does not
+// find; the same budget with the agent alone (beta = 1) and with the demonstrator's steps given no
+// policy gradient (demo_term = ignore) runs beside it, so the test says what the demonstrator's
+// steps add rather than what PPO on this task can do anyway.
+struct ReachResult {
+  int before = 0, early = 0, after = 0;  // successes before, after 2 and after 40 updates
+  double demo_share = 0;
+};
+
+ReachResult reach_after_training(double beta, const char* demo_term) {
   Config c = base_config();
   c.set("gamma", 0.95);
   c.set("ent_coef", 0.0);
   c.set("lr", 1e-3);
-  Agent s(TinyKind::reach, 64, c, 2, 0.5);
+  c.set("demo_term", std::string(demo_term));
+  Agent s(TinyKind::far_reach, 64, c, 2, beta);
   // Evaluate the mean action with the agent in full control, on 100 fresh episodes.
   auto successes = [&] {
-    VecEnv eval(std::make_unique<TinyTask>(TinyKind::reach, 100), 1234, 2);
+    VecEnv eval(std::make_unique<TinyTask>(TinyKind::far_reach, 100), 1234, 2);
     RolloutCollector col(100, 1, 5);
     Rollout ro;
-    col.collect(eval, s.ppo->policy(), nullptr, 20, ro, true);
+    col.collect(eval, s.ppo->policy(), nullptr, 40, ro, true);
     int n = 0;
     for (const auto& ep : ro.episodes) n += ep.episode == 0 && ep.info[0] > 0.5;
     return n;
   };
-  EXPECT_LT(successes(), 20);
-  double demo_share = 0;
-  for (int it = 0; it < 30; ++it) {
-    const PpoStats st = s.iterate(32);
-    demo_share += st.demo_share / 30;
+  ReachResult r;
+  r.before = successes();
+  for (int it = 0; it < 40; ++it) {
+    r.demo_share += s.iterate(40).demo_share / 40;
+    if (it == 1) r.early = successes();
   }
-  EXPECT_NEAR(demo_share, 0.5, 0.05);
-  EXPECT_GE(successes(), 80);
+  r.after = successes();
+  return r;
+}
+
+// Measured (seed 3): with the demonstrator in half the steps and its importance-sampled term the
+// agent alone reaches the goal in 100 of 100 episodes after 2 updates; with those steps given no
+// gradient (ignore) 0 after 2 and 100 after 40 (the agent learns only from its own steps in
+// episodes the demonstrator carried); alone (beta = 1) 0 after 2 and 43 after 40 (one side only).
+TEST(PpoLearning, DemonstratorStepsTeachSparseTask) {
+  const ReachResult mixed = reach_after_training(0.5, "sn_clip");
+  const ReachResult alone = reach_after_training(1.0, "sn_clip");
+  const ReachResult ignored = reach_after_training(0.5, "ignore");
+  EXPECT_LT(mixed.before, 20);
+  EXPECT_NEAR(mixed.demo_share, 0.5, 0.05);
+  EXPECT_NEAR(ignored.demo_share, 0.5, 0.05);
+  EXPECT_EQ(alone.demo_share, 0.0);
+  EXPECT_GE(mixed.early, 80);
+  EXPECT_LT(ignored.early, 20);
+  EXPECT_LT(alone.early, 20);
+  EXPECT_GE(mixed.after, 80);
+  EXPECT_GE(ignored.after, 80);
+  EXPECT_LE(alone.after, 60);
 }
 
 TEST(BehaviourCloning, LinearDemonstratorFitsBelowTolerance) {

@@ -18,18 +18,26 @@ namespace tp::testing {
 // constant: obs (1), reward 1 per step, truncated after 10 steps (no time in the observation).
 // reach:    obs (x, g) with g = +-0.8, x += 0.15 a; reward 1 and termination within 0.1 of g,
 //           truncated after 20 steps. The demonstrator pushes towards g at full speed.
-enum class TinyKind { bandit, constant, reach };
+// far_reach: reach with steps of 0.05 a and 40 steps: the goal needs 14 or more full-speed steps
+//           towards it, so undirected exploration (sigma = 1) practically never finds the reward.
+enum class TinyKind { bandit, constant, reach, far_reach };
 
 class TinyTask : public Domain {
  public:
   TinyTask(TinyKind kind, int n) : kind_(kind), s_(n) {
     spec_.name =
-        kind == TinyKind::bandit ? "bandit" : (kind == TinyKind::constant ? "constant" : "reach");
+        kind == TinyKind::bandit
+            ? "bandit"
+            : (kind == TinyKind::constant ? "constant"
+                                          : (kind == TinyKind::reach ? "reach" : "far_reach"));
     const int od = kind == TinyKind::constant ? 1 : 2;
     const int ad = kind == TinyKind::bandit ? 2 : 1;
     spec_.observation = BoxSpace{{od}, std::vector<float>(od, -2.f), std::vector<float>(od, 2.f)};
     spec_.action = BoxSpace{{ad}, std::vector<float>(ad, -1.f), std::vector<float>(ad, 1.f)};
-    spec_.max_episode_steps = kind == TinyKind::bandit ? 1 : (kind == TinyKind::constant ? 10 : 20);
+    spec_.max_episode_steps =
+        kind == TinyKind::bandit
+            ? 1
+            : (kind == TinyKind::constant ? 10 : (kind == TinyKind::reach ? 20 : 40));
     // The paper's stochastic-demonstrator convention: 20 % uniform injection, nominal densities.
     spec_.demo_random_prob = 0.2;
     spec_.demo_density = 0.8;
@@ -49,7 +57,7 @@ class TinyTask : public Domain {
     if (kind_ == TinyKind::bandit) {
       s.x = float(s.rng.uniform(-1, 1));
       s.g = float(s.rng.uniform(-1, 1));
-    } else if (kind_ == TinyKind::reach) {
+    } else if (kind_ == TinyKind::reach || kind_ == TinyKind::far_reach) {
       s.g = s.rng.uniform() < 0.5 ? -0.8f : 0.8f;
     }
     write_obs(i, obs);
@@ -71,12 +79,13 @@ class TinyTask : public Domain {
         reward[i] = 1.0f;
         truncated[i] = s.t >= 10;
       } else {
-        s.x = std::clamp(s.x + 0.15f * a[0], -1.2f, 1.2f);
+        const bool far = kind_ == TinyKind::far_reach;
+        s.x = std::clamp(s.x + (far ? 0.05f : 0.15f) * a[0], -1.2f, 1.2f);
         const bool hit = std::abs(s.x - s.g) < 0.1f;
         reward[i] = hit ? 1.0f : 0.0f;
         s.success = s.success || hit;
         terminated[i] = hit;
-        truncated[i] = !hit && s.t >= 20;
+        truncated[i] = !hit && s.t >= (far ? 40 : 20);
       }
       write_obs(i, obs);
     }
@@ -85,7 +94,7 @@ class TinyTask : public Domain {
   void demonstrate(int begin, int end, float* act) override {
     for (int i = begin; i < end; ++i) {
       const State& s = s_[i];
-      if (kind_ == TinyKind::reach) {
+      if (kind_ == TinyKind::reach || kind_ == TinyKind::far_reach) {
         act[i] = s.g > s.x ? 1.0f : -1.0f;
       } else {
         for (int k = 0; k < spec_.action.dim(); ++k) act[size_t(i) * spec_.action.dim() + k] = 0;

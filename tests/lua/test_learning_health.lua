@@ -1,0 +1,51 @@
+-- Learning-health checks of the quick tank preset through the real shell: fixed seeds, short
+-- budgets, thresholds measured beforehand (docs/results.md, "Learning-health checks").
+local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
+package.path = here .. "/?.lua;" .. here .. "/../../scripts/?.lua;" .. package.path
+
+local t = require("harness")
+local experiment = require("lib.experiment")
+
+local db_path = os.tmpname()
+os.remove(db_path)
+local db
+
+local function metric(run, key, iter)
+  local rows = db:query("SELECT value FROM metrics WHERE run = ? AND key = ? AND iter = ?", run, key, iter)
+  return rows[1] and rows[1].value
+end
+
+local function last(run, key)
+  local rows = db:query("SELECT value FROM metrics WHERE run = ? AND key = ? ORDER BY iter DESC LIMIT 1", run, key)
+  return rows[1] and rows[1].value
+end
+
+local function run(args)
+  args.domain, args.preset, args.db, args.threads, args.quiet = "tank", "quick", db_path, 2, true
+  args.final_eval = 0
+  local id = experiment.main("temporal", args)
+  db = db or taskphase.store.open(db_path)
+  return id
+end
+
+t.test("temporal phasing held at beta = 0.5 stays near the demonstrator without collapsing", function()
+  -- 1 M steps (122 updates). Measured, seed 1: train_score_300 -0.21 (demonstrator 0; with the
+  -- shared trunk, moving observation statistics and a sigma = 1 clone: -0.71), entropy 3.09 -> 3.5.
+  local id = run { seed = 1, budget = 1000000, eval_every = 1000, fixed_beta = 0.5 }
+  local score = last(id, "train_score_300")
+  local entropy = last(id, "entropy")
+  print(("  beta 0.5: train_score_300 %.3f, entropy %.3f"):format(score, entropy))
+  assert(score >= -0.5, ("mixed-control score %.3f fell more than 0.5 below the demonstrator's 0"):format(score))
+  assert(entropy >= 2.0, ("policy entropy %.3f collapsed below 2.0"):format(entropy))
+end)
+
+t.test("a cloned agent in full control keeps most of its score through its first PPO updates", function()
+  -- 40 updates: 20 that train the critic alone, then 20 of the actor. Measured, seed 2: the
+  -- clone scores -0.2 per 2048-step game alone; train_score_300 after 40 updates MEASURED.
+  local id = run { seed = 2, budget = 40 * 8192, eval_every = 1000, fixed_beta = 1 }
+  local score = metric(id, "train_score_300", 40)
+  print(("  beta 1: train_score_300 after 40 updates %.3f"):format(score))
+  assert(score >= -0.8, ("score %.3f: the first PPO updates destroyed the clone"):format(score))
+end)
+
+t.finish()
