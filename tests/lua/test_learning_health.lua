@@ -29,8 +29,9 @@ local function run(args)
 end
 
 t.test("temporal phasing held at beta = 0.5 stays near the demonstrator without collapsing", function()
-  -- 1 M steps (122 updates). Measured, seed 1: train_score_300 -0.21 (demonstrator 0; with the
-  -- shared trunk, moving observation statistics and a sigma = 1 clone: -0.71), entropy 3.09 -> 3.5.
+  -- 1 M steps (122 updates). Measured, seed 1: train_score_300 -0.17 (demonstrator 0; the
+  -- previous preset, with a shared trunk, moving observation statistics, a sigma = 1 clone and
+  -- random injection: -0.71), entropy 3.09 -> 3.72.
   local id = run { seed = 1, budget = 1000000, eval_every = 1000, fixed_beta = 0.5 }
   local score = last(id, "train_score_300")
   local entropy = last(id, "entropy")
@@ -41,7 +42,8 @@ end)
 
 t.test("a cloned agent in full control keeps most of its score through its first PPO updates", function()
   -- 40 updates: 20 that train the critic alone, then 20 of the actor. Measured, seed 2: the
-  -- clone scores -0.2 per 2048-step game alone; train_score_300 after 40 updates MEASURED.
+  -- clone scores about -0.2 per 2048-step game alone; train_score_300 after 40 updates -0.65
+  -- (the previous preset: -2.69, where a random policy scores -3.1).
   local id = run { seed = 2, budget = 40 * 8192, eval_every = 1000, fixed_beta = 1 }
   local score = metric(id, "train_score_300", 40)
   print(("  beta 1: train_score_300 after 40 updates %.3f"):format(score))
