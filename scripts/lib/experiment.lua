@@ -178,6 +178,8 @@ function M.main(method, args)
   if not args.quiet then
     print(("run %d finished: %d iterations, %d env steps, final eval_score %s, beta %s"):format(
       run.id, loop.iter, loop.env_steps, tostring(final.eval_score), tostring(final.beta)))
+    print(("training throughput %.0f env-steps/s (rollout, AIRL and learner; %.0f s of %s)"):format(
+      final.train_steps_per_s or 0, loop.wall_s, "training"))
     print(("results: %s (run id %d)"):format(db_path, run.id))
   end
   return run.id, final
