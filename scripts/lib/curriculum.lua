@@ -128,6 +128,8 @@ function M.run(o)
     for k, v in pairs(stats) do
       if type(v) == "number" then metrics[k] = v end
     end
+    -- The policy's log-std per action dimension (which dimension's noise the entropy is made of).
+    for j, v in ipairs(stats.log_std or {}) do metrics["log_std_" .. j] = v end
     -- `beta` is the curriculum's phase variable; the learner's own `beta` is the control share
     -- (1 for reward phasing and plain PPO), kept as `control_beta`.
     metrics.control_beta = stats.beta
