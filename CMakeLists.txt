@@ -48,11 +48,15 @@ endif()
 set(TP_SOURCE_DIR ${CMAKE_SOURCE_DIR})
 include_directories(${CMAKE_SOURCE_DIR})
 
+# Layers, each linking only what it uses: tp_core <- tp_batch <- tp_learners <- tp_shell, and
+# tp_core <- tp_engine (the domains and their registry) <- tp_shell.
+add_subdirectory(core)
 add_subdirectory(engine)
 add_subdirectory(batch)
 add_subdirectory(learners)
 add_subdirectory(store)
 add_subdirectory(shell)
+add_subdirectory(bench)
 if(TP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

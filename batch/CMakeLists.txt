@@ -1,4 +1,5 @@
-# batch/: the domain-independent batched core (VecEnv, thread pool, mixers, rollouts).
+# batch/: the domain-independent batched core (VecEnv, thread pool, mixers, rollouts). Sees domains
+# only through core/domain.h; callers construct them (engine/registry.h) and pass them in.
 add_library(tp_batch STATIC
   thread_pool.cpp
   vec_env.cpp
@@ -7,4 +8,4 @@ add_library(tp_batch STATIC
   rollout.cpp
   builtin_policies.cpp
   evaluate.cpp)
-target_link_libraries(tp_batch PUBLIC tp_engine tp_core Threads::Threads)
+target_link_libraries(tp_batch PUBLIC tp_core Threads::Threads)

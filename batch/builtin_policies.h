@@ -10,8 +10,8 @@
 #include "batch/control_mixer.h"
 #include "batch/policy.h"
 #include "batch/thread_pool.h"
-#include "engine/core/domain.h"
-#include "engine/core/rng.h"
+#include "core/domain.h"
+#include "core/rng.h"
 
 namespace tp {
 

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string_view>
 
-#include "engine/core/bytes.h"
+#include "core/bytes.h"
 
 namespace tp {
 namespace {

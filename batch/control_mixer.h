@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "engine/core/bytes.h"
-#include "engine/core/domain.h"
-#include "engine/core/rng.h"
+#include "core/bytes.h"
+#include "core/domain.h"
+#include "core/rng.h"
 
 namespace tp {
 

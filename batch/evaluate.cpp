@@ -52,16 +52,15 @@ std::vector<EpisodeRecord> play_first_episodes(VecEnv& env, BatchPolicy& policy,
   return first;
 }
 
-Evaluation evaluate(const std::string& domain, const Config& domain_config, const EvaluateDef& def,
-                    BuiltinPolicy policy) {
-  return evaluate(domain, domain_config, def, [&](VecEnv& env) -> std::shared_ptr<BatchPolicy> {
+Evaluation evaluate(const DomainMaker& domain, const EvaluateDef& def, BuiltinPolicy policy) {
+  return evaluate(domain, def, [&](VecEnv& env) -> std::shared_ptr<BatchPolicy> {
     return make_builtin_policy(policy, env.domain(), env.size(), def.seed, &env.pool());
   });
 }
 
-Evaluation evaluate(const std::string& domain, const Config& domain_config, const EvaluateDef& def,
+Evaluation evaluate(const DomainMaker& domain, const EvaluateDef& def,
                     const PolicyMaker& make_policy) {
-  auto env = make_vec_env(domain, def.episodes, def.seed, def.threads, domain_config);
+  auto env = std::make_unique<VecEnv>(domain(def.episodes), def.seed, def.threads);
   std::shared_ptr<BatchPolicy> policy = make_policy(*env);
   if (!policy) throw ConfigError("evaluate: no policy to evaluate");
   if (policy->obs_dim() != env->obs_dim() || policy->act_dim() != env->act_dim())

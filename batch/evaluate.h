@@ -10,7 +10,7 @@
 #include "batch/builtin_policies.h"
 #include "batch/policy.h"
 #include "batch/vec_env.h"
-#include "engine/core/config.h"
+#include "core/config.h"
 
 namespace tp {
 
@@ -44,11 +44,14 @@ struct Evaluation {
   std::vector<EpisodeRecord> episodes;    // def.episodes of them, in instance order
 };
 
-// Evaluates on a fresh batch of `domain` (options `domain_config`): a built-in policy, or the
+// Makes the domain of the evaluation batch with n instances (the caller's choice of domain and
+// options, e.g. through the engine's registry).
+using DomainMaker = std::function<std::unique_ptr<Domain>(int n)>;
+
+// Evaluates on a fresh batch of def.episodes instances from `domain`: a built-in policy, or the
 // one `make_policy` returns.
-Evaluation evaluate(const std::string& domain, const Config& domain_config, const EvaluateDef& def,
-                    BuiltinPolicy policy);
-Evaluation evaluate(const std::string& domain, const Config& domain_config, const EvaluateDef& def,
+Evaluation evaluate(const DomainMaker& domain, const EvaluateDef& def, BuiltinPolicy policy);
+Evaluation evaluate(const DomainMaker& domain, const EvaluateDef& def,
                     const PolicyMaker& make_policy);
 
 }  // namespace tp

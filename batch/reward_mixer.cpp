@@ -3,8 +3,8 @@
 
 #include <stdexcept>
 
-#include "engine/core/bytes.h"
-#include "engine/core/config.h"
+#include "core/bytes.h"
+#include "core/config.h"
 
 namespace tp {
 

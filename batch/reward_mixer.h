@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/core/rng.h"
+#include "core/rng.h"
 
 namespace tp {
 

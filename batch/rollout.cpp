@@ -6,7 +6,7 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "engine/core/bytes.h"
+#include "core/bytes.h"
 
 namespace tp {
 

@@ -7,7 +7,7 @@
 #include "batch/control_mixer.h"
 #include "batch/policy.h"
 #include "batch/vec_env.h"
-#include "engine/core/rng.h"
+#include "core/rng.h"
 
 namespace tp {
 

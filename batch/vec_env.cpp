@@ -5,8 +5,8 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "engine/core/bytes.h"
-#include "engine/core/rng.h"
+#include "core/bytes.h"
+#include "core/rng.h"
 
 namespace tp {
 
@@ -161,11 +161,6 @@ void VecEnv::load_state(const std::vector<uint8_t>& bytes) {
   ep_len_ = std::move(len);
   ep_index_ = std::move(idx);
   pending_.clear();
-}
-
-std::unique_ptr<VecEnv> make_vec_env(const std::string& name, int n, uint64_t seed, int threads,
-                                     const Config& domain_config) {
-  return std::make_unique<VecEnv>(make_domain(name, n, domain_config), seed, threads);
 }
 
 }  // namespace tp

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "batch/thread_pool.h"
-#include "engine/core/domain.h"
+#include "core/domain.h"
 
 namespace tp {
 
@@ -30,6 +30,7 @@ struct EpisodeRecord {
 // Instance i's episode k is seeded with derive_seed(seed, i, k): streams depend only on (seed, i).
 class VecEnv {
  public:
+  // Takes a constructed domain (engine/registry.h builds one by name); n = domain->size().
   VecEnv(std::unique_ptr<Domain> domain, uint64_t seed, int threads);
 
   const DomainSpec& spec() const { return domain_->spec(); }
@@ -87,8 +88,5 @@ class VecEnv {
   std::vector<EpisodeRecord> pending_;
   int64_t total_steps_ = 0;
 };
-
-std::unique_ptr<VecEnv> make_vec_env(const std::string& name, int n, uint64_t seed, int threads,
-                                     const Config& domain_config);
 
 }  // namespace tp

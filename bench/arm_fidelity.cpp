@@ -19,8 +19,8 @@
 #include <thread>
 #include <vector>
 
+#include "core/rng.h"
 #include "engine/arm/arm_domain.h"
-#include "engine/core/rng.h"
 
 using namespace tp;
 using namespace tp::arm;

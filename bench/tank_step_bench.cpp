@@ -14,7 +14,7 @@
 
 #include "batch/builtin_policies.h"
 #include "batch/thread_pool.h"
-#include "engine/core/rng.h"
+#include "core/rng.h"
 #include "engine/tank/tank_domain.h"
 
 using tp::tank::TankDomain;

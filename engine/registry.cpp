@@ -1,9 +1,13 @@
 // The name -> factory table of every domain the engine provides.
+#include "engine/registry.h"
+
 #include <functional>
 #include <map>
+#include <memory>
+#include <string>
+#include <vector>
 
 #include "engine/arm/arm_domain.h"
-#include "engine/core/domain.h"
 #include "engine/tank/tank_domain.h"
 
 namespace tp {

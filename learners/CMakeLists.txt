@@ -1,4 +1,5 @@
-# learners/: Eigen networks, Adam, PPO with the demonstrator term, behaviour cloning.
+# learners/: Eigen networks, Adam, PPO with the demonstrator term, behaviour cloning, AIRL and the
+# training Agent. Drives domains only through batch/ (VecEnv), never the engine.
 add_library(tp_learners STATIC
   memory.cpp
   gemm.cpp
@@ -8,12 +9,11 @@ add_library(tp_learners STATIC
   ppo.cpp
   bc.cpp
   agent.cpp
-  ppo_bench.cpp)
-target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_core Threads::Threads ${CMAKE_DL_LIBS})
+  ppo_bench.cpp
+  airl.cpp
+  expert_buffer.cpp)
+target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_batch tp_core Threads::Threads
+                      ${CMAKE_DL_LIBS})
 # sqrt/exp without errno let the element-wise passes (Adam above all) vectorise; this changes no
 # result (unlike -ffast-math, which stays off).
 target_compile_options(tp_learners PRIVATE -fno-math-errno)
-if(TARGET tp_batch)
-  target_link_libraries(tp_learners PUBLIC tp_batch)
-endif()
-target_sources(tp_learners PRIVATE airl.cpp expert_buffer.cpp)  # AIRL: reward phasing

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "engine/core/rng.h"
+#include "core/rng.h"
 #include "learners/gaussian.h"
 #include "learners/memory.h"
 

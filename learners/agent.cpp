@@ -6,7 +6,7 @@
 #include <map>
 #include <stdexcept>
 
-#include "engine/core/bytes.h"
+#include "core/bytes.h"
 
 namespace tp {
 namespace {

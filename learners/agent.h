@@ -12,7 +12,7 @@
 #include "batch/control_mixer.h"
 #include "batch/rollout.h"
 #include "batch/vec_env.h"
-#include "engine/core/config.h"
+#include "core/config.h"
 #include "learners/bc.h"
 #include "learners/ppo.h"
 #include "learners/reward_hook.h"

@@ -5,7 +5,7 @@
 #include <numeric>
 #include <stdexcept>
 
-#include "engine/core/bytes.h"
+#include "core/bytes.h"
 
 namespace tp {
 namespace {

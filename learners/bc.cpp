@@ -8,7 +8,7 @@
 #include <map>
 #include <stdexcept>
 
-#include "engine/core/rng.h"
+#include "core/rng.h"
 #include "learners/adam.h"
 
 namespace tp {

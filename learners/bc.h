@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "batch/thread_pool.h"
-#include "engine/core/config.h"
+#include "core/config.h"
 #include "learners/actor_critic.h"
 #include "learners/ppo_loss.h"
 

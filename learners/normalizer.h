@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "engine/core/bytes.h"
+#include "core/bytes.h"
 
 namespace tp {
 

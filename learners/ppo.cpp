@@ -8,7 +8,7 @@
 #include <fstream>
 #include <stdexcept>
 
-#include "engine/core/bytes.h"
+#include "core/bytes.h"
 #include "learners/gae.h"
 
 namespace tp {

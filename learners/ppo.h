@@ -9,8 +9,8 @@
 
 #include "batch/rollout.h"
 #include "batch/thread_pool.h"
-#include "engine/core/config.h"
-#include "engine/core/rng.h"
+#include "core/config.h"
+#include "core/rng.h"
 #include "learners/actor_critic.h"
 #include "learners/adam.h"
 #include "learners/normalizer.h"

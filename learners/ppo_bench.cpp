@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "batch/thread_pool.h"
-#include "engine/core/rng.h"
+#include "core/rng.h"
 #include "learners/gemm.h"
 #include "learners/ppo.h"
 

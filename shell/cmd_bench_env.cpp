@@ -10,6 +10,7 @@
 
 #include "batch/builtin_policies.h"
 #include "batch/vec_env.h"
+#include "engine/registry.h"
 #include "shell/commands.h"
 
 namespace tp::shell {
@@ -100,7 +101,7 @@ int bench_main(int argc, char** argv) {
   Config cfg;
   for (const auto& [k, v] : a.domain_opts) cfg.set_parsed(k, v);
   try {
-    auto env = make_vec_env(name, a.n, a.seed, a.threads, cfg);
+    auto env = std::make_unique<VecEnv>(make_domain(name, a.n, cfg), a.seed, a.threads);
     const int n = env->size(), ad = env->act_dim();
     // Policies without state (random, idle) are drawn ahead of time into a ring of blocks, so
     // the timing measures the environment, not the random number generator; the ring is long

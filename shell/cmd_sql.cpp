@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/core/json.h"
+#include "core/json.h"
 #include "shell/commands.h"
 #include "store/sqlite.h"
 

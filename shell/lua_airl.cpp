@@ -6,8 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "engine/core/bytes.h"
-#include "engine/core/rng.h"
+#include "core/bytes.h"
+#include "core/rng.h"
+#include "engine/registry.h"
 #include "learners/airl.h"
 #include "learners/expert_buffer.h"
 #include "shell/lua_array.h"
@@ -61,7 +62,7 @@ int disc_threads(const LuaEnv& e) {
 }
 
 std::shared_ptr<const ExpertBuffer> collect_demos(const DemoEnv& e, const DemoSource& d) {
-  auto env = make_vec_env(e.name, d.envs, d.seed, e.threads, e.options);
+  auto env = std::make_unique<VecEnv>(make_domain(e.name, d.envs, e.options), d.seed, e.threads);
   return std::make_shared<const ExpertBuffer>(ExpertBuffer::collect(*env, d.transitions));
 }
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "batch/evaluate.h"
+#include "engine/registry.h"
 #include "shell/lua_array.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
@@ -48,7 +49,7 @@ int l_make(lua_State* L) {
   const int n = static_cast<int>(cfg.integer("n", 1, 1, 1 << 20));
   const uint64_t seed = static_cast<uint64_t>(cfg.integer("seed", 1, 0, (int64_t(1) << 53)));
   const int threads = static_cast<int>(cfg.integer("threads", default_threads(), 1, 256));
-  auto env = make_vec_env(name, n, seed, threads, cfg);
+  auto env = std::make_unique<VecEnv>(make_domain(name, n, cfg), seed, threads);
   void* mem = lua_newuserdatauv(L, sizeof(LuaEnv), 0);
   new (mem) LuaEnv{std::move(env), name, cfg};
   luaL_setmetatable(L, kEnvMeta);
@@ -286,14 +287,15 @@ int l_evaluate(lua_State* L) {
   const EvaluateDef def = read_evaluate_def(cfg, default_threads());
   cfg.reject_unknown("taskphase.evaluate");
 
+  const DomainMaker domain = [&](int n) { return make_domain(name, n, domain_cfg); };
   Evaluation ev;
   const bool builtin = policy_idx == 0 || (lua_type(L, policy_idx) == LUA_TSTRING &&
                                            is_builtin_policy_name(lua_tostring(L, policy_idx)));
   if (builtin) {
     const std::string p = policy_idx ? lua_tostring(L, policy_idx) : "demonstrator";
-    ev = evaluate(name, domain_cfg, def, builtin_policy_from_name(p));
+    ev = evaluate(domain, def, builtin_policy_from_name(p));
   } else {
-    ev = evaluate(name, domain_cfg, def, [&](VecEnv& env) -> std::shared_ptr<BatchPolicy> {
+    ev = evaluate(domain, def, [&](VecEnv& env) -> std::shared_ptr<BatchPolicy> {
       for (auto& r : resolvers())
         if (auto policy = r(L, policy_idx, env)) return policy;
       if (lua_type(L, policy_idx) == LUA_TSTRING)

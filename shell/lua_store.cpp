@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/core/json.h"
+#include "core/json.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
 #include "store/results_store.h"

@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "engine/core/config.h"
+#include "core/config.h"
 
 namespace tp::lua {
 

@@ -5,11 +5,11 @@
 #include <memory>
 #include <vector>
 
+#include "core/domain.h"
+#include "core/rng.h"
 #include "engine/arm/arm_demonstrators.h"
 #include "engine/arm/arm_model.h"
 #include "engine/arm/arm_world.h"
-#include "engine/core/domain.h"
-#include "engine/core/rng.h"
 
 namespace tp::arm {
 

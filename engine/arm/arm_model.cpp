@@ -9,7 +9,7 @@
 #include <sstream>
 #include <vector>
 
-#include "engine/core/config.h"
+#include "core/config.h"
 
 namespace tp::arm {
 

@@ -16,6 +16,3 @@ add_library(tp_tank STATIC
 target_include_directories(tp_tank PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(tp_tank PUBLIC tp_core box2d::box2d PkgConfig::CAIRO mvec m)
 
-# Throughput and per-episode statistics harness (a plain executable, not a test).
-add_executable(tank_step_bench ${TP_SOURCE_DIR}/bench/tank_step_bench.cpp)
-target_link_libraries(tank_step_bench PRIVATE tp_tank tp_batch)

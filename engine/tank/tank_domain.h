@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/core/domain.h"
-#include "engine/core/rng.h"
+#include "core/domain.h"
+#include "core/rng.h"
 #include "engine/tank/tank_data.h"
 #include "engine/tank/tank_geometry.h"
 #include "engine/tank/tank_model.h"

@@ -7,7 +7,7 @@
 #include <box2d/b2_collision.h>
 #include <box2d/b2_time_of_impact.h>
 
-#include "engine/core/config.h"
+#include "core/config.h"
 
 namespace tp::tank {
 namespace {

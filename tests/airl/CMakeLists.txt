@@ -1,5 +1,5 @@
 # AIRL: discriminator, dense reward, mixing and checkpoints on the 1-D expert task.
-tp_add_gtest(airl_tests test_airl.cpp LIBS tp_learners tp_batch LABELS fast)
+tp_add_gtest(airl_tests test_airl.cpp LIBS tp_learners tp_engine LABELS fast)
 # The same through the Lua bindings on a real VM (the tank domain, the PPO agent's hook).
 tp_add_gtest(airl_lua_tests test_airl_lua.cpp LIBS tp_shell LABELS fast)
 # PPO learning from the AIRL reward alone: a few seconds in Release, so `slow`.

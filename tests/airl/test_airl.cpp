@@ -9,7 +9,8 @@
 
 #include "batch/rollout.h"
 #include "batch/vec_env.h"
-#include "engine/core/rng.h"
+#include "core/rng.h"
+#include "engine/registry.h"
 #include "learners/actor_critic.h"
 #include "learners/airl.h"
 #include "learners/expert_buffer.h"
@@ -556,9 +557,9 @@ TEST(AirlTank, SeparatesTheDemonstratorFromARandomPolicy) {
   Config dom;
   dom.set("episode_steps", 128.0);
   const int N = 8;
-  auto env = make_vec_env("tank", N, 201, 1, dom);
-  auto demo_env = make_vec_env("tank", N, 202, 1, dom);
-  auto held_env = make_vec_env("tank", N, 203, 1, dom);
+  auto env = std::make_unique<VecEnv>(make_domain("tank", N, dom), 201, 1);
+  auto demo_env = std::make_unique<VecEnv>(make_domain("tank", N, dom), 202, 1);
+  auto held_env = std::make_unique<VecEnv>(make_domain("tank", N, dom), 203, 1);
   auto expert = std::make_shared<ExpertBuffer>(ExpertBuffer::collect(*demo_env, 4096));
   const ExpertBuffer held = ExpertBuffer::collect(*held_env, 2048);
   ActorCritic pi(small_policy_def(env->obs_dim(), env->act_dim(), 204), nullptr);

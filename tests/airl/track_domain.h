@@ -4,9 +4,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "engine/core/bytes.h"
-#include "engine/core/domain.h"
-#include "engine/core/rng.h"
+#include "core/bytes.h"
+#include "core/domain.h"
+#include "core/rng.h"
 
 namespace tp::testing {
 

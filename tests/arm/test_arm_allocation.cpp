@@ -11,8 +11,8 @@
 #include <new>
 #include <vector>
 
+#include "core/rng.h"
 #include "engine/arm/arm_domain.h"
-#include "engine/core/rng.h"
 
 namespace {
 

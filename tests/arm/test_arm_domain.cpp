@@ -9,8 +9,8 @@
 #include <thread>
 #include <vector>
 
+#include "core/rng.h"
 #include "engine/arm/arm_domain.h"
-#include "engine/core/rng.h"
 
 namespace tp::arm {
 namespace {

@@ -9,8 +9,9 @@
 #include <vector>
 
 #include "batch/vec_env.h"
+#include "core/rng.h"
 #include "engine/arm/arm_domain.h"
-#include "engine/core/rng.h"
+#include "engine/registry.h"
 
 namespace tp::arm {
 namespace {
@@ -205,7 +206,7 @@ TEST(ArmWorldLayout, VecEnvGivesTheSameResultsForEveryLayoutAndThreadCount) {
     for (int threads : {1, 2}) {
       Config cfg;
       cfg.set("instances_per_world", static_cast<double>(k));
-      auto env = make_vec_env("pickplace", n, 5, threads, cfg);
+      auto env = std::make_unique<VecEnv>(make_domain("pickplace", n, cfg), 5, threads);
       std::vector<float> act(n * 4), trace;
       for (int s = 0; s < steps; ++s) {
         env->demonstrate(act.data());

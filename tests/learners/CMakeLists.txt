@@ -4,5 +4,5 @@ tp_add_gtest(test_learners_gradcheck test_learners_gradcheck.cpp LIBS tp_learner
 tp_add_gtest(test_demo_term test_demo_term.cpp LIBS tp_learners LABELS fast)
 tp_add_gtest(test_learners_ppo test_learners_ppo.cpp LIBS tp_learners tp_batch LABELS fast)
 # A few seconds in Release, too long under the sanitizers: `slow`.
-tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_batch LABELS slow)
+tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_engine LABELS slow)
 tp_add_gtest(test_learners_lua test_learners_lua.cpp LIBS tp_shell LABELS fast)

@@ -5,7 +5,7 @@
 #include <functional>
 #include <vector>
 
-#include "engine/core/rng.h"
+#include "core/rng.h"
 #include "learners/actor_critic.h"
 #include "learners/mlp.h"
 #include "learners/ppo_loss.h"

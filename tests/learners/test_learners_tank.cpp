@@ -10,6 +10,7 @@
 #include "batch/control_mixer.h"
 #include "batch/rollout.h"
 #include "batch/vec_env.h"
+#include "engine/registry.h"
 #include "learners/bc.h"
 #include "learners/ppo.h"
 
@@ -38,7 +39,7 @@ Config tank_alone(int steps) {
 // Share of episodes in which the blue tank, driven by the policy's mean action alone, picks up
 // the enemy flag within the time limit.
 double pickup_rate(BatchPolicy& policy, int episodes, int steps) {
-  auto env = make_vec_env("tank", episodes, 999, 2, tank_alone(steps));
+  auto env = std::make_unique<VecEnv>(make_domain("tank", episodes, tank_alone(steps)), 999, 2);
   RolloutCollector col(episodes, env->act_dim(), 3);
   Rollout ro;
   col.collect(*env, policy, nullptr, steps, ro, true);
@@ -56,7 +57,7 @@ double pickup_rate(BatchPolicy& policy, int episodes, int steps) {
 // never gets there, PPO learns to drive to it.
 TEST(PpoLearningTank, TankAloneReachesEnemyFlag) {
   const int N = 32, T = 64, steps = 600;
-  auto env = make_vec_env("tank", N, 11, 2, tank_alone(steps));
+  auto env = std::make_unique<VecEnv>(make_domain("tank", N, tank_alone(steps)), 11, 2);
   Config c;
   c.set("hidden", std::vector<double>{64, 64});
   c.set("lr", 1e-3);
@@ -96,7 +97,7 @@ TEST(PpoLearningTank, TankAloneReachesEnemyFlag) {
 // action agreement on held-out episodes: every action dimension within 0.1.
 TEST(BehaviourCloningTank, DemonstratorActionAgreement) {
   const int N = 16, T = 1024;
-  auto env = make_vec_env("tank", N, 21, 2, tank_alone(512));
+  auto env = std::make_unique<VecEnv>(make_domain("tank", N, tank_alone(512)), 21, 2);
   ActorCriticDef d;
   d.obs_dim = env->obs_dim();
   d.act_dim = env->act_dim();

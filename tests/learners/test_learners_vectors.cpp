@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "engine/core/rng.h"
+#include "core/rng.h"
 #include "learners/actor_critic.h"
 #include "learners/adam.h"
 #include "learners/gae.h"

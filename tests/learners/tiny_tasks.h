@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
-#include "engine/core/bytes.h"
-#include "engine/core/config.h"
-#include "engine/core/domain.h"
-#include "engine/core/rng.h"
+#include "core/bytes.h"
+#include "core/config.h"
+#include "core/domain.h"
+#include "core/rng.h"
 
 namespace tp::testing {
 

@@ -5,7 +5,8 @@
 #include <cstdio>
 #include <fstream>
 
-#include "engine/core/domain.h"
+#include "core/domain.h"
+#include "engine/registry.h"
 #include "tests/tank/tank_test_util.h"
 
 namespace tp::tank {

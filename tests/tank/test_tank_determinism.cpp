@@ -6,7 +6,7 @@
 #include <limits>
 #include <thread>
 
-#include "engine/core/rng.h"
+#include "core/rng.h"
 #include "tests/tank/tank_test_util.h"
 
 namespace tp::tank {

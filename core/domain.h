@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/core/config.h"
+#include "core/config.h"
 
 namespace tp {
 
@@ -98,10 +98,5 @@ class Domain {
   virtual void goal_reward(int /*n*/, const float* /*achieved*/, const float* /*desired*/,
                            float* /*reward*/) const {}
 };
-
-// Creates a domain by registered name ("tank", "pickplace", "slide") with n instances.
-// Throws ConfigError for an unknown name or invalid config (config.reject_unknown is called).
-std::unique_ptr<Domain> make_domain(const std::string& name, int n, const Config& config);
-std::vector<std::string> domain_names();
 
 }  // namespace tp

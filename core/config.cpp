@@ -1,11 +1,11 @@
 // Config reading, validation and JSON export.
-#include "engine/core/config.h"
+#include "core/config.h"
 
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
 
-#include "engine/core/json.h"
+#include "core/json.h"
 
 namespace tp {
 namespace {
