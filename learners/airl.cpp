@@ -10,7 +10,10 @@
 namespace tp {
 namespace {
 
-constexpr const char* kMagic = "taskphase-airl-1";
+// Version 2 adds the stabiliser options, the rollout counter, the noise stream and the R_d
+// statistics; version 1 states still load (with those options off).
+constexpr const char* kMagic = "taskphase-airl-2";
+constexpr const char* kMagicV1 = "taskphase-airl-1";
 
 void write_def(ByteWriter& w, const AirlDef& d) {
   w.put<int32_t>(d.obs_dim);
@@ -28,9 +31,17 @@ void write_def(ByteWriter& w, const AirlDef& d) {
   w.put<uint8_t>(d.normalize_obs);
   w.put<double>(d.obs_clip);
   w.put<uint64_t>(d.seed);
+  w.put<double>(d.label_smoothing);
+  w.put<double>(d.input_noise);
+  w.put<double>(d.skip_above);
+  w.put<int32_t>(d.update_every);
+  w.put<double>(d.grad_penalty);
+  w.put<double>(d.gp_eps);
+  w.put<int32_t>(static_cast<int32_t>(d.dense_norm));
+  w.put<int32_t>(d.auc_expert);
 }
 
-AirlDef read_def(ByteReader& r) {
+AirlDef read_def(ByteReader& r, int version) {
   AirlDef d;
   d.obs_dim = r.get<int32_t>();
   d.act_dim = r.get<int32_t>();
@@ -42,18 +53,37 @@ AirlDef read_def(ByteReader& r) {
   d.batch = r.get<int32_t>();
   d.steps_per_update = r.get<int32_t>();
   const int32_t form = r.get<int32_t>();
-  if (form != 0 && form != 1) throw std::runtime_error("AIRL state: unknown dense form");
+  if (form < 0 || form > 2) throw std::runtime_error("AIRL state: unknown dense form");
   d.dense_form = static_cast<DenseForm>(form);
   d.dense_scale = r.get<double>();
   d.mixer = r.get_string();
   d.normalize_obs = r.get<uint8_t>() != 0;
   d.obs_clip = r.get<double>();
   d.seed = r.get<uint64_t>();
+  if (version >= 2) {
+    d.label_smoothing = r.get<double>();
+    d.input_noise = r.get<double>();
+    d.skip_above = r.get<double>();
+    d.update_every = r.get<int32_t>();
+    d.grad_penalty = r.get<double>();
+    d.gp_eps = r.get<double>();
+    const int32_t norm = r.get<int32_t>();
+    if (norm != 0 && norm != 1) throw std::runtime_error("AIRL state: unknown dense norm");
+    d.dense_norm = static_cast<DenseNorm>(norm);
+    d.auc_expert = r.get<int32_t>();
+  } else {
+    d.auc_expert = 0;  // a version-1 run logged no AUC; keep its resumed log the same
+  }
   return d;
 }
 
-void check_magic(ByteReader& r) {
-  if (r.get_string() != kMagic) throw std::runtime_error("not an AIRL state (wrong header)");
+// Returns the state's format version (1 or 2).
+int check_magic(ByteReader& r) {
+  const std::string m = r.get_string();
+  if (m == kMagic) return 2;
+  if (m == kMagicV1) return 1;
+  throw std::runtime_error("not an AIRL state (wrong header '" + m + "'; this build reads " +
+                           kMagicV1 + " and " + kMagic + ")");
 }
 
 // The first M entries of a uniformly random permutation of [0, n) (partial Fisher-Yates on a
@@ -75,12 +105,41 @@ void draw_without_replacement(Rng& rng, int64_t n, int M, std::vector<int64_t>& 
 DenseForm dense_form_from_name(const std::string& name) {
   if (name == "softplus") return DenseForm::softplus;
   if (name == "logit") return DenseForm::logit;
+  if (name == "f") return DenseForm::f;
   throw ConfigError("config key 'dense_form' = '" + name +
-                    "' is not allowed; choose one of softplus | logit");
+                    "' is not allowed; choose one of softplus | logit | f");
 }
 
 const char* dense_form_name(DenseForm f) {
-  return f == DenseForm::softplus ? "softplus" : "logit";
+  switch (f) {
+    case DenseForm::softplus: return "softplus";
+    case DenseForm::logit: return "logit";
+    case DenseForm::f: return "f";
+  }
+  return "?";
+}
+
+double ranking_auc(const double* pos, int64_t n_pos, const double* neg, int64_t n_neg) {
+  if (n_pos < 1 || n_neg < 1) return 0.5;
+  // Sort the union once; each positive counts the negatives below it (ties count half).
+  std::vector<std::pair<double, uint8_t>> all;
+  all.reserve(size_t(n_pos + n_neg));
+  for (int64_t k = 0; k < n_pos; ++k) all.emplace_back(pos[k], 1);
+  for (int64_t k = 0; k < n_neg; ++k) all.emplace_back(neg[k], 0);
+  std::sort(all.begin(), all.end());
+  double wins = 0.0, neg_below = 0.0;
+  for (size_t a = 0; a < all.size();) {
+    size_t b = a;
+    double p = 0, n = 0;
+    while (b < all.size() && all[b].first == all[a].first) {
+      (all[b].second ? p : n) += 1;
+      ++b;
+    }
+    wins += p * (neg_below + 0.5 * n);
+    neg_below += n;
+    a = b;
+  }
+  return wins / (double(n_pos) * double(n_neg));
 }
 
 AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs) {
@@ -99,12 +158,23 @@ AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs) {
   d.gamma = c.number("gamma", d.gamma, 0.0, 1.0);
   d.batch = static_cast<int>(c.integer("batch", d.batch, 1, 1 << 22));
   d.steps_per_update = static_cast<int>(c.integer("steps_per_update", d.steps_per_update, 0, 1000));
-  d.dense_form = dense_form_from_name(c.choice("dense_form", "softplus", {"softplus", "logit"}));
+  d.dense_form =
+      dense_form_from_name(c.choice("dense_form", "softplus", {"softplus", "logit", "f"}));
   d.dense_scale = c.number("dense_scale", d.dense_scale, 0.0, 1e6);
   d.mixer = c.choice("mixer", d.mixer, {"constant", "random"});
   d.normalize_obs = c.flag("normalize_obs", d.normalize_obs);
   d.obs_clip = c.number("obs_clip", d.obs_clip, 0.1, 1e6);
   d.seed = static_cast<uint64_t>(c.integer("seed", 0, 0, int64_t(1) << 53));
+  d.label_smoothing = c.number("label_smoothing", d.label_smoothing, 0.0, 0.49);
+  d.input_noise = c.number("input_noise", d.input_noise, 0.0, 100.0);
+  d.skip_above = c.number("skip_above", d.skip_above, 0.0, 1.0);
+  d.update_every = static_cast<int>(c.integer("update_every", d.update_every, 1, 1000000));
+  d.grad_penalty = c.number("grad_penalty", d.grad_penalty, 0.0, 1e6);
+  d.gp_eps = c.number("gp_eps", d.gp_eps, 1e-4, 10.0);
+  d.dense_norm = c.choice("dense_norm", "none", {"none", "running"}) == "running"
+                     ? DenseNorm::running
+                     : DenseNorm::none;
+  d.auc_expert = static_cast<int>(c.integer("auc_expert", d.auc_expert, 0, 1 << 24));
   return d;
 }
 
@@ -116,7 +186,8 @@ Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int t
       pool_(threads >= 2 ? std::make_unique<ThreadPool>(2) : nullptr),
       norm_(def.obs_dim, def.normalize_obs, def.obs_clip),
       rng_(Rng::stream(def.seed, 0x4149524C, 0x53414D50)),
-      mixer_(def.n_envs, derive_seed(def.seed, 0x4149524C, 0x4D4958), def.mixer) {
+      mixer_(def.n_envs, derive_seed(def.seed, 0x4149524C, 0x4D4958), def.mixer),
+      noise_rng_(Rng::stream(def.seed, 0x4149524C, 0x4E4F4953)) {
   if (!expert_ || expert_->size() < 1) throw std::invalid_argument("AIRL needs demonstrations");
   if (expert_->obs_dim() != def.obs_dim || expert_->act_dim() != def.act_dim) {
     throw std::invalid_argument("AIRL: demonstrations have obs/act size " +
@@ -124,8 +195,9 @@ Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int t
                                 std::to_string(expert_->act_dim()) + ", the discriminator " +
                                 std::to_string(def.obs_dim) + "/" + std::to_string(def.act_dim));
   }
-  if (def.n_envs < 1 || def.batch < 1 || def.steps_per_update < 0)
-    throw std::invalid_argument("AIRL: n_envs and batch must be >= 1, steps_per_update >= 0");
+  if (def.n_envs < 1 || def.batch < 1 || def.steps_per_update < 0 || def.update_every < 1)
+    throw std::invalid_argument(
+        "AIRL: n_envs, batch and update_every must be >= 1, steps_per_update >= 0");
   disc_.init(def.seed);
   adam_ = Adam<float>(disc_.params().size());
   // The demonstrations fix the input statistics; the first rollout is merged in before the first
@@ -174,9 +246,32 @@ void Airl::run_lanes(const F& fn) {
   }
 }
 
-void Airl::evaluate_gathered(int M) {
+void Airl::evaluate_gathered(int M, double noise) {
   norm_.normalize(s_.data(), M, s_.data());
   norm_.normalize(s2_.data(), M, s2_.data());
+  if (noise > 0) {
+    const size_t n = size_t(def_.obs_dim) * M;
+    for (size_t k = 0; k < n; ++k) s_[k] += static_cast<float>(noise * noise_rng_.normal());
+    for (size_t k = 0; k < n; ++k) s2_[k] += static_cast<float>(noise * noise_rng_.normal());
+  }
+  forward_lanes(M);
+}
+
+void Airl::backward_lanes(int M, const std::vector<double>& dl, std::vector<float>& acc) {
+  run_lanes([&](int lane) {
+    const int b = lane == 0 ? 0 : split_, n = lane == 0 ? split_ : M - split_;
+    if (n <= 0) return;
+    AirlDiscriminator<float>& d = lane == 0 ? disc_ : lane1_;
+    d.backward_dlogit(&done_[b], &dl[b], n);
+  });
+  const float* g0 = disc_.grads().data();
+  const float* g1 = lane1_.grads().data();
+  const bool two = M - split_ > 0;
+  acc.resize(disc_.grads().size());
+  for (size_t k = 0; k < acc.size(); ++k) acc[k] += two ? g0[k] + g1[k] : g0[k];
+}
+
+void Airl::forward_lanes(int M) {
   std::copy(disc_.params().begin(), disc_.params().end(), lane1_.params().begin());
   split_ = (M + 1) / 2;
   f_.resize(M);
@@ -211,7 +306,7 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
   gather_policy(ro, M < total ? pol_idx.data() : nullptr, M);
   draw_without_replacement(rng_, expert_->size(), M, perm_, idx_);
   gather_expert(*expert_, idx_.data(), M, policy);
-  evaluate_gathered(2 * M);
+  evaluate_gathered(2 * M, def_.input_noise);
 
   AirlAccuracy acc;
   const float* lg = logit_.data();
@@ -226,22 +321,144 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
   acc.expert /= M;
   stats_.logit_policy += sp / M;
   stats_.logit_expert += se / M;
-  // Rows [0, M) are the policy's and [M, 2M) the expert's; the lanes split at M, so each lane
-  // weighs its samples by the whole batch's 1 / M.
-  double lane_loss[2] = {0, 0};
-  run_lanes([&](int lane) {
-    const int b = lane == 0 ? 0 : split_, n = lane == 0 ? split_ : 2 * M - split_;
-    AirlDiscriminator<float>& d = lane == 0 ? disc_ : lane1_;
-    lane_loss[lane] = d.loss_and_grad(&done_[b], &label_[b], n, 1.0 / M, 1.0 / M);
-  });
-  acc.loss = lane_loss[0] + lane_loss[1];
-  float* g = disc_.grads().data();
-  const float* g1 = lane1_.grads().data();
-  for (size_t k = 0; k < disc_.grads().size(); ++k) g[k] += g1[k];
+  if (def_.skip_above > 0 && 0.5 * (acc.expert + acc.policy) >= def_.skip_above) {
+    // The discriminator already wins on this batch: leave it where it is, so the policy can
+    // catch up before it sharpens further. The loss is still reported.
+    for (int j = 0; j < 2 * M; ++j) {
+      double dl;
+      acc.loss += AirlDiscriminator<float>::bce(lg[j], label_[j] != 0, 1.0 / M,
+                                                def_.label_smoothing, &dl);
+    }
+    acc.skipped = true;
+    return acc;
+  }
+  if (def_.grad_penalty > 0) {
+    acc.loss = gp_step(M);
+  } else {
+    // Rows [0, M) are the policy's and [M, 2M) the expert's; the lanes split at M, so each lane
+    // weighs its samples by the whole batch's 1 / M.
+    double lane_loss[2] = {0, 0};
+    run_lanes([&](int lane) {
+      const int b = lane == 0 ? 0 : split_, n = lane == 0 ? split_ : 2 * M - split_;
+      AirlDiscriminator<float>& d = lane == 0 ? disc_ : lane1_;
+      lane_loss[lane] = d.loss_and_grad(&done_[b], &label_[b], n, 1.0 / M, 1.0 / M,
+                                        def_.label_smoothing);
+    });
+    acc.loss = lane_loss[0] + lane_loss[1];
+    float* g = disc_.grads().data();
+    const float* g1 = lane1_.grads().data();
+    for (size_t k = 0; k < disc_.grads().size(); ++k) g[k] += g1[k];
+  }
   adam_.step(disc_.params().data(), disc_.grads().data(), 1.0,
              AdamDef{def_.lr, 0.9, 0.999, def_.adam_eps});
   ++updates_;
   return acc;
+}
+
+// The BCE plus a penalty on the logit's input gradient, estimated by a finite difference along a
+// random direction u ~ N(0, I) over (s, s'): E_u[(u . grad)^2] = |grad|^2, so
+//   P = lambda * mean_j ((logit(x_j + eps u_j) - logit(x_j)) / eps)^2
+// estimates lambda * mean |grad_x logit|^2 (over both sides) and needs first derivatives only.
+// Rows [0, 2M) of s_, s2_ hold the normalised (and noised) inputs of the last forward.
+double Airl::gp_step(int M) {
+  const int n = 2 * M;
+  const size_t rows = size_t(def_.obs_dim) * n;
+  const double eps = def_.gp_eps, lam = def_.grad_penalty;
+  s_base_.assign(s_.begin(), s_.begin() + rows);
+  s2_base_.assign(s2_.begin(), s2_.begin() + rows);
+  std::vector<float> base_logit(logit_.begin(), logit_.begin() + n);
+  // Perturbed inputs and their logits.
+  for (size_t k = 0; k < rows; ++k) s_[k] = s_base_[k] + float(eps * noise_rng_.normal());
+  for (size_t k = 0; k < rows; ++k) s2_[k] = s2_base_[k] + float(eps * noise_rng_.normal());
+  std::vector<float> s_pert(s_.begin(), s_.begin() + rows), s2_pert(s2_.begin(), s2_.begin() + rows);
+  forward_lanes(n);
+  std::vector<double> c(n), dl(n);
+  double loss = 0.0, pen = 0.0;
+  for (int j = 0; j < n; ++j) {
+    const double d = (double(logit_[j]) - double(base_logit[j])) / eps;
+    pen += lam * d * d / n;
+    c[j] = 2.0 * lam * d / (eps * n);  // dP / d logit(x + eps u); the base point gets -c
+  }
+  // Base point: BCE plus the penalty's -c.
+  std::copy(s_base_.begin(), s_base_.end(), s_.begin());
+  std::copy(s2_base_.begin(), s2_base_.end(), s2_.begin());
+  forward_lanes(n);
+  for (int j = 0; j < n; ++j) {
+    double g;
+    loss += AirlDiscriminator<float>::bce(logit_[j], label_[j] != 0, 1.0 / M,
+                                          def_.label_smoothing, &g);
+    dl[j] = g - c[j];
+  }
+  gp_grads_.assign(disc_.grads().size(), 0.0f);
+  backward_lanes(n, dl, gp_grads_);
+  // Perturbed point: +c.
+  std::copy(s_pert.begin(), s_pert.end(), s_.begin());
+  std::copy(s2_pert.begin(), s2_pert.end(), s2_.begin());
+  forward_lanes(n);
+  backward_lanes(n, c, gp_grads_);
+  std::copy(gp_grads_.begin(), gp_grads_.end(), disc_.grads().begin());
+  stats_.disc_gp += pen;
+  return loss + pen;
+}
+
+void Airl::rollout_scores(const Rollout& ro, std::vector<double>& r, std::vector<double>& f) {
+  const size_t total = size_t(ro.T) * ro.N;
+  r.resize(total);
+  f.resize(total);
+  const int chunk = std::max(1, std::min<int>(def_.batch, 8192));
+  const size_t od = size_t(def_.obs_dim);
+  s_.resize(od * chunk);
+  s2_.resize(od * chunk);
+  logp_.resize(chunk);
+  done_.resize(chunk);
+  label_.resize(chunk);
+  std::vector<int64_t> idx(chunk);
+  for (size_t b = 0; b < total; b += chunk) {
+    const int M = static_cast<int>(std::min<size_t>(chunk, total - b));
+    for (int j = 0; j < M; ++j) idx[j] = int64_t(b) + j;
+    gather_policy(ro, idx.data(), M);
+    evaluate_gathered(M);
+    for (int j = 0; j < M; ++j) {
+      r[b + j] = dense_reward(def_.dense_form, f_[j], logit_[j], 1.0);
+      f[b + j] = f_[j];
+    }
+  }
+}
+
+void Airl::expert_scores(BatchPolicy& policy, int64_t max_expert, std::vector<double>& r,
+                         std::vector<double>& f) {
+  const int64_t E = std::min(expert_->size(), std::max<int64_t>(max_expert, 1));
+  r.resize(size_t(E));
+  f.resize(size_t(E));
+  const int chunk = std::max(1, std::min(def_.batch, 8192));
+  const size_t od = size_t(def_.obs_dim);
+  std::vector<int64_t> idx(chunk);
+  for (int64_t b = 0; b < E; b += chunk) {
+    const int M = static_cast<int>(std::min<int64_t>(chunk, E - b));
+    s_.resize(od * M);
+    s2_.resize(od * M);
+    act_.resize(size_t(def_.act_dim) * M);
+    logp_.resize(M);
+    done_.resize(M);
+    label_.resize(M);
+    for (int j = 0; j < M; ++j) idx[j] = (b + j) * expert_->size() / E;
+    gather_expert(*expert_, idx.data(), M, policy);
+    evaluate_gathered(M);
+    for (int j = 0; j < M; ++j) {
+      r[b + j] = dense_reward(def_.dense_form, f_[j], logit_[j], 1.0);
+      f[b + j] = f_[j];
+    }
+  }
+}
+
+Airl::RankingAuc Airl::auc_against(const Rollout& ro, BatchPolicy& policy, int64_t max_expert) {
+  std::vector<double> pr, pf, er, ef;
+  rollout_scores(ro, pr, pf);
+  expert_scores(policy, max_expert, er, ef);
+  RankingAuc a;
+  a.dense = ranking_auc(er.data(), int64_t(er.size()), pr.data(), int64_t(pr.size()));
+  a.f = ranking_auc(ef.data(), int64_t(ef.size()), pf.data(), int64_t(pf.size()));
+  return a;
 }
 
 void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
@@ -263,11 +480,15 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
       norm_.update(ro.obs.data(), static_cast<int>(total), static_cast<int>(total));
       norm_fitted_ = true;
     }
-    for (int k = 0; k < def_.steps_per_update; ++k) {
+    // update_every = k trains on every k-th rollout only (the first one included).
+    const bool train = rollouts_ % def_.update_every == 0;
+    ++rollouts_;
+    for (int k = 0; train && k < def_.steps_per_update; ++k) {
       const AirlAccuracy a = train_step(ro, policy);
       stats_.disc_loss += a.loss;
       stats_.disc_acc_expert += a.expert;
       stats_.disc_acc_policy += a.policy;
+      stats_.disc_skipped += a.skipped ? 1 : 0;
       ++stats_.disc_steps;
     }
     if (stats_.disc_steps > 0) {
@@ -277,29 +498,34 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
       stats_.disc_acc_policy /= n;
       stats_.logit_expert /= n;
       stats_.logit_policy /= n;
+      const int taken = stats_.disc_steps - stats_.disc_skipped;
+      stats_.disc_gp = taken > 0 ? stats_.disc_gp / taken : 0.0;
     }
     // R_d of every step with the updated discriminator and the stored log-probs.
-    const int chunk = std::max(1, std::min<int>(def_.batch, 8192));
-    const size_t od = size_t(def_.obs_dim);
-    s_.resize(od * chunk);
-    s2_.resize(od * chunk);
-    logp_.resize(chunk);
-    done_.resize(chunk);
-    label_.resize(chunk);
-    std::vector<int64_t> idx(chunk);
+    rollout_scores(ro, raw_, fr_);
+    double raw_sum = 0.0;
+    for (size_t k = 0; k < total; ++k) raw_sum += raw_[k];
+    stats_.dense_raw_mean = total ? raw_sum / double(total) : 0.0;
+    double shift = 0.0, inv = 1.0;
+    if (def_.dense_norm == DenseNorm::running && total > 0) {
+      dense_rms_.update(raw_.data(), static_cast<int>(total));
+      shift = dense_rms_.mean()[0];
+      inv = 1.0 / std::sqrt(dense_rms_.var()[0] + 1e-8);
+    }
     double sum = 0.0;
-    for (size_t b = 0; b < total; b += chunk) {
-      const int M = static_cast<int>(std::min<size_t>(chunk, total - b));
-      for (int j = 0; j < M; ++j) idx[j] = int64_t(b) + j;
-      gather_policy(ro, idx.data(), M);
-      evaluate_gathered(M);
-      const float* lg = logit_.data();
-      for (int j = 0; j < M; ++j) {
-        dense_[b + j] = static_cast<float>(dense_reward(def_.dense_form, lg[j], def_.dense_scale));
-        sum += dense_[b + j];
-      }
+    for (size_t k = 0; k < total; ++k) {
+      const double r = def_.dense_norm == DenseNorm::running ? (raw_[k] - shift) * inv : raw_[k];
+      dense_[k] = static_cast<float>(def_.dense_scale * r);
+      sum += dense_[k];
     }
     stats_.dense_reward_mean = total ? sum / double(total) : 0.0;
+    if (def_.auc_expert > 0 && total > 0) {
+      expert_scores(policy, def_.auc_expert, auc_r_, auc_f_);
+      stats_.dense_auc = ranking_auc(auc_r_.data(), int64_t(auc_r_.size()), raw_.data(),
+                                     int64_t(total));
+      stats_.f_auc = ranking_auc(auc_f_.data(), int64_t(auc_f_.size()), fr_.data(),
+                                 int64_t(total));
+    }
   }
   mixer_.mix(ro.T, beta, dense_.data(), ro.env_rewards.data(), ro.rewards.data());
   double mixed = 0.0;
@@ -312,6 +538,9 @@ void Airl::reward(const float* obs, const float* next_obs, const uint8_t* done, 
                   int n, float* r_d, float* f_out) {
   const size_t od = size_t(def_.obs_dim);
   const int chunk = std::max(1, std::min(def_.batch, 8192));
+  const bool norm = def_.dense_norm == DenseNorm::running;
+  const double shift = norm ? dense_rms_.mean()[0] : 0.0;
+  const double inv = norm ? 1.0 / std::sqrt(dense_rms_.var()[0] + 1e-8) : 1.0;
   for (int b = 0; b < n; b += chunk) {
     const int M = std::min(chunk, n - b);
     s_.assign(obs + size_t(b) * od, obs + size_t(b + M) * od);
@@ -320,7 +549,8 @@ void Airl::reward(const float* obs, const float* next_obs, const uint8_t* done, 
     logp_.assign(logp + b, logp + b + M);
     evaluate_gathered(M);
     for (int j = 0; j < M; ++j) {
-      r_d[b + j] = static_cast<float>(dense_reward(def_.dense_form, logit_[j], def_.dense_scale));
+      const double raw = dense_reward(def_.dense_form, f_[j], logit_[j], 1.0);
+      r_d[b + j] = static_cast<float>(def_.dense_scale * (norm ? (raw - shift) * inv : raw));
       if (f_out) f_out[b + j] = f_[j];
     }
   }
@@ -392,13 +622,16 @@ std::vector<uint8_t> Airl::save() const {
   w.put<Rng>(rng_);
   w.put_vector(mixer_.save_state());
   w.put<int64_t>(updates_);
+  w.put<int64_t>(rollouts_);
+  w.put<Rng>(noise_rng_);
+  dense_rms_.save(w);
   return w.take();
 }
 
 AirlDef Airl::peek_def(const std::vector<uint8_t>& bytes, int64_t* expert_size) {
   ByteReader r(bytes, "AIRL state");
-  check_magic(r);
-  AirlDef d = read_def(r);
+  const int version = check_magic(r);
+  AirlDef d = read_def(r, version);
   const int64_t n = r.get<int64_t>();
   if (expert_size) *expert_size = n;
   return d;
@@ -407,8 +640,8 @@ AirlDef Airl::peek_def(const std::vector<uint8_t>& bytes, int64_t* expert_size) 
 std::unique_ptr<Airl> Airl::load(const std::vector<uint8_t>& bytes,
                                  std::shared_ptr<const ExpertBuffer> expert, int threads) {
   ByteReader r(bytes, "AIRL state");
-  check_magic(r);
-  const AirlDef def = read_def(r);
+  const int version = check_magic(r);
+  const AirlDef def = read_def(r, version);
   auto a = std::make_unique<Airl>(def, std::move(expert), threads);
   const int64_t size = r.get<int64_t>();
   const double sum = r.get<double>();
@@ -431,6 +664,13 @@ std::unique_ptr<Airl> Airl::load(const std::vector<uint8_t>& bytes,
   a->rng_ = r.get<Rng>();
   a->mixer_.load_state(r.get_vector<uint8_t>());
   a->updates_ = r.get<int64_t>();
+  if (version >= 2) {
+    a->rollouts_ = r.get<int64_t>();
+    a->noise_rng_ = r.get<Rng>();
+    a->dense_rms_.load(r);
+  } else {
+    a->rollouts_ = 0;  // version 1 has update_every = 1, for which the count does not matter
+  }
   r.expect_done();
   return a;
 }

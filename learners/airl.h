@@ -112,9 +112,11 @@ class AirlDiscriminator {
   //   loss = - mean_expert log sigmoid(logit) - mean_policy log sigmoid(-logit)
   // Writes dloss/dparams into grads() (log pi is an input: nothing flows into the policy).
   // The per-sample weights default to 1 / (count of that label); a part of a larger batch passes
-  // the whole batch's weights instead.
+  // the whole batch's weights instead. `smooth` > 0 trains on soft targets (expert 1 - smooth,
+  // policy smooth), which bounds the optimal logit at log((1 - smooth) / smooth) instead of
+  // letting it run off to infinity once the two sides separate.
   double loss_and_grad(const uint8_t* done, const uint8_t* label, int M, double w_exp = -1,
-                       double w_pol = -1) {
+                       double w_pol = -1, double smooth = 0.0) {
     if (w_exp < 0 || w_pol < 0) {
       int n_exp = 0;
       for (int j = 0; j < M; ++j) n_exp += label[j] ? 1 : 0;
@@ -122,23 +124,37 @@ class AirlDiscriminator {
       w_exp = n_exp ? 1.0 / n_exp : 0.0;
       w_pol = n_pol ? 1.0 / n_pol : 0.0;
     }
+    dl_.resize(M);
+    double loss = 0.0;
+    for (int j = 0; j < M; ++j)
+      loss += bce(double(logit_[j]), label[j] != 0, label[j] ? w_exp : w_pol, smooth, &dl_[j]);
+    backward_dlogit(done, dl_.data(), M);
+    return loss;
+  }
+
+  // One sample's weighted BCE at logit x; *dl receives its derivative in x.
+  static double bce(double x, bool expert, double w, double smooth, double* dl) {
+    const double y = expert ? 1.0 - smooth : smooth;
+    // y softplus(-x) + (1 - y) softplus(x), written so that smooth = 0 is the plain BCE exactly.
+    const double l_hit = expert ? softplus(-x) : softplus(x);
+    const double l_miss = expert ? softplus(x) : softplus(-x);
+    *dl = w * (sigmoid(x) - y);
+    return w * (smooth > 0 ? (1.0 - smooth) * l_hit + smooth * l_miss : l_hit);
+  }
+
+  // Writes into grads() the gradient of sum_j dl[j] * logit_j through the last forward.
+  void backward_dlogit(const uint8_t* done, const double* dl, int M) {
     dg_.resize(M);
     dh_.resize(2 * size_t(M));
-    double loss = 0.0;
     for (int j = 0; j < M; ++j) {
-      const double x = double(logit_[j]);
-      const double w = label[j] ? w_exp : w_pol;
-      loss += w * (label[j] ? softplus(-x) : softplus(x));
-      const double dl = w * (sigmoid(x) - (label[j] ? 1.0 : 0.0));
-      dg_[j] = S(dl);
-      dh_[j] = S(-dl);
-      dh_[M + j] = done[j] ? S(0) : S(gamma_ * dl);
+      dg_[j] = S(dl[j]);
+      dh_[j] = S(-dl[j]);
+      dh_[M + j] = done[j] ? S(0) : S(gamma_ * dl[j]);
     }
     g_.backward(params_.data() + g_offset(), grads_.data() + g_offset(), hin_.data(), M, dg_.data(),
                 nullptr);
     h_.backward(params_.data() + h_offset(), grads_.data() + h_offset(), hin_.data(), 2 * M,
                 dh_.data(), nullptr);
-    return loss;
   }
 
  private:
@@ -147,9 +163,10 @@ class AirlDiscriminator {
   Mlp<S> g_, h_;
   AlignedVector<S> params_, grads_, hin_, dg_, dh_;
   std::vector<S> f_, logit_;
+  std::vector<double> dl_;
 };
 
-enum class DenseForm { softplus, logit };
+enum class DenseForm { softplus, logit, f };
 DenseForm dense_form_from_name(const std::string& name);
 const char* dense_form_name(DenseForm f);
 
@@ -158,6 +175,19 @@ const char* dense_form_name(DenseForm f);
 inline double dense_reward(DenseForm form, double logit, double scale) {
   return scale * (form == DenseForm::softplus ? softplus(logit) : logit);
 }
+// Any form: `f` is the shaped state-only reward g(s) + gamma h(s') - h(s) without -log pi, so
+// it does not pay the agent for the noise it happened to sample (imitation's training reward).
+inline double dense_reward(DenseForm form, double f, double logit, double scale) {
+  return form == DenseForm::f ? scale * f : dense_reward(form, logit, scale);
+}
+
+// Running normalisation of R_d before dense_scale: none, or (R_d - mean) / std with statistics
+// merged from every rollout's R_d (the scale of a saturating discriminator's output shrinks by
+// orders of magnitude; normalised, what is left of its ranking still reaches the learner).
+enum class DenseNorm { none, running };
+
+// Area under the ROC curve of a score separating `pos` from `neg`: P(pos > neg) + P(tie) / 2.
+double ranking_auc(const double* pos, int64_t n_pos, const double* neg, int64_t n_neg);
 
 struct AirlDef {
   int obs_dim = 0, act_dim = 0;
@@ -174,10 +204,21 @@ struct AirlDef {
   bool normalize_obs = true;       // statistics fitted once on the demonstrations, then frozen
   double obs_clip = 10.0;
   uint64_t seed = 0;
+  // Stabilisers against a discriminator that wins outright; all off by default.
+  double label_smoothing = 0.0;  // soft targets 1 - ls (expert) and ls (policy)
+  double input_noise = 0.0;      // std of Gaussian noise on the normalised s, s' of both sides
+  double skip_above = 0.0;       // skip a step's update while its batch accuracy (mean of the
+                                 // two sides, before the update) is >= this; 0 never skips
+  int update_every = 1;          // train on every k-th rollout only (ratio steps_per_update / k)
+  double grad_penalty = 0.0;     // weight of a finite-difference input-gradient penalty
+  double gp_eps = 0.1;           // its step, in normalised input units
+  DenseNorm dense_norm = DenseNorm::none;
+  int auc_expert = 2048;  // expert transitions (evenly spaced) for the per-rollout AUC; 0 = off
 };
 
 // Reads the AIRL options (keys: hidden, lr, adam_eps, gamma, batch, steps_per_update, dense_form,
-// dense_scale, mixer, normalize_obs, obs_clip, seed) with their defaults and ranges.
+// dense_scale, mixer, normalize_obs, obs_clip, seed, label_smoothing, input_noise, skip_above,
+// update_every, grad_penalty, gp_eps, dense_norm, auc_expert) with their defaults and ranges.
 AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs);
 
 // Means over the discriminator steps of the last process() call (accuracies and loss are read
@@ -189,12 +230,20 @@ struct AirlStats {
   double mixed_reward_mean = 0;               // mean of the reward handed to the learner
   double dense_weight = 0;                    // 1 - beta of that call
   int disc_steps = 0;                         // discriminator steps taken (0 once beta = 1)
+  int disc_skipped = 0;                       // of those, steps whose update was skipped
   int64_t updates = 0;                        // discriminator steps taken in total
+  double dense_raw_mean = 0;  // mean R_d of the form before normalisation and dense_scale
+  // Ranking quality of the dense reward (after this call's updates): the AUC of R_d (the form in
+  // effect; normalisation does not change a ranking) and of f alone, for `auc_expert`
+  // demonstrator transitions (log pi of the current policy) against this rollout's. -1 when off.
+  double dense_auc = -1, f_auc = -1;
+  double disc_gp = 0;  // mean gradient-penalty term of the steps taken
 };
 
 // Accuracy of the current discriminator on a set of labelled transitions (no update).
 struct AirlAccuracy {
   double expert = 0, policy = 0, loss = 0;
+  bool skipped = false;  // train_step: the update was skipped (skip_above)
 };
 
 // The reward-phasing hook: trains the discriminator on each fresh rollout against the
@@ -234,6 +283,13 @@ class Airl : public RewardHook {
 
   void set_lr(double lr) { def_.lr = lr; }
 
+  // The AUC of R_d and of f for demonstrator transitions against the given transitions (e.g. a
+  // random policy's): the same statistic process() logs against the agent's rollout.
+  struct RankingAuc {
+    double dense = 0, f = 0;
+  };
+  RankingAuc auc_against(const Rollout& rollout, BatchPolicy& policy, int64_t max_expert);
+
   // Options, parameters, Adam moments and step count, normaliser, sampling RNG, mixer streams and
   // counters, with the demonstrations' size and checksum (the buffer itself is re-collected
   // deterministically and must match).
@@ -247,8 +303,22 @@ class Airl : public RewardHook {
   void gather_policy(const Rollout& ro, const int64_t* idx, int M);
   void gather_expert(const ExpertBuffer& e, const int64_t* idx, int M, BatchPolicy& policy);
   // Normalises rows [0, M) of s_ and s2_ and runs both lanes' forward passes (lane 0 on the first
-  // half, lane 1 on the rest); logit_ and f_ then hold M values.
-  void evaluate_gathered(int M);
+  // half, lane 1 on the rest); logit_ and f_ then hold M values. `noise` > 0 adds Gaussian noise
+  // of that std to the normalised inputs (discriminator training only).
+  void evaluate_gathered(int M, double noise = 0.0);
+  // Runs both lanes' forward passes on already normalised rows [0, M) of s_ and s2_.
+  void forward_lanes(int M);
+  // train_step's gradient with the input-gradient penalty (grad_penalty > 0); returns the loss.
+  double gp_step(int M);
+  // Backward through both lanes with per-sample d loss / d logit in `dl` (rows [0, M)); the
+  // lanes' gradients are added into `acc` (lane order).
+  void backward_lanes(int M, const std::vector<double>& dl, std::vector<float>& acc);
+  // R_d (raw form, before normalisation and scale) and f of `n` demonstrator transitions evenly
+  // spaced over the buffer, with log pi of `policy`.
+  void expert_scores(BatchPolicy& policy, int64_t max_expert, std::vector<double>& r,
+                     std::vector<double>& f);
+  // R_d (raw form) and f of every transition of `ro`, with its stored log-probs.
+  void rollout_scores(const Rollout& ro, std::vector<double>& r, std::vector<double>& f);
   template <class F>
   void run_lanes(const F& fn);  // fn(lane) for lanes 0 and 1
 
@@ -265,9 +335,15 @@ class Airl : public RewardHook {
   RewardMixer mixer_;
   AirlStats stats_;
   int64_t updates_ = 0;
+  int64_t rollouts_ = 0;      // process() calls that trained (or would have, for update_every)
+  Rng noise_rng_;             // input noise and the penalty's directions (own stream: the
+                              // sampling stream stays as it was without them)
+  RunningMeanStd dense_rms_{1};  // statistics of raw R_d for dense_norm = running
   bool norm_fitted_ = false;  // the first rollout's states are merged into the statistics
   // Batch buffers: rows [0, M) are policy transitions, [M, 2M) expert ones.
   std::vector<float> s_, s2_, logp_, act_, dense_;
+  std::vector<double> raw_, fr_, auc_r_, auc_f_;  // per-rollout scores (R_d of the form, f)
+  std::vector<float> s_base_, s2_base_, gp_grads_;
   std::vector<uint8_t> done_, label_;
   std::vector<int64_t> idx_, perm_;
 };

@@ -175,7 +175,7 @@ void set_integer(lua_State* L, const char* k, int64_t v) {
 int a_stats(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
   const AirlStats& s = a.airl->stats();
-  lua_createtable(L, 0, 14);
+  lua_createtable(L, 0, 20);
   set_number(L, "disc_loss", s.disc_loss);
   set_number(L, "disc_acc_expert", s.disc_acc_expert);
   set_number(L, "disc_acc_policy", s.disc_acc_policy);
@@ -185,6 +185,11 @@ int a_stats(lua_State* L) {
   set_number(L, "mixed_reward_mean", s.mixed_reward_mean);
   set_number(L, "dense_weight", s.dense_weight);
   set_integer(L, "disc_steps", s.disc_steps);
+  set_integer(L, "disc_skipped", s.disc_skipped);
+  set_number(L, "disc_gp", s.disc_gp);
+  set_number(L, "dense_raw_mean", s.dense_raw_mean);
+  if (s.dense_auc >= 0) set_number(L, "dense_auc", s.dense_auc);
+  if (s.f_auc >= 0) set_number(L, "f_auc", s.f_auc);
   set_integer(L, "disc_updates", a.airl->stats().updates);
   set_number(L, "dense_scale", a.airl->def().dense_scale);
   set_number(L, "disc_lr", a.airl->def().lr);
@@ -211,6 +216,14 @@ int a_config(lua_State* L) {
   c.set("normalize_obs", d.normalize_obs);
   c.set("obs_clip", d.obs_clip);
   c.set("seed", double(d.seed));
+  c.set("label_smoothing", d.label_smoothing);
+  c.set("input_noise", d.input_noise);
+  c.set("skip_above", d.skip_above);
+  c.set("update_every", double(d.update_every));
+  c.set("grad_penalty", d.grad_penalty);
+  c.set("gp_eps", d.gp_eps);
+  c.set("dense_norm", std::string(d.dense_norm == DenseNorm::running ? "running" : "none"));
+  c.set("auc_expert", double(d.auc_expert));
   c.set("demos", double(a.demo.demos));
   c.set("demo_transitions", double(a.demo.transitions));
   c.set("demo_envs", double(a.demo.envs));

@@ -286,6 +286,14 @@ int a_iterate(lua_State* L) {
     set_number(L, "disc_acc_expert", airl->stats().disc_acc_expert);
     set_number(L, "disc_acc_policy", airl->stats().disc_acc_policy);
     set_number(L, "dense_reward_mean", airl->stats().dense_reward_mean);
+    set_number(L, "dense_raw_mean", airl->stats().dense_raw_mean);
+    set_number(L, "logit_expert", airl->stats().logit_expert);
+    set_number(L, "logit_policy", airl->stats().logit_policy);
+    set_number(L, "disc_steps", airl->stats().disc_steps);
+    set_number(L, "disc_skipped", airl->stats().disc_skipped);
+    if (airl->def().grad_penalty > 0) set_number(L, "disc_gp", airl->stats().disc_gp);
+    if (airl->stats().dense_auc >= 0) set_number(L, "dense_auc", airl->stats().dense_auc);
+    if (airl->stats().f_auc >= 0) set_number(L, "f_auc", airl->stats().f_auc);
   }
   lua_pushinteger(L, st.ratio_limited);
   lua_setfield(L, -2, "ratio_limited");
