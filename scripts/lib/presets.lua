@@ -91,8 +91,7 @@ local function arm(domain, method, preset)
   elseif method == "reward" then
     -- Every 200 updates; alpha 0.015, then 0.001 after 75 % (appendix text; the code used 0.01);
     -- anneal lr to 7e-5, entropy to 0.001 and the discriminator lr to 7e-5 after 75 %.
-    -- quick: 20 phases of 10 updates reach beta = 1 after 200k of the 300k steps.
-    local every = preset == "paper" and 200 or 10
+    local every = preset == "paper" and 200 or 50
     local alpha = preset == "paper" and 0.015 or 0.05
     local late = preset == "paper" and 0.001 or 0.05
     p.schedule = function()
@@ -100,6 +99,27 @@ local function arm(domain, method, preset)
     end
     p.anneal = { after = 0.75, lr = 7e-5, ent_coef = 0.001, disc_lr = 7e-5 }
     p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.98, demos = preset == "paper" and 1024 or 256 }  -- paper: 51,200 transitions
+    if preset ~= "paper" then
+      -- quick (docs/reward_phasing.md, "Quick preset"): 20 phases of 50 updates, so beta = 1 after
+      -- 1000 updates (1.02 M steps) instead of 200; the budget covers the phasing and 0.5 M steps
+      -- on R_f alone.
+      p.budget = 1500000
+      -- phasing.md §3.5's learner for the arm AIRL runs: separate actor and critic, 4 full-batch
+      -- epochs, no value clipping, gradient-norm clip 10.
+      p.ppo.topology, p.ppo.epochs, p.ppo.minibatch = "separate", 4, 1024
+      p.ppo.value_clip, p.ppo.max_grad_norm = false, 10
+      -- The f reward is negative where the discriminator says "not the demonstrator"; an episode
+      -- that ends when the cube falls off the table then pays, and the agent learns to knock it
+      -- off. The original lets a fallen cube lie until the time limit, as this does.
+      p.env.end_on_fall = false
+      -- Dense reward f (no -log pi: it does not pay for the sampled noise), and a discriminator
+      -- held back from saturating: noise on its inputs, no update while a batch is >= 80 %
+      -- right, and the late-stage learning rate from the start.
+      p.airl.dense_form = "f"
+      p.airl.input_noise = 1
+      p.airl.skip_above = 0.8
+      p.airl.lr = 7e-5
+    end
   else
     p.schedule = function() return schedules.constant(1) end
   end
