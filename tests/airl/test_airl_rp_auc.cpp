@@ -16,7 +16,9 @@
 namespace tp {
 namespace {
 
-// The threshold: measured with this test's seeds (see docs/reward_phasing.md), with a margin.
+// Measured after 30 updates (Release): 0.953 with these seeds, 0.952 with env seeds 11/12/13 and
+// discriminator seed 7; after 10 updates only 0.88 and 0.43, so the check waits for 30. The
+// dense reward is f, so R_d and f rank alike.
 constexpr double kMinAuc = 0.9;
 
 // The quick preset's arm reward-phasing settings (scripts/lib/presets.lua): 16 instances, 1024
@@ -38,7 +40,7 @@ Config ppo_options() {
 }
 
 TEST(AirlPickPlace, DenseRewardRanksTheDemonstratorAboveARandomPolicy) {
-  const int N = 16, T = 64, updates = 10;
+  const int N = 16, T = 64, updates = 30;
   Config dom;
   dom.set("end_on_fall", false);
   auto env = make_vec_env("pickplace", N, 1, 1, dom);
@@ -58,11 +60,6 @@ TEST(AirlPickPlace, DenseRewardRanksTheDemonstratorAboveARandomPolicy) {
   RolloutCollector col(N, env->act_dim(), 4);
   env->reset();
   Rollout ro;
-  for (int it = 0; it < updates; ++it) {
-    col.collect(*env, ppo.policy(), nullptr, T, ro);
-    airl.process(ro, ppo.policy(), 0.0);
-    ppo.update(ro);
-  }
   // A random policy: a fresh Gaussian policy (unit sigma, near-zero mean) on other episodes.
   ActorCriticDef rd;
   rd.obs_dim = env->obs_dim();
@@ -74,10 +71,18 @@ TEST(AirlPickPlace, DenseRewardRanksTheDemonstratorAboveARandomPolicy) {
   random_env->reset();
   Rollout rro;
   rcol.collect(*random_env, random_policy, nullptr, T, rro);
-  const Airl::RankingAuc auc = airl.auc_against(rro, ppo.policy(), 4096);
-  std::printf("after %d updates: AUC demonstrator vs random policy: R_d %.4f, f %.4f; "
-              "vs the agent's last rollout (logged): R_d %.4f, f %.4f\n",
-              updates, auc.dense, auc.f, airl.stats().dense_auc, airl.stats().f_auc);
+  Airl::RankingAuc auc;
+  for (int it = 1; it <= updates; ++it) {
+    col.collect(*env, ppo.policy(), nullptr, T, ro);
+    airl.process(ro, ppo.policy(), 0.0);
+    ppo.update(ro);
+    if (it % 10 == 0) {
+      auc = airl.auc_against(rro, ppo.policy(), 4096);
+      std::printf("after %d updates: AUC demonstrator vs random policy: R_d %.4f, f %.4f; "
+                  "vs the agent's rollout (logged): R_d %.4f, f %.4f\n",
+                  it, auc.dense, auc.f, airl.stats().dense_auc, airl.stats().f_auc);
+    }
+  }
   EXPECT_GE(auc.dense, kMinAuc);
   EXPECT_GE(auc.f, kMinAuc);
 }
