@@ -50,17 +50,18 @@ end)
 
 t.test("reward phasing on pick-and-place logs AIRL statistics and fixed-clock phases", function()
   local id = experiment.main("reward", { domain = "pickplace", preset = "quick", seed = 1, db = db_path,
-    budget = 30720, eval_every = 10, eval_episodes = 4, threads = 2, quiet = true })
+    budget = 101 * 1024, eval_every = 50, eval_episodes = 4, threads = 2, quiet = true })
   local db = taskphase.store.open(db_path)
   t.eq(one(db, "SELECT status FROM runs WHERE id = ?", id).status, "finished", "run status")
-  -- Every 10 updates beta rises by 0.05: 30 updates give phases 0, 0.05, 0.1, 0.15.
+  -- Every 50 updates beta rises by 0.05: 101 updates give phases 0, 0.05, 0.1.
   local phases = db:query("SELECT beta, first_iter FROM phases WHERE run = ? ORDER BY idx", id)
-  t.eq(#phases, 4, "phases")
-  t.near(phases[4].beta, 0.15, 1e-12, "beta after 30 updates")
-  t.eq(phases[2].first_iter, 11, "first raise after 10 updates")
-  for _, key in ipairs({ "disc_loss", "disc_acc_expert", "disc_acc_policy", "dense_reward_mean", "reward_beta" }) do
+  t.eq(#phases, 3, "phases")
+  t.near(phases[3].beta, 0.1, 1e-12, "beta after 101 updates")
+  t.eq(phases[2].first_iter, 51, "first raise after 50 updates")
+  for _, key in ipairs({ "disc_loss", "disc_acc_expert", "disc_acc_policy", "dense_reward_mean", "reward_beta",
+      "dense_auc", "f_auc" }) do
     local r = one(db, "SELECT count(*) AS n FROM metrics WHERE run = ? AND key = ?", id, key)
-    t.eq(r.n, 30, "metric " .. key)
+    t.eq(r.n, 101, "metric " .. key)
   end
   t.eq(one(db, "SELECT value FROM metrics WHERE run = ? AND key = 'control_beta' AND iter = 5", id).value, 1.0,
     "reward phasing leaves control to the agent")
