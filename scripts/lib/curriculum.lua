@@ -138,10 +138,10 @@ function M.run(o)
     if train_score then metrics.train_score = train_score end
     -- The paper's curves: mean score of the last 300 training episodes of the phased task.
     loop.recent = loop.recent or {}
-    for _, s in ipairs(field_values(episodes, "score")) do loop.recent[#loop.recent + 1] = s end
-    if #loop.recent == 0 then
-      for _, s in ipairs(field_values(episodes, "success")) do loop.recent[#loop.recent + 1] = s end
-    end
+    -- Game score (tank), else success (arm): the same value as episode_score.
+    local values = field_values(episodes, "score")
+    if #values == 0 then values = field_values(episodes, "success") end
+    for _, v in ipairs(values) do loop.recent[#loop.recent + 1] = v end
     while #loop.recent > 300 do table.remove(loop.recent, 1) end
     if #loop.recent > 0 then metrics.train_score_300 = mean(loop.recent) end
     -- Training throughput of the whole run so far (rollout, AIRL and learner; no evaluation).
