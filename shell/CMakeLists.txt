@@ -28,7 +28,7 @@ add_library(tp_shell STATIC
 # The shell is the one layer that names domains: it builds them with the engine's registry and
 # hands them to batch/ and learners/.
 target_link_libraries(tp_shell PUBLIC tp_learners tp_batch tp_engine tp_store tp_core PkgConfig::LUA
-                      PkgConfig::LIBEDIT)
+                      PkgConfig::LIBEDIT PkgConfig::CAIRO PkgConfig::FONTCONFIG)
 
 add_executable(taskphase main.cpp)
 target_link_libraries(taskphase PRIVATE tp_shell)

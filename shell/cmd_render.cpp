@@ -9,6 +9,9 @@
 #include <string>
 #include <vector>
 
+#include <cairo.h>
+#include <fontconfig/fontconfig.h>
+
 #include "batch/builtin_policies.h"
 #include "batch/evaluate.h"
 #include "core/config.h"
@@ -236,12 +239,17 @@ int render_main(int argc, char** argv) {
                  a.domain.c_str(), known.c_str());
     return 2;
   }
+  int status = 1;
   try {
-    return it->second(a);
+    status = it->second(a);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taskphase render: %s\n", e.what());
-    return 1;
   }
+  // Release Cairo's and fontconfig's process-wide font caches: nothing draws after this, and a
+  // leak checker on the executable then sees only what the program itself left behind.
+  cairo_debug_reset_static_data();
+  FcFini();
+  return status;
 }
 
 }  // namespace
