@@ -178,6 +178,17 @@ AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs) {
   return d;
 }
 
+// The per-batch work buffers for M transitions (both sides of a discriminator batch).
+void Airl::size_rows(int M) {
+  const size_t od = size_t(def_.obs_dim);
+  s_.resize(od * M);
+  s2_.resize(od * M);
+  act_.resize(size_t(def_.act_dim) * M);
+  logp_.resize(M);
+  done_.resize(M);
+  label_.resize(M);
+}
+
 void Airl::report(std::vector<std::pair<std::string, double>>& out) const {
   out.emplace_back("disc_loss", stats_.disc_loss);
   out.emplace_back("disc_acc_expert", stats_.disc_acc_expert);
@@ -446,16 +457,10 @@ void Airl::expert_scores(BatchPolicy& policy, int64_t max_expert, std::vector<do
   r.resize(size_t(E));
   f.resize(size_t(E));
   const int chunk = std::max(1, std::min(def_.batch, 8192));
-  const size_t od = size_t(def_.obs_dim);
   std::vector<int64_t> idx(chunk);
   for (int64_t b = 0; b < E; b += chunk) {
     const int M = static_cast<int>(std::min<int64_t>(chunk, E - b));
-    s_.resize(od * M);
-    s2_.resize(od * M);
-    act_.resize(size_t(def_.act_dim) * M);
-    logp_.resize(M);
-    done_.resize(M);
-    label_.resize(M);
+    size_rows(M);
     for (int j = 0; j < M; ++j) idx[j] = (b + j) * expert_->size() / E;
     gather_expert(*expert_, idx.data(), M, policy);
     evaluate_gathered(M);
@@ -576,7 +581,6 @@ AirlAccuracy Airl::accuracy(const Rollout& ro, const ExpertBuffer& expert, Batch
   if (expert.obs_dim() != def_.obs_dim || expert.act_dim() != def_.act_dim)
     throw std::invalid_argument("AIRL: demonstrations of the wrong obs/act size");
   AirlAccuracy acc;
-  const size_t od = size_t(def_.obs_dim);
   const int chunk = std::max(1, std::min(def_.batch, 8192));
   // Policy side: every transition of the rollout.
   const int64_t total = int64_t(ro.T) * ro.N;
@@ -584,11 +588,7 @@ AirlAccuracy Airl::accuracy(const Rollout& ro, const ExpertBuffer& expert, Batch
   std::vector<int64_t> idx(chunk);
   for (int64_t b = 0; b < total; b += chunk) {
     const int M = static_cast<int>(std::min<int64_t>(chunk, total - b));
-    s_.resize(od * M);
-    s2_.resize(od * M);
-    logp_.resize(M);
-    done_.resize(M);
-    label_.resize(M);
+    size_rows(M);
     for (int j = 0; j < M; ++j) idx[j] = b + j;
     gather_policy(ro, idx.data(), M);
     evaluate_gathered(M);
@@ -602,12 +602,7 @@ AirlAccuracy Airl::accuracy(const Rollout& ro, const ExpertBuffer& expert, Batch
   double loss_e = 0.0, hit_e = 0.0;
   for (int64_t b = 0; b < E; b += chunk) {
     const int M = static_cast<int>(std::min<int64_t>(chunk, E - b));
-    s_.resize(od * M);
-    s2_.resize(od * M);
-    act_.resize(size_t(def_.act_dim) * M);
-    logp_.resize(M);
-    done_.resize(M);
-    label_.resize(M);
+    size_rows(M);
     for (int j = 0; j < M; ++j) idx[j] = (b + j) * expert.size() / E;
     gather_expert(expert, idx.data(), M, policy);
     evaluate_gathered(M);

@@ -343,6 +343,7 @@ class Airl : public RewardHook {
   RunningMeanStd dense_rms_{1};  // statistics of raw R_d for dense_norm = running
   bool norm_fitted_ = false;  // the first rollout's states are merged into the statistics
   // Batch buffers: rows [0, M) are policy transitions, [M, 2M) expert ones.
+  void size_rows(int M);
   std::vector<float> s_, s2_, logp_, act_, dense_;
   std::vector<double> raw_, fr_, auc_r_, auc_f_;  // per-rollout scores (R_d of the form, f)
   std::vector<float> s_base_, s2_base_, gp_grads_;
