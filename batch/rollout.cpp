@@ -64,7 +64,7 @@ RolloutCollector::RolloutCollector(int n, int act_dim, uint64_t seed)
 }
 
 void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* mixer, int T,
-                               Rollout& out, bool deterministic) {
+                               Rollout& out, bool deterministic, bool label_expert) {
   const int N = env.size(), od = env.obs_dim(), ad = env.act_dim();
   if (N != n_ || ad != act_dim_) {
     throw std::invalid_argument("rollout collector was made for " + std::to_string(n_) +
@@ -79,6 +79,11 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
   }
   if (T < 1) throw std::invalid_argument("rollout length must be at least 1 step");
   out.resize(T, N, od, ad);
+  if (label_expert) {
+    out.expert_actions.resize(static_cast<size_t>(T) * N * ad);
+  } else {
+    out.expert_actions.clear();
+  }
   const auto& lo = env.spec().action.low;
   const auto& hi = env.spec().action.high;
   const bool mixing = mixer != nullptr && !mixer->always_agent();
@@ -103,6 +108,8 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
       for (int i = 0; i < N; ++i) step_in_episode[i] = env.episode_step(i);
       mixer->choose(step_in_episode.data(), mask_.data());
       env.demonstrate(demo_act_.data());
+      if (label_expert)
+        std::memcpy(&out.expert_actions[base * ad], demo_act_.data(), sizeof(float) * N * ad);
       mixer->behave(mask_.data(), demo_act_.data(), demo_logp_.data(), injected_.data());
       for (int i = 0; i < N; ++i) {
         const float* src = mask_[i] ? &agent_act_[size_t(i) * ad] : &demo_act_[size_t(i) * ad];
@@ -111,6 +118,7 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
         out.demo[base + i] = mask_[i] ? 0 : (injected_[i] ? 2 : 1);
       }
     } else {
+      if (label_expert) env.demonstrate(&out.expert_actions[base * ad]);
       std::memcpy(executed, agent_act_.data(), sizeof(float) * N * ad);
       std::memcpy(logp, agent_logp_.data(), sizeof(float) * N);
       std::fill(&out.demo[base], &out.demo[base] + N, 0);

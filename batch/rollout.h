@@ -26,6 +26,9 @@ struct Rollout {
   std::vector<uint8_t> truncated;   // [T x N] time limit reached after step t
   std::vector<uint8_t> demo;        // [T x N] 0 agent, 1 demonstrator's script, 2 demonstrator's
                                     // randomly injected action (tank's stochastic demonstrator)
+  // [T x N x act_dim] the deterministic demonstrator's action at s_t on every step, when the
+  // collector was asked to label (an interactive expert's labels, as DAgger uses); else empty.
+  std::vector<float> expert_actions;
   std::vector<float> final_values;  // [T x N] V(final observation) where truncated, else 0
   std::vector<int32_t> final_row;   // [T x N] row into final_obs where the episode ended, else -1
   std::vector<float> final_obs;    // [F x obs_dim] last observations of episodes ended in the batch
@@ -49,9 +52,10 @@ class RolloutCollector {
   RolloutCollector(int n, int act_dim, uint64_t seed);
 
   // Runs T steps. `mixer` may be null (the agent acts everywhere). With deterministic = true the
-  // policy's mean action is used on agent steps.
+  // policy's mean action is used on agent steps. With label_expert = true the demonstrator is
+  // asked for its action on every step, whoever acts, into out.expert_actions.
   void collect(VecEnv& env, BatchPolicy& policy, ControlMixer* mixer, int T, Rollout& out,
-               bool deterministic = false);
+               bool deterministic = false, bool label_expert = false);
 
   std::vector<uint8_t> save_state() const;
   void load_state(const std::vector<uint8_t>& bytes);

@@ -16,7 +16,8 @@ namespace tp {
 namespace {
 
 constexpr uint32_t kPpoMagic = 0x4F505054;  // "TPPO"
-constexpr uint32_t kPpoVersion = 2;  // 2: demo_likelihood, demo_injected, update_obs_norm
+// 2: demo_likelihood, demo_injected, update_obs_norm; 3: the guide term
+constexpr uint32_t kPpoVersion = 3;
 constexpr size_t kParamBlock = 16384;  // fixed blocks for the norm and Adam passes
 
 }  // namespace
@@ -72,6 +73,12 @@ const char* demo_likelihood_name(DemoLikelihood l) {
   return l == DemoLikelihood::gaussian ? "gaussian" : "clipped";
 }
 const char* demo_injected_name(DemoInjected d) { return d == DemoInjected::in ? "in" : "out"; }
+GuideOn guide_on_from_name(const std::string& s) {
+  if (s == "demo") return GuideOn::demo;
+  if (s == "all") return GuideOn::all;
+  throw std::invalid_argument("guide_on '" + s + "' is not one of demo, all");
+}
+const char* guide_on_name(GuideOn g) { return g == GuideOn::demo ? "demo" : "all"; }
 const char* value_loss_name(ValueLoss v) {
   switch (v) {
     case ValueLoss::half_mse:
@@ -135,6 +142,11 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
   d.demo_logp = c.choice("demo_logp", "behaviour", {"behaviour", "policy"}) == "behaviour"
                     ? DemoLogp::behaviour
                     : DemoLogp::policy;
+  d.guide_coef = c.number("guide_coef", 0.0, 0.0, 1e6);
+  d.guide_decay = c.number("guide_decay", 1.0, 0.0, 1.0);
+  d.guide_on = guide_on_from_name(c.choice("guide_on", "demo", {"demo", "all"}));
+  const std::string gl = c.choice("guide_loss", "nll_clipped", {"mse", "nll", "nll_clipped"});
+  d.guide_loss = gl == "mse" ? BcLoss::mse : (gl == "nll" ? BcLoss::nll : BcLoss::nll_clipped);
   d.seed = static_cast<uint64_t>(c.integer("seed", 1, 0, INT64_MAX));
   d.net.seed = derive_seed(d.seed, 0x4E4554);  // "NET"
   return d;
@@ -166,6 +178,10 @@ void write_ppo_def(ByteWriter& w, const PpoDef& d) {
   w.put<uint8_t>(d.update_obs_norm);
   w.put<int32_t>(d.critic_warmup);
   w.put<int32_t>(static_cast<int32_t>(d.demo_logp));
+  w.put<double>(d.guide_coef);
+  w.put<double>(d.guide_decay);
+  w.put<int32_t>(static_cast<int32_t>(d.guide_on));
+  w.put<int32_t>(static_cast<int32_t>(d.guide_loss));
 }
 
 PpoDef read_ppo_def(ByteReader& r, uint32_t version) {
@@ -197,6 +213,12 @@ PpoDef read_ppo_def(ByteReader& r, uint32_t version) {
     d.update_obs_norm = r.get<uint8_t>() != 0;
     d.critic_warmup = r.get<int32_t>();
     d.demo_logp = static_cast<DemoLogp>(r.get<int32_t>());
+  }
+  if (version >= 3) {
+    d.guide_coef = r.get<double>();
+    d.guide_decay = r.get<double>();
+    d.guide_on = static_cast<GuideOn>(r.get<int32_t>());
+    d.guide_loss = static_cast<BcLoss>(r.get<int32_t>());
   }
   return d;
 }
@@ -261,6 +283,12 @@ PpoStats Ppo::update(const Rollout& ro) {
   b.adv = adv_.data();
   b.ret = ret_.data();
   b.demo = ro.demo.data();
+  if (def_.guide_coef > 0 && def_.guide_on == GuideOn::all) {
+    if (ro.expert_actions.size() != ro.actions.size())
+      throw std::invalid_argument(
+          "ppo guide_on=all needs the demonstrator's label on every step; the rollout has none");
+    b.expert = ro.expert_actions.data();
+  }
   PpoStats st = train(b);
   size_t nd = 0;
   for (uint8_t d : ro.demo) nd += d != 0;
@@ -306,6 +334,12 @@ PpoStats Ppo::train(const PpoBatch& b) {
   dmean_.resize(size_t(M) * A);
   for (auto* v : {&mb_logp_, &mb_val_, &mb_adv_, &mb_ret_, &dvalue_}) v->resize(M);
   mb_demo_.resize(M);
+  if (guide_weight() > 0) {
+    g_mean_.resize(size_t(M) * A);
+    g_act_.resize(size_t(M) * A);
+    g_dmean_.resize(size_t(M) * A);
+    g_rows_.resize(M);
+  }
   perm_.resize(B);
   PpoStats acc;
   // Explained variance of the value targets by V_old, over the whole batch.
@@ -339,10 +373,11 @@ PpoStats Ppo::train(const PpoBatch& b) {
   for (double* v :
        {&acc.policy_loss, &acc.value_loss, &acc.entropy, &acc.total_loss, &acc.approx_kl,
         &acc.clip_frac, &acc.grad_norm, &acc.demo_rho_mean, &acc.demo_clipped, &acc.demo_ess,
-        &acc.demo_logp, &acc.demo_z, &acc.demo_loss_share})
+        &acc.demo_logp, &acc.demo_z, &acc.demo_loss_share, &acc.guide_loss, &acc.guide_share})
     *v /= n;
   acc.lr = def_.lr;
   acc.ent_coef = def_.ent_coef;
+  acc.guide_coef = guide_weight();
   acc.log_std.assign(policy_.log_std(), policy_.log_std() + A);
   acc.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   acc.samples_per_s = acc.seconds > 0 ? double(acc.epochs) * B / acc.seconds : 0.0;
@@ -363,6 +398,27 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
     mb_ret_[j] = b.ret[k];
     mb_demo_[j] = b.demo ? b.demo[k] : 0;
   }
+  // The guide term's rows and labels: the scripted demonstrator steps (their executed action is
+  // the script's), or every row with its expert label.
+  const double gw = guide_weight();
+  int gm = 0;
+  if (gw > 0) {
+    for (int j = 0; j < M; ++j) {
+      const float* label = nullptr;
+      if (def_.guide_on == GuideOn::all && b.expert) {
+        label = b.expert + size_t(idx[j]) * A;
+      } else if (def_.guide_on == GuideOn::demo && mb_demo_[j] == 1) {
+        label = &mb_act_[size_t(j) * A];
+      }
+      if (!label) continue;
+      std::memcpy(&g_act_[size_t(gm) * A], label, sizeof(float) * A);
+      g_rows_[gm++] = j;
+    }
+  }
+  auto guide = [&](const float* mean) {
+    if (gm == 0) return;
+    add_guide(mean, M, dmean_.data(), policy_.log_std_grad(), acc, gm);
+  };
   PolicyBatch<float> pb;
   pb.M = M;
   pb.A = A;
@@ -395,6 +451,7 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
       if (lane == 0) {
         pb.mean = policy_.mean();
         lp = policy_loss(pb, ld, work_, dmean_.data(), policy_.log_std_grad(), &ps);
+        guide(pb.mean);
         policy_.backward_network(0, mb_obs_.data(), M, dmean_.data());
         sq[0] = sum_squares(g, policy_.network_begin(0), policy_.network_end(0)) +
                 sum_squares(g, ls, end);
@@ -410,6 +467,7 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
     policy_.forward(mb_obs_.data(), M);
     pb.mean = policy_.mean();
     lp = policy_loss(pb, ld, work_, dmean_.data(), policy_.log_std_grad(), &ps);
+    guide(pb.mean);
     lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss, clip_v,
                     def_.vf_coef, dvalue_.data());
     policy_.backward(mb_obs_.data(), M, dmean_.data(), dvalue_.data());
@@ -446,6 +504,31 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   acc.ratio_limited += ps.ratio_limited;
   ++acc.minibatch_steps;
   kl_epoch += ps.approx_kl;
+}
+
+double Ppo::guide_weight() const {
+  if (def_.guide_coef <= 0) return 0.0;
+  return def_.guide_coef * std::pow(def_.guide_decay, static_cast<double>(iteration_));
+}
+
+void Ppo::add_guide(const float* mean, int M, float* dmean, float* dlog_std, PpoStats& acc,
+                    int gm) {
+  // L_guide = w / M * sum over labelled rows of the BC loss: bc_loss averages over its gm rows,
+  // so its value and gradients are scaled by w * gm / M.
+  const int A = policy_.act_dim();
+  for (int r = 0; r < gm; ++r)
+    std::memcpy(&g_mean_[size_t(r) * A], mean + size_t(g_rows_[r]) * A, sizeof(float) * A);
+  float dls[64];
+  if (A > 64) throw std::invalid_argument("ppo guide term: at most 64 action dimensions");
+  const double loss = bc_loss(gm, A, g_mean_.data(), policy_.log_std(), g_act_.data(),
+                              def_.guide_loss, g_dmean_.data(), dls);
+  const double scale = guide_weight() * gm / M;
+  for (int r = 0; r < gm; ++r)
+    for (int k = 0; k < A; ++k)
+      dmean[size_t(g_rows_[r]) * A + k] += static_cast<float>(scale * g_dmean_[size_t(r) * A + k]);
+  for (int k = 0; k < A; ++k) dlog_std[k] += static_cast<float>(scale * dls[k]);
+  acc.guide_loss += loss;
+  acc.guide_share += double(gm) / M;
 }
 
 double Ppo::global_norm() {

@@ -43,6 +43,15 @@ struct PpoDef {
   // advantages from an untrained critic, nor its trunk by the first large value-loss gradients.
   int critic_warmup = 0;
   DemoLogp demo_logp = DemoLogp::behaviour;
+  // Guide term (an auxiliary imitation loss, not in the paper): guide_coef * decay^k times the
+  // behaviour-cloning loss `guide_loss` towards the demonstrator's action, averaged over the
+  // minibatch, at update k. guide_on = demo: on the steps the demonstrator's script controlled
+  // (DAPG's decaying demonstration term on the phased task's own demonstrator steps);
+  // all: on every step, labelled by asking the demonstrator what it would do there (DAgger's
+  // labels; needs Rollout::expert_actions). 0 = off.
+  double guide_coef = 0.0, guide_decay = 1.0;
+  GuideOn guide_on = GuideOn::demo;
+  BcLoss guide_loss = BcLoss::nll_clipped;
   uint64_t seed = 0;
 };
 
@@ -71,6 +80,9 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim);
   X(double, demo_logp, 0.0)                                                              \
   X(double, demo_z, 0.0)                                                                 \
   X(double, demo_loss_share, 0.0)                                                        \
+  X(double, guide_coef, 0.0) /* weight of the guide term in this update */               \
+  X(double, guide_loss, 0.0) /* its BC loss over the labelled steps (before the weight) */ \
+  X(double, guide_share, 0.0) /* labelled steps / minibatch */                           \
   X(double, reward_scale, 1.0) /* 1 / sqrt(var + 1e-8) of the reward normaliser after */ \
   X(int64_t, ratio_limited, 0)                                                           \
   X(int, minibatch_steps, 0)                                                             \
@@ -103,6 +115,7 @@ struct PpoBatch {
   const float* adv = nullptr;     // B raw advantages
   const float* ret = nullptr;     // B value targets
   const uint8_t* demo = nullptr;  // B flags or null
+  const float* expert = nullptr;  // act_dim x B demonstrator labels (guide_on = all) or null
 };
 
 class Ppo {
@@ -144,6 +157,10 @@ class Ppo {
   void old_policy_logp(const Rollout& ro);
   double global_norm();
   void adam_step(double factor);
+  double guide_weight() const;
+  // Adds the guide term's gradient over the gm labelled rows (g_rows_, g_act_) to dmean (A x M)
+  // and dlog_std, and its unweighted loss to acc.
+  void add_guide(const float* mean, int M, float* dmean, float* dlog_std, PpoStats& acc, int gm);
 
   PpoDef def_;
   int n_envs_;
@@ -157,6 +174,8 @@ class Ppo {
   // Preallocated per-update and per-minibatch buffers.
   std::vector<float> obs_, rew_, adv_, ret_, logp_;
   std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_val_, mb_adv_, mb_ret_, dmean_, dvalue_;
+  std::vector<float> g_mean_, g_act_, g_dmean_;  // the guide term's labelled rows
+  std::vector<int> g_rows_;
   std::vector<uint8_t> mb_demo_;
   std::vector<int> perm_;
   std::vector<double> partial_;

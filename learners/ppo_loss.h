@@ -40,6 +40,8 @@ enum class DemoInjected { in, out };
 // log pi_old(a_demo|s) at the start of the update, so r = pi / pi_old starts at 1 and PPO's clip
 // bounds how far one update moves the policy towards or away from a demonstrator action.
 enum class DemoLogp { behaviour, policy };
+// Which steps the guide term (PpoDef::guide_coef) imitates the demonstrator on.
+enum class GuideOn { demo, all };
 
 DemoTerm demo_term_from_name(const std::string& s);
 IsNorm is_norm_from_name(const std::string& s);
@@ -51,6 +53,8 @@ DemoLikelihood demo_likelihood_from_name(const std::string& s);
 DemoInjected demo_injected_from_name(const std::string& s);
 const char* demo_likelihood_name(DemoLikelihood l);
 const char* demo_injected_name(DemoInjected d);
+GuideOn guide_on_from_name(const std::string& s);
+const char* guide_on_name(GuideOn g);
 
 struct PolicyLossDef {
   double clip = 0.2;

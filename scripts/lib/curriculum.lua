@@ -47,12 +47,14 @@ end
 
 -- Evaluates `policy` alone on fresh episodes of the env's domain with the env's own options.
 -- `overrides` replaces domain options for the evaluation episodes only (e.g. longer games).
-function M.evaluate(env, policy, episodes, seed, overrides)
+-- deterministic = false plays the policy's samples (as in training) instead of its mean action.
+function M.evaluate(env, policy, episodes, seed, overrides, deterministic)
   local cfg = env:config()
   cfg.n, cfg.seed, cfg.threads = nil, nil, nil
   for k, v in pairs(overrides or {}) do cfg[k] = v end
   local eps = taskphase.evaluate(env.name, {
     policy = policy, episodes = episodes, seed = seed, config = cfg, threads = env.threads,
+    deterministic = deterministic ~= false,
   })
   local scores = field_values(eps, "score")
   if #scores == 0 then scores = field_values(eps, "success") end

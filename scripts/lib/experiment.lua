@@ -165,13 +165,17 @@ function M.main(method, args)
     -- The headline measurement at the end of the run: the agent alone on fresh episodes of the
     -- paper's length (tank: 20480-step games, whatever length the training games had).
     local fe = p.final_eval
+    -- Both the mean action and the policy's own samples (what training plays), same episodes.
     local ev = curriculum.evaluate(env, agent, fe.episodes, 2000003, fe.env)
+    local es = curriculum.evaluate(env, agent, fe.episodes, 2000003, fe.env, false)
     final.final_eval_score, final.final_eval_se = ev.eval_score, ev.eval_score_se
-    run:log(loop.iter, { final_eval_score = ev.eval_score, final_eval_se = ev.eval_score_se },
+    final.final_eval_sampled_score, final.final_eval_sampled_se = es.eval_score, es.eval_score_se
+    run:log(loop.iter, { final_eval_score = ev.eval_score, final_eval_se = ev.eval_score_se,
+      final_eval_sampled_score = es.eval_score, final_eval_sampled_se = es.eval_score_se },
       { env_steps = loop.env_steps })
     if not args.quiet then
-      print(("final evaluation, %d episodes (%s): %.3f ± %.3f (standard error)"):format(
-        fe.episodes, fe.label, ev.eval_score, ev.eval_score_se))
+      print(("final evaluation, %d episodes (%s): mean action %.3f ± %.3f, sampled %.3f ± %.3f (standard errors)"):format(
+        fe.episodes, fe.label, ev.eval_score, ev.eval_score_se, es.eval_score, es.eval_score_se))
     end
   end
   run:finish()
