@@ -56,6 +56,13 @@ local function tank(method, preset)
       p.ppo.norm_obs_update = false
       p.ppo.critic_warmup = 20
       p.demo_random_prob = 0
+      -- The guide term (not in the paper; docs/phasing.md): every update also fits the
+      -- demonstrator's action on every state of the rollout, the agent's own included (DAgger's
+      -- labels), at a constant weight of 1. Without it PPO drifts away from the clone once beta
+      -- is 1 (20 M steps: the agent alone -13.9 per 20480-step game against the clone's -2.2).
+      -- No entropy bonus: it inflates sigma on the dimensions the policy saturates.
+      p.ppo.guide_on, p.ppo.guide_coef = "all", 1
+      p.ppo.ent_coef = 0
     end
     if method == "temporal" then
       local window = preset == "paper" and 50 or 10

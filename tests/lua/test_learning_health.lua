@@ -29,25 +29,27 @@ local function run(args)
 end
 
 t.test("temporal phasing held at beta = 0.5 stays near the demonstrator without collapsing", function()
-  -- 1 M steps (122 updates). Measured, seed 1: train_score_300 -0.17 (demonstrator 0; the
-  -- previous preset, with a shared trunk, moving observation statistics, a sigma = 1 clone and
-  -- random injection: -0.71), entropy 3.09 -> 3.72.
+  -- 1 M steps (122 updates). Measured, seed 1: train_score_300 -0.027 (demonstrator 0; without
+  -- the guide term and with the entropy bonus -0.17; the preset before that, with a shared trunk,
+  -- moving observation statistics, a sigma = 1 clone and random injection: -0.71), entropy
+  -- 3.24 -> 2.94.
   local id = run { seed = 1, budget = 1000000, eval_every = 1000, fixed_beta = 0.5 }
   local score = last(id, "train_score_300")
   local entropy = last(id, "entropy")
   print(("  beta 0.5: train_score_300 %.3f, entropy %.3f"):format(score, entropy))
-  assert(score >= -0.5, ("mixed-control score %.3f fell more than 0.5 below the demonstrator's 0"):format(score))
+  assert(score >= -0.3, ("mixed-control score %.3f fell more than 0.3 below the demonstrator's 0"):format(score))
   assert(entropy >= 2.0, ("policy entropy %.3f collapsed below 2.0"):format(entropy))
 end)
 
 t.test("a cloned agent in full control keeps most of its score through its first PPO updates", function()
   -- 40 updates: 20 that train the critic alone, then 20 of the actor. Measured, seed 2: the
-  -- clone scores about -0.2 per 2048-step game alone; train_score_300 after 40 updates -0.65
-  -- (the previous preset: -2.69, where a random policy scores -3.1).
+  -- clone scores about -0.2 per 2048-step game alone; train_score_300 after 40 updates -0.24
+  -- (without the guide term and with the entropy bonus -0.65; the preset before that -2.69,
+  -- where a random policy scores -3.1).
   local id = run { seed = 2, budget = 40 * 8192, eval_every = 1000, fixed_beta = 1 }
   local score = metric(id, "train_score_300", 40)
   print(("  beta 1: train_score_300 after 40 updates %.3f"):format(score))
-  assert(score >= -0.8, ("score %.3f: the first PPO updates destroyed the clone"):format(score))
+  assert(score >= -0.5, ("score %.3f: the first PPO updates destroyed the clone"):format(score))
 end)
 
 t.finish()

@@ -1,5 +1,6 @@
 -- One line per run: highest beta and when beta reached 1, the paper's training score at the end,
--- the agent alone (last evaluation and the closing 20480-step games, tank) and the wall time.
+-- the agent alone (last evaluation and the closing 20480-step games, tank: mean action and the
+-- policy's samples) and the wall time.
 -- usage: taskphase sql results.db -f data/sql/queries/phasing_summary.sql
 SELECT r.id AS run, r.name, r.algorithm, r.seed,
        (SELECT max(value) FROM metrics WHERE run = r.id AND key = 'beta') AS max_beta,
@@ -10,6 +11,8 @@ SELECT r.id AS run, r.name, r.algorithm, r.seed,
          ORDER BY iter DESC LIMIT 1) AS last_eval,
        (SELECT round(value, 3) FROM metrics WHERE run = r.id AND key = 'final_eval_score') AS final_eval_20480,
        (SELECT round(value, 3) FROM metrics WHERE run = r.id AND key = 'final_eval_se') AS final_eval_se,
+       (SELECT round(value, 3) FROM metrics WHERE run = r.id AND key = 'final_eval_sampled_score') AS final_sampled_20480,
+       (SELECT round(value, 3) FROM metrics WHERE run = r.id AND key = 'final_eval_sampled_se') AS final_sampled_se,
        (SELECT max(env_steps) FROM metrics WHERE run = r.id) AS env_steps,
        (SELECT round(max(wall_s)) FROM metrics WHERE run = r.id) AS wall_s,
        r.status
