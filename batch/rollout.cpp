@@ -2,6 +2,7 @@
 #include "batch/rollout.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -32,6 +33,7 @@ void Rollout::resize(int T_, int N_, int obs_dim_, int act_dim_) {
   last_values.resize(N);
   episodes.clear();
   env_steps = 0;
+  env_seconds = policy_seconds = demo_seconds = 0;
 }
 
 const float* Rollout::next_obs(int t, int i) const {
@@ -89,6 +91,14 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
   const bool mixing = mixer != nullptr && !mixer->always_agent();
   std::vector<int64_t> step_in_episode(N);
   std::vector<std::pair<size_t, int32_t>> truncated_rows;  // (t*N+i, final row)
+  using Clock = std::chrono::steady_clock;
+  auto lap = [](Clock::time_point& since) {
+    const auto now = Clock::now();
+    const double s = std::chrono::duration<double>(now - since).count();
+    since = now;
+    return s;
+  };
+  auto tick = Clock::now();
 
   for (int t = 0; t < T; ++t) {
     const size_t base = static_cast<size_t>(t) * N;
@@ -100,8 +110,10 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
             noise_[static_cast<size_t>(i) * ad + k] = static_cast<float>(noise_rng_[i].normal());
       });
     }
+    lap(tick);
     policy.act(env.obs(), N, noise_.data(), deterministic, agent_act_.data(), agent_logp_.data(),
                &out.values[base]);
+    out.policy_seconds += lap(tick);
     float* executed = &out.actions[base * ad];
     float* logp = &out.logp[base];
     if (mixing) {
@@ -111,6 +123,7 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
       if (label_expert)
         std::memcpy(&out.expert_actions[base * ad], demo_act_.data(), sizeof(float) * N * ad);
       mixer->behave(mask_.data(), demo_act_.data(), demo_logp_.data(), injected_.data());
+      out.demo_seconds += lap(tick);
       for (int i = 0; i < N; ++i) {
         const float* src = mask_[i] ? &agent_act_[size_t(i) * ad] : &demo_act_[size_t(i) * ad];
         std::memcpy(executed + size_t(i) * ad, src, sizeof(float) * ad);
@@ -118,7 +131,10 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
         out.demo[base + i] = mask_[i] ? 0 : (injected_[i] ? 2 : 1);
       }
     } else {
-      if (label_expert) env.demonstrate(&out.expert_actions[base * ad]);
+      if (label_expert) {
+        env.demonstrate(&out.expert_actions[base * ad]);
+        out.demo_seconds += lap(tick);
+      }
       std::memcpy(executed, agent_act_.data(), sizeof(float) * N * ad);
       std::memcpy(logp, agent_logp_.data(), sizeof(float) * N);
       std::fill(&out.demo[base], &out.demo[base] + N, 0);
@@ -129,7 +145,9 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
         const size_t j = size_t(i) * ad + k;
         clipped_[j] = std::clamp(executed[j], lo[k], hi[k]);
       }
+    lap(tick);
     env.step(clipped_.data());
+    out.env_seconds += lap(tick);
     std::memcpy(&out.env_rewards[base], env.reward(), sizeof(float) * N);
     std::memcpy(&out.terminated[base], env.terminated(), N);
     std::memcpy(&out.truncated[base], env.truncated(), N);
@@ -146,6 +164,7 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
   }
   out.rewards = out.env_rewards;
   std::memcpy(out.last_obs.data(), env.obs(), sizeof(float) * N * od);
+  lap(tick);
   policy.value(out.last_obs.data(), N, out.last_values.data());
   if (!truncated_rows.empty()) {
     // One batched critic call for every truncation in the rollout.
@@ -157,6 +176,7 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
     for (size_t k = 0; k < truncated_rows.size(); ++k)
       out.final_values[truncated_rows[k].first] = v[k];
   }
+  out.policy_seconds += lap(tick);
   out.env_steps = static_cast<int64_t>(T) * N;
 }
 

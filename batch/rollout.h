@@ -36,6 +36,9 @@ struct Rollout {
   std::vector<float> last_values;  // [N] V(s_T) to bootstrap the rollout end
   std::vector<EpisodeRecord> episodes;  // episodes finished during collection
   int64_t env_steps = 0;
+  // Where collection's time went: stepping the env, the policy's forward passes (actions and
+  // bootstrap values) and the demonstrator with the mixer (wall seconds).
+  double env_seconds = 0, policy_seconds = 0, demo_seconds = 0;
 
   void resize(int T, int N, int obs_dim, int act_dim);
   // s_{t+1} for (t, i): the final observation where the episode ended at t, else obs at t + 1

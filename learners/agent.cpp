@@ -133,7 +133,12 @@ IterationStats Agent::iterate(const IterateDef& def) {
   collector_->collect(env, ppo_->policy(), beta < 1.0 ? mixer_.get() : nullptr, T, ro_,
                       def.deterministic, label);
   const double collect_s = seconds_since(t0);
-  if (def.reward) def.reward->process(ro_, ppo_->policy(), def.reward_beta);
+  double reward_s = 0;
+  if (def.reward) {
+    const auto t1 = Clock::now();
+    def.reward->process(ro_, ppo_->policy(), def.reward_beta);
+    reward_s = seconds_since(t1);
+  }
   IterationStats s;
   s.update = ppo_->update(ro_);
   const double wall = seconds_since(t0);
@@ -148,6 +153,11 @@ IterationStats Agent::iterate(const IterateDef& def) {
   s.total_env_steps = total_env_steps_;
   s.iteration = ppo_->iteration();
   s.collect_seconds = collect_s;
+  s.env_seconds = ro_.env_seconds;
+  s.policy_seconds = ro_.policy_seconds;
+  s.demo_seconds = ro_.demo_seconds;
+  s.reward_seconds = reward_s;
+  s.gae_seconds = s.update.prepare_seconds;
   s.update_seconds = s.update.seconds;
   s.wall_seconds = wall;
   s.samples_per_s = wall > 0 ? ro_.env_steps / wall : 0.0;

@@ -30,7 +30,10 @@ struct IterateDef {
 };
 
 // The per-iteration statistics besides PPO's own (TP_PPO_STATS) and the episodes:
-// X(type, name, initial value).
+// X(type, name, initial value). Timings: collect_seconds holds env_seconds (stepping),
+// policy_seconds (forward passes) and demo_seconds (demonstrator and mixer); reward_seconds is
+// the reward hook (AIRL: discriminator training and relabelling); gae_seconds PPO's batch
+// preparation and update_seconds its epochs.
 #define TP_ITERATION_STATS(X)         \
   X(double, beta, 1.0)                \
   X(double, mean_reward, 0.0)         \
@@ -38,6 +41,11 @@ struct IterateDef {
   X(int64_t, total_env_steps, 0)      \
   X(int64_t, iteration, 0)            \
   X(double, collect_seconds, 0.0)     \
+  X(double, env_seconds, 0.0)         \
+  X(double, policy_seconds, 0.0)      \
+  X(double, demo_seconds, 0.0)        \
+  X(double, reward_seconds, 0.0)      \
+  X(double, gae_seconds, 0.0)         \
   X(double, update_seconds, 0.0)      \
   X(double, wall_seconds, 0.0)        \
   X(double, samples_per_s, 0.0)       \

@@ -259,6 +259,7 @@ PpoStats Ppo::update(const Rollout& ro) {
                                 " instances, the rollout has " + std::to_string(N));
   if (od != policy_.obs_dim() || ro.act_dim != policy_.act_dim())
     throw std::invalid_argument("rollout obs/act sizes do not match the policy");
+  const auto t0 = std::chrono::steady_clock::now();
   obs_.resize(size_t(B) * od);
   rew_.resize(B);
   adv_.resize(B);
@@ -289,7 +290,10 @@ PpoStats Ppo::update(const Rollout& ro) {
           "ppo guide_on=all needs the demonstrator's label on every step; the rollout has none");
     b.expert = ro.expert_actions.data();
   }
+  const double prepare =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   PpoStats st = train(b);
+  st.prepare_seconds = prepare;
   size_t nd = 0;
   for (uint8_t d : ro.demo) nd += d != 0;
   st.demo_share = B > 0 ? double(nd) / B : 0.0;

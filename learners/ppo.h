@@ -93,6 +93,7 @@ struct PpoStats {
   TP_PPO_STATS(TP_PPO_STATS_DECLARE)
 #undef TP_PPO_STATS_DECLARE
   double seconds = 0, samples_per_s = 0;  // update only: epochs * batch / seconds
+  double prepare_seconds = 0;  // normalising the batch and GAE, before the epochs
   std::vector<double> log_std;
 };
 

@@ -1,4 +1,5 @@
 // Lua binding of the progress reporter: taskphase.progress{total=N, label="..."}.
+#include <chrono>
 #include <memory>
 
 #include "shell/lua_modules.h"
@@ -89,6 +90,14 @@ int progress_tostring(lua_State* L) {
   return 1;
 }
 
+// taskphase.clock(): seconds of a monotonic wall clock (os.clock is CPU time, os.time whole
+// seconds), for scripts that time their own stages.
+int clock_now(lua_State* L) {
+  lua_pushnumber(L, std::chrono::duration<double>(
+                        std::chrono::steady_clock::now().time_since_epoch()).count());
+  return 1;
+}
+
 }  // namespace
 
 void open_progress_module(lua_State* L) {
@@ -105,6 +114,7 @@ void open_progress_module(lua_State* L) {
 
   lua::push_taskphase_table(L);
   TP_LUA_FIELD(L, "progress", progress_new);
+  TP_LUA_FIELD(L, "clock", clock_now);
   lua_pop(L, 1);
 }
 

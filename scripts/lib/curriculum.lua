@@ -171,6 +171,10 @@ function M.run(o)
       loop.annealed = true
       metrics.annealed = 1
     end
+    -- Time the previous iteration spent writing the store and its checkpoint (this one's is
+    -- known only after it is written).
+    metrics.store_seconds = loop.store_s or 0
+    local store_t0 = taskphase.clock()
     if run then
       run:log(loop.iter, metrics, { env_steps = loop.env_steps, episodes = logged })
       if raised then run:phase(schedule:value(), loop.iter + 1) end
@@ -181,6 +185,7 @@ function M.run(o)
         })
       end
     end
+    loop.store_s = taskphase.clock() - store_t0
     last = metrics
     local note = ("β=%.3f"):format(schedule:value())
     if metrics.eval_score then note = note .. (" eval=%.3f"):format(metrics.eval_score) end

@@ -12,7 +12,9 @@ local case = arg.case or error("golden.lua: give case=tp_tank|rp_pickplace|evalu
 
 -- Timings differ between runs; everything else must not.
 local TIMING = { wall_seconds = true, collect_seconds = true, update_seconds = true,
-  samples_per_s = true, collect_steps_per_s = true, update_samples_per_s = true }
+  samples_per_s = true, collect_steps_per_s = true, update_samples_per_s = true,
+  env_seconds = true, policy_seconds = true, demo_seconds = true, reward_seconds = true,
+  gae_seconds = true }
 
 local function emit(prefix, v)
   local t = type(v)

@@ -1,0 +1,87 @@
+-- Training throughput of a preset, stage by stage: real iterations into a scratch database.
+--
+-- taskphase run scripts/bench_train.lua method=temporal|reward|ppo domain=tank|pickplace|slide
+--   preset=quick|paper iterations=K [threads=T n=N steps=S ppo.KEY=VALUE ...]
+-- Prints env-steps/s of the training loop (rollout, reward hook, learner, store) and where the
+-- time went: env stepping, the policy's forward passes during the rollout, the demonstrator and
+-- mixer, the reward hook (AIRL), GAE, PPO's epochs (with their GFLOP/s) and the store. The first
+-- `skip` iterations (default 2) are left out (first-touch allocations, critic warm-up is not).
+
+local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
+package.path = here .. "/?.lua;" .. package.path
+
+local experiment = require("lib.experiment")
+local presets = require("lib.presets")
+
+local args = {}
+for k, v in pairs(arg or {}) do if type(k) == "string" then args[k] = v end end
+local method = args.method or "temporal"
+local iterations = args.iterations or 20
+local skip = args.skip or 2
+args.method, args.iterations, args.skip = nil, nil, nil
+if math.type(iterations) ~= "integer" or iterations < 1 then error("iterations must be a positive integer") end
+if math.type(skip) ~= "integer" or skip < 0 or skip >= iterations then
+  error("skip must be an integer in [0, iterations)")
+end
+
+local domain, preset = args.domain or "tank", args.preset or "quick"
+local p = presets.get(method, domain, preset)
+local steps = args.steps or p.steps
+local db_path = os.tmpname()
+os.remove(db_path)
+args.db, args.budget, args.quiet = db_path, iterations * steps, true
+args.eval_every, args.final_eval = iterations + 1, 0
+args.domain, args.preset = domain, preset
+
+local id = experiment.main(method, args)
+local db = taskphase.store.open(db_path)
+local function total(key)
+  local r = db:query("SELECT sum(value) AS s FROM metrics WHERE run = ? AND key = ? AND iter > ?", id, key, skip)
+  return r[1] and r[1].s or 0
+end
+local env_steps = total("env_steps")
+local wall = total("wall_seconds") + total("store_seconds")
+local collect, envs, pol, demo = total("collect_seconds"), total("env_seconds"), total("policy_seconds"), total("demo_seconds")
+local reward, gae, update, store = total("reward_seconds"), total("gae_seconds"), total("update_seconds"), total("store_seconds")
+local epochs_samples = total("epochs") * steps
+
+-- FLOPs of PPO's epochs: forward 2 and backward 4 multiply-adds per weight and sample (the
+-- backward pass also forms the input gradients, except for the first layer; counted anyway).
+local probe = taskphase.make(domain, { n = 1 })
+local ppo = {}
+for k, v in pairs(p.ppo) do ppo[k] = v end
+for k, v in pairs(args.ppo or {}) do ppo[k] = v end
+local function weights(widths)
+  local w, prev = 0, probe.obs_dim
+  for _, h in ipairs(widths) do w = w + prev * h + h; prev = h end
+  return w, prev
+end
+local hidden = ppo.hidden or { 64, 64 }
+local trunk, last = weights(hidden)
+local nets = ppo.topology == "separate" and 2 * trunk or trunk
+local per_sample = 6 * (nets + last * (probe.act_dim + 1))
+local gflops = update > 0 and per_sample * epochs_samples / update / 1e9 or 0
+
+local n = args.n or p.n
+local result = { env_steps = env_steps, wall = wall, steps_per_s = env_steps / wall, gflops = gflops,
+  stages = { env = envs, policy = pol, demonstrator = demo, collect_rest = collect - envs - pol - demo,
+    reward = reward, gae = gae, update = update, store = store,
+    other = wall - collect - reward - gae - update - store } }
+print(("bench train: %s %s preset=%s, %d iterations of %d steps (%d instances), %d thread(s), first %d left out")
+  :format(method, domain, preset, iterations, steps, n, args.threads or 1, skip))
+print(("training: %.0f env-steps/s (%.2f s for %d steps)"):format(env_steps / wall, wall, math.floor(env_steps)))
+local function row(name, s, extra)
+  print(("  %-28s %8.3f s %6.1f %%  %s"):format(name, s, 100 * s / wall, extra or ""))
+end
+row("env stepping", envs, ("%.0f env-steps/s of stepping alone"):format(env_steps / math.max(envs, 1e-9)))
+row("policy during rollout", pol, ("%.0f samples/s"):format(env_steps / math.max(pol, 1e-9)))
+row("demonstrator and mixer", demo)
+row("rest of collection", collect - envs - pol - demo)
+row("reward hook (AIRL)", reward)
+row("GAE and batch preparation", gae)
+row("PPO epochs", update, ("%.1f GFLOP/s (%.2f MFLOP per sample)"):format(gflops, per_sample / 1e6))
+row("store and checkpoints", store)
+row("other", wall - collect - reward - gae - update - store)
+db:close()
+os.remove(db_path)
+return result

@@ -1,0 +1,38 @@
+-- scripts/bench_train.lua through the real shell: every stage is timed and the stages add up.
+local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
+package.path = here .. "/?.lua;" .. package.path
+
+local t = require("harness")
+
+local function bench(args)
+  arg = args
+  return dofile(here .. "/../../scripts/bench_train.lua")
+end
+
+t.test("temporal phasing on the tank: stages add up to the loop's wall time", function()
+  local r = bench { method = "temporal", domain = "tank", iterations = 4, skip = 1 }
+  t.eq(r.env_steps, 3 * 8192, "env steps of the timed iterations")
+  local sum = 0
+  for name, s in pairs(r.stages) do
+    if name ~= "other" and name ~= "collect_rest" then assert(s >= 0, name .. " is negative") end
+    sum = sum + s
+  end
+  t.near(sum, r.wall, 1e-9 * r.wall, "sum of the stages")
+  assert(r.stages.env > 0 and r.stages.policy > 0 and r.stages.update > 0, "a stage was not timed")
+  assert(r.stages.demonstrator > 0, "temporal phasing asks the demonstrator on every step")
+  t.eq(r.stages.reward, 0.0, "no reward hook in temporal phasing")
+  assert(r.gflops > 0 and r.steps_per_s > 0)
+end)
+
+t.test("reward phasing times the discriminator as the reward hook", function()
+  local r = bench { method = "reward", domain = "pickplace", iterations = 3, skip = 1, n = 4, steps = 256 }
+  assert(r.stages.reward > 0, "AIRL's time was not counted")
+  t.eq(r.stages.demonstrator, 0.0, "reward phasing does not ask the demonstrator while collecting")
+end)
+
+t.test("bad arguments are refused by name", function()
+  t.raises(function() bench { iterations = 0 } end, "iterations")
+  t.raises(function() bench { iterations = 3, skip = 3 } end, "skip")
+end)
+
+t.finish()
