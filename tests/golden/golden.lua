@@ -1,7 +1,7 @@
 -- Golden runs: fixed-seed training and evaluation whose every output is compared bit for bit.
 --
 --   taskphase run tests/golden/golden.lua case=tp_tank|rp_pickplace|evaluate
---   taskphase run tests/golden/golden.lua case=old_checkpoint dir=tests/golden [write=true]
+--   taskphase run tests/golden/golden.lua case=old_checkpoint|old_formats dir=tests/golden [write=true]
 --
 -- Prints one "key value" line per value (doubles with %.17g). tests/golden/test_golden*.cpp
 -- compare the output with tests/golden/<case>.txt; see tests/golden/README.md to regenerate.
@@ -161,6 +161,104 @@ elseif case == "old_checkpoint" then
     emit("iter" .. iter, agent:iterate { steps = 4 * 32, beta = 0.5, mixer = "random_block",
       block = 4, fixed_rule = "paper", demo_random_prob = -1, demo_density = -1,
       random_density = -1 })
+  end
+elseif case == "old_formats" then
+  -- Checkpoints in the layouts before the field lists (PPO versions 2 and 3, AIRL states 1 and
+  -- 2), written by the build that recorded old_formats.txt, must load and continue exactly.
+  -- write=true makes the files; only a build that still writes PPO version 3 and AIRL state 2
+  -- can (the version-2 and AIRL version-1 files are cut out of those, byte by byte).
+  local dir = arg.dir or error("golden.lua: old_formats needs dir=tests/golden")
+  local function read(name)
+    local f = assert(io.open(dir .. "/" .. name, "rb"))
+    local s = f:read("a")
+    f:close()
+    return s
+  end
+  local function write(name, s)
+    local f = assert(io.open(dir .. "/" .. name, "wb"))
+    f:write(s)
+    f:close()
+  end
+  local TANK = { n = 4, seed = 7, threads = 2, episode_steps = 64 }
+  -- Every option the later versions added, away from its default (guide term only in v3).
+  local V2 = with(PPO, { hidden = { 8 }, minibatch = 64, seed = 7, activation = "relu",
+    topology = "separate", value_loss = "clipped_only", vf_clip = 0.3, demo_term = "truncated",
+    rho_bar = 0.8, demo_likelihood = "clipped", demo_injected = "out", norm_obs_update = false,
+    critic_warmup = 1, demo_logp = "policy" })
+  local V3 = with(V2, { demo_term = "sn_clip", is_norm = "code", guide_coef = 0.5,
+    guide_decay = 0.9, guide_on = "demo", guide_loss = "mse" })
+  local function tank_iter()
+    return { steps = 4 * 32, beta = 0.5, mixer = "random_step", block = 4, fixed_rule = "paper",
+      demo_random_prob = -1, demo_density = -1, random_density = -1 }
+  end
+  local PICK = { n = 4, seed = 8, threads = 2 }
+  local RP = with(PPO, { hidden = { 16 }, gamma = 0.98, minibatch = 100, seed = 8 })
+  local AIRL1 = { hidden = { 16 }, lr = 3e-4, adam_eps = 1e-8, gamma = 0.98, batch = 100,
+    steps_per_update = 2, dense_form = "logit", dense_scale = 2.0, mixer = "random",
+    normalize_obs = true, obs_clip = 10.0, seed = 8, demos = 4, demo_transitions = 200,
+    demo_envs = 4, demo_seed = 12 }
+  local AIRL2 = with(AIRL1, { dense_form = "f", label_smoothing = 0.05, input_noise = 0.1,
+    skip_above = 0.95, update_every = 2, grad_penalty = 0.5, gp_eps = 0.2,
+    dense_norm = "running", auc_expert = 64 })
+  local function rp_iter(iter)
+    return { steps = 4 * 50, reward_beta = 0.1 * iter }
+  end
+  if arg.write then
+    for _, v in ipairs({ { "v2", V2 }, { "v3", V3 } }) do
+      local env = taskphase.make("tank", TANK)
+      local agent = taskphase.ppo(env, v[2])
+      for _ = 1, 3 do agent:iterate(tank_iter()) end
+      local bytes = agent:checkpoint()
+      if v[1] == "v2" then
+        -- Version 3 appended the guide term's 24 bytes to the definition: magic, version, the
+        -- network (46 bytes with one hidden width), 13 doubles, 30 bytes, version 2's 17 bytes.
+        local cut = 8 + 46 + 4 * #v[2].hidden + 104 + 30 + 17
+        bytes = bytes:sub(1, 4) .. string.pack("<I4", 2) .. bytes:sub(9, cut) ..
+          bytes:sub(cut + 24 + 1)
+      end
+      write("agent_" .. v[1] .. ".ckpt", bytes)
+      write("env_" .. v[1] .. ".state", env:save_state())
+    end
+    for _, v in ipairs({ { "v1", AIRL1 }, { "v2", AIRL2 } }) do
+      local env = taskphase.make("pickplace", PICK)
+      local agent = taskphase.ppo(env, RP)
+      local airl = taskphase.airl(env, v[2])
+      for iter = 1, 3 do agent:iterate(with(rp_iter(iter), { reward = airl })) end
+      local state = airl:save()
+      if v[1] == "v1" then
+        -- Version 2 added 52 bytes of options after the seed and 64 bytes at the end (rollout
+        -- counter, noise stream, R_d statistics); version 1's header is "taskphase-airl-1".
+        local magic, name, demos, envs, n, seed, inner = string.unpack("<s8s8i4i4i8I8s8", state)
+        local H = #v[2].hidden
+        local seed_end = 24 + 12 + 8 + 4 * H + 24 + 12 + 8 + 8 + #v[2].mixer + 1 + 8 + 8
+        inner = string.pack("<s8", "taskphase-airl-1") .. inner:sub(25, seed_end) ..
+          inner:sub(seed_end + 52 + 1, #inner - 64)
+        state = string.pack("<s8s8i4i4i8I8s8", magic, name, demos, envs, n, seed, inner)
+      end
+      write("airl_" .. v[1] .. ".state", state)
+      write("airl_agent_" .. v[1] .. ".ckpt", agent:checkpoint())
+      write("airl_env_" .. v[1] .. ".state", env:save_state())
+    end
+  end
+  for _, v in ipairs({ "v2", "v3" }) do
+    local env = taskphase.make("tank", TANK)
+    env:load_state(read("env_" .. v .. ".state"))
+    local agent = taskphase.load(read("agent_" .. v .. ".ckpt"), env)
+    emit("ppo_" .. v .. ".info", agent:info())
+    for iter = 4, 5 do emit("ppo_" .. v .. ".iter" .. iter, agent:iterate(tank_iter())) end
+    emit("ppo_" .. v .. ".checksum", agent:checksum())
+  end
+  for _, v in ipairs({ "v1", "v2" }) do
+    local env = taskphase.make("pickplace", PICK)
+    env:load_state(read("airl_env_" .. v .. ".state"))
+    local agent = taskphase.load(read("airl_agent_" .. v .. ".ckpt"), env)
+    local airl = taskphase.load_airl(read("airl_" .. v .. ".state"), env)
+    emit("airl_" .. v .. ".config", airl:config())
+    for iter = 4, 5 do
+      emit("airl_" .. v .. ".iter" .. iter, agent:iterate(with(rp_iter(iter), { reward = airl })))
+      emit("airl_" .. v .. ".stats" .. iter, airl:stats())
+    end
+    emit("airl_" .. v .. ".checksum", agent:checksum())
   end
 else
   error("golden.lua: unknown case '" .. tostring(case) .. "'")

@@ -24,5 +24,17 @@ TEST(GoldenRuns, OldCheckpointContinues) {
   expect_golden("old_checkpoint", r.out);
 }
 
+// The checkpoint layouts before the field lists: PPO versions 2 and 3, AIRL states 1 and 2, as
+// written by the build that recorded old_formats.txt; loading them and training on must give
+// the recorded iterations.
+TEST(GoldenRuns, OldFormatsContinue) {
+  TempDir dir;
+  const auto r = run_taskphase(
+      dir, {"run", std::string(TP_SOURCE_DIR) + "/tests/golden/golden.lua", "case=old_formats",
+            "dir=" + std::string(TP_SOURCE_DIR) + "/tests/golden"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_golden("old_formats", r.out);
+}
+
 }  // namespace
 }  // namespace tp::test
