@@ -13,16 +13,6 @@
 
 namespace tp {
 
-Activation activation_from_name(const std::string& name) {
-  if (name == "tanh") return Activation::tanh;
-  if (name == "relu") return Activation::relu;
-  throw std::invalid_argument("activation '" + name + "' is not one of: tanh, relu");
-}
-
-const char* activation_name(Activation a) {
-  return a == Activation::tanh ? "tanh" : "relu";
-}
-
 void orthogonal_init(int out, int in, double gain, uint64_t seed, double* w) {
   const int big = std::max(out, in), small = std::min(out, in);
   Rng rng(seed);

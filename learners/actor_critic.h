@@ -8,21 +8,32 @@
 
 #include "batch/policy.h"
 #include "batch/thread_pool.h"
+#include "core/fields.h"
 #include "learners/mlp.h"
 #include "learners/normalizer.h"
 
 namespace tp {
 
+// The network's definition, listed once (core/fields.h): X(type, member, config key, default,
+// lo, hi). Read by hand beside the list (read_ppo_def), hence no config key here: the sizes
+// (from the env), `hidden` (a list of whole layer widths), `shared` (the two-way choice
+// topology = shared | separate) and `seed` (derived from PPO's seed).
+#define TP_ACTOR_CRITIC_FIELDS(X)                                            \
+  X(int, obs_dim, nullptr, 0, 0, 0)                                          \
+  X(int, act_dim, nullptr, 0, 0, 0)                                          \
+  X(std::vector<int>, hidden, nullptr, (std::vector<int>{64, 64}), 1, 16384) \
+  X(Activation, activation, "activation", Activation::tanh, 0, 0)            \
+  /* one trunk with mean and value heads (the paper); false: two MLPs */     \
+  X(bool, shared, nullptr, true, 0, 0)                                       \
+  X(double, log_std_init, "log_std_init", 0.0, -5.0, 2.0)                    \
+  X(bool, normalize_obs, "norm_obs", true, 0, 0)                             \
+  X(double, obs_clip, "obs_clip", 10.0, 1e-3, 1e6)                           \
+  X(uint64_t, seed, nullptr, 0, 0, 0)
+
 struct ActorCriticDef {
-  int obs_dim = 0, act_dim = 0;
-  std::vector<int> hidden{64, 64};
-  Activation activation = Activation::tanh;
-  bool shared = true;  // one trunk with mean and value heads (the paper); false: two MLPs
-  double log_std_init = 0.0;
-  bool normalize_obs = true;
-  double obs_clip = 10.0;
-  uint64_t seed = 0;
+  TP_ACTOR_CRITIC_FIELDS(TP_FIELD_DECLARE)
 };
+TP_FIELD_VISITORS(ActorCriticDef, TP_ACTOR_CRITIC_FIELDS)
 
 // Canonical parameter order (fixed; checksums and checkpoints depend on it):
 //   separate: actor MLP layers (W, b each), critic MLP layers, log-std;

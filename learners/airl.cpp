@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <optional>
 #include <stdexcept>
 
 #include "core/bytes.h"
@@ -10,38 +11,19 @@
 namespace tp {
 namespace {
 
-// Version 2 adds the stabiliser options, the rollout counter, the noise stream and the R_d
-// statistics; version 1 states still load (with those options off).
-constexpr const char* kMagic = "taskphase-airl-2";
+// Version 3 stores the definition as a field record (core/fields.h); version 2 added the
+// stabiliser options, the rollout counter, the noise stream and the R_d statistics to
+// version 1. All three load.
+constexpr const char* kMagic = "taskphase-airl-3";
+constexpr const char* kMagicV2 = "taskphase-airl-2";
 constexpr const char* kMagicV1 = "taskphase-airl-1";
 
-void write_def(ByteWriter& w, const AirlDef& d) {
-  w.put<int32_t>(d.obs_dim);
-  w.put<int32_t>(d.act_dim);
-  w.put<int32_t>(d.n_envs);
-  w.put_vector(d.hidden);
-  w.put<double>(d.lr);
-  w.put<double>(d.adam_eps);
-  w.put<double>(d.gamma);
-  w.put<int32_t>(d.batch);
-  w.put<int32_t>(d.steps_per_update);
-  w.put<int32_t>(static_cast<int32_t>(d.dense_form));
-  w.put<double>(d.dense_scale);
-  w.put_string(d.mixer);
-  w.put<uint8_t>(d.normalize_obs);
-  w.put<double>(d.obs_clip);
-  w.put<uint64_t>(d.seed);
-  w.put<double>(d.label_smoothing);
-  w.put<double>(d.input_noise);
-  w.put<double>(d.skip_above);
-  w.put<int32_t>(d.update_every);
-  w.put<double>(d.grad_penalty);
-  w.put<double>(d.gp_eps);
-  w.put<int32_t>(static_cast<int32_t>(d.dense_norm));
-  w.put<int32_t>(d.auc_expert);
-}
-
-AirlDef read_def(ByteReader& r, int version) {
+// ---- Frozen legacy code: the definition's layout in state versions 1 and 2 ----
+// History, not a second field list: these versions are never written again, and this reader
+// must keep reading them exactly as they were written (positional fields, the dense form and
+// norm as int32 values, version 2's options absent from version 1 and left at the values
+// version 1 behaved as). Never add a field here.
+AirlDef read_def_v1_v2(ByteReader& r, int version) {
   AirlDef d;
   d.obs_dim = r.get<int32_t>();
   d.act_dim = r.get<int32_t>();
@@ -56,10 +38,20 @@ AirlDef read_def(ByteReader& r, int version) {
   if (form < 0 || form > 2) throw std::runtime_error("AIRL state: unknown dense form");
   d.dense_form = static_cast<DenseForm>(form);
   d.dense_scale = r.get<double>();
-  d.mixer = r.get_string();
+  const std::string mixer = r.get_string();
+  const std::optional<RewardMix> mix = enum_from_name<RewardMix>(mixer);
+  if (!mix) throw std::runtime_error("AIRL state: unknown mixer '" + mixer + "'");
+  d.mixer = *mix;
   d.normalize_obs = r.get<uint8_t>() != 0;
   d.obs_clip = r.get<double>();
   d.seed = r.get<uint64_t>();
+  d.label_smoothing = 0.0;
+  d.input_noise = 0.0;
+  d.skip_above = 0.0;
+  d.update_every = 1;
+  d.grad_penalty = 0.0;
+  d.gp_eps = 0.1;
+  d.dense_norm = DenseNorm::none;
   if (version >= 2) {
     d.label_smoothing = r.get<double>();
     d.input_noise = r.get<double>();
@@ -76,14 +68,27 @@ AirlDef read_def(ByteReader& r, int version) {
   }
   return d;
 }
+// ---- End of frozen legacy code ----
 
-// Returns the state's format version (1 or 2).
+void write_def(ByteWriter& w, const AirlDef& d) {
+  write_field_record(w, d);
+}
+
+// Returns the state's format version (1, 2 or 3).
 int check_magic(ByteReader& r) {
   const std::string m = r.get_string();
-  if (m == kMagic) return 2;
+  if (m == kMagic) return 3;
+  if (m == kMagicV2) return 2;
   if (m == kMagicV1) return 1;
   throw std::runtime_error("not an AIRL state (wrong header '" + m + "'; this build reads " +
-                           kMagicV1 + " and " + kMagic + ")");
+                           kMagicV1 + ", " + kMagicV2 + " and " + kMagic + ")");
+}
+
+AirlDef read_def(ByteReader& r, int version) {
+  if (version < 3) return read_def_v1_v2(r, version);
+  AirlDef d;
+  read_field_record(r, d, "AIRL state");
+  return d;
 }
 
 // The first M entries of a uniformly random permutation of [0, n) (partial Fisher-Yates on a
@@ -101,23 +106,6 @@ void draw_without_replacement(Rng& rng, int64_t n, int M, std::vector<int64_t>& 
 }
 
 }  // namespace
-
-DenseForm dense_form_from_name(const std::string& name) {
-  if (name == "softplus") return DenseForm::softplus;
-  if (name == "logit") return DenseForm::logit;
-  if (name == "f") return DenseForm::f;
-  throw ConfigError("config key 'dense_form' = '" + name +
-                    "' is not allowed; choose one of softplus | logit | f");
-}
-
-const char* dense_form_name(DenseForm f) {
-  switch (f) {
-    case DenseForm::softplus: return "softplus";
-    case DenseForm::logit: return "logit";
-    case DenseForm::f: return "f";
-  }
-  return "?";
-}
 
 double ranking_auc(const double* pos, int64_t n_pos, const double* neg, int64_t n_neg) {
   if (n_pos < 1 || n_neg < 1) return 0.5;
@@ -147,34 +135,14 @@ AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs) {
   d.obs_dim = obs_dim;
   d.act_dim = act_dim;
   d.n_envs = n_envs;
+  // `hidden` has no generic reading (TP_AIRL_FIELDS): whole widths, at least one layer.
   d.hidden.clear();
   for (double h : c.numbers("hidden", {128, 128}, 1, 4096)) {
     if (h != std::floor(h)) throw ConfigError("config key 'hidden' must list whole layer widths");
     d.hidden.push_back(static_cast<int>(h));
   }
   if (d.hidden.empty()) throw ConfigError("config key 'hidden' must list at least one layer");
-  d.lr = c.number("lr", d.lr, 0.0, 1.0);
-  d.adam_eps = c.number("adam_eps", d.adam_eps, 0.0, 1.0);
-  d.gamma = c.number("gamma", d.gamma, 0.0, 1.0);
-  d.batch = static_cast<int>(c.integer("batch", d.batch, 1, 1 << 22));
-  d.steps_per_update = static_cast<int>(c.integer("steps_per_update", d.steps_per_update, 0, 1000));
-  d.dense_form =
-      dense_form_from_name(c.choice("dense_form", "softplus", {"softplus", "logit", "f"}));
-  d.dense_scale = c.number("dense_scale", d.dense_scale, 0.0, 1e6);
-  d.mixer = c.choice("mixer", d.mixer, {"constant", "random"});
-  d.normalize_obs = c.flag("normalize_obs", d.normalize_obs);
-  d.obs_clip = c.number("obs_clip", d.obs_clip, 0.1, 1e6);
-  d.seed = static_cast<uint64_t>(c.integer("seed", 0, 0, int64_t(1) << 53));
-  d.label_smoothing = c.number("label_smoothing", d.label_smoothing, 0.0, 0.49);
-  d.input_noise = c.number("input_noise", d.input_noise, 0.0, 100.0);
-  d.skip_above = c.number("skip_above", d.skip_above, 0.0, 1.0);
-  d.update_every = static_cast<int>(c.integer("update_every", d.update_every, 1, 1000000));
-  d.grad_penalty = c.number("grad_penalty", d.grad_penalty, 0.0, 1e6);
-  d.gp_eps = c.number("gp_eps", d.gp_eps, 1e-4, 10.0);
-  d.dense_norm = c.choice("dense_norm", "none", {"none", "running"}) == "running"
-                     ? DenseNorm::running
-                     : DenseNorm::none;
-  d.auc_expert = static_cast<int>(c.integer("auc_expert", d.auc_expert, 0, 1 << 24));
+  read_config_fields(c, d);
   return d;
 }
 
@@ -212,7 +180,7 @@ Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int t
       pool_(threads >= 2 ? std::make_unique<ThreadPool>(2) : nullptr),
       norm_(def.obs_dim, def.normalize_obs, def.obs_clip),
       rng_(Rng::stream(def.seed, 0x4149524C, 0x53414D50)),
-      mixer_(def.n_envs, derive_seed(def.seed, 0x4149524C, 0x4D4958), def.mixer),
+      mixer_(def.n_envs, derive_seed(def.seed, 0x4149524C, 0x4D4958), enum_name(def.mixer)),
       noise_rng_(Rng::stream(def.seed, 0x4149524C, 0x4E4F4953)) {
   if (!expert_ || expert_->size() < 1) throw std::invalid_argument("AIRL needs demonstrations");
   if (expert_->obs_dim() != def.obs_dim || expert_->act_dim() != def.act_dim) {

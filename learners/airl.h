@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 #include "batch/rollout.h"
 #include "batch/thread_pool.h"
 #include "core/config.h"
+#include "core/fields.h"
 #include "core/rng.h"
 #include "learners/adam.h"
 #include "learners/expert_buffer.h"
@@ -167,8 +169,6 @@ class AirlDiscriminator {
 };
 
 enum class DenseForm { softplus, logit, f };
-DenseForm dense_form_from_name(const std::string& name);
-const char* dense_form_name(DenseForm f);
 
 // R_d from a logit: softplus(logit) = -log(1 - D) >= 0 (the authors' arm code), or the logit
 // itself, log D - log(1 - D) = f - log pi (Fu et al.); then multiplied by dense_scale.
@@ -189,36 +189,74 @@ enum class DenseNorm { none, running };
 // Area under the ROC curve of a score separating `pos` from `neg`: P(pos > neg) + P(tie) / 2.
 double ranking_auc(const double* pos, int64_t n_pos, const double* neg, int64_t n_neg);
 
-struct AirlDef {
-  int obs_dim = 0, act_dim = 0;
-  int n_envs = 1;  // instances per rollout (the random mixer keeps one stream per instance)
-  std::vector<int> hidden{128, 128};
-  double lr = 3e-4;
-  double adam_eps = 1e-8;
-  double gamma = 0.99;       // the RL discount (0.99 tank, 0.98 arm)
-  int batch = 1024;          // transitions per side per discriminator step
-  int steps_per_update = 4;  // discriminator steps per rollout
-  DenseForm dense_form = DenseForm::softplus;
-  double dense_scale = 1.0;        // R_d multiplier to match the target reward's scale (recorded)
-  std::string mixer = "constant";  // constant (V1) | random (V2)
-  bool normalize_obs = true;       // statistics fitted once on the demonstrations, then frozen
-  double obs_clip = 10.0;
-  uint64_t seed = 0;
-  // Stabilisers against a discriminator that wins outright; all off by default.
-  double label_smoothing = 0.0;  // soft targets 1 - ls (expert) and ls (policy)
-  double input_noise = 0.0;      // std of Gaussian noise on the normalised s, s' of both sides
-  double skip_above = 0.0;       // skip a step's update while its batch accuracy (mean of the
-                                 // two sides, before the update) is >= this; 0 never skips
-  int update_every = 1;          // train on every k-th rollout only (ratio steps_per_update / k)
-  double grad_penalty = 0.0;     // weight of a finite-difference input-gradient penalty
-  double gp_eps = 0.1;           // its step, in normalised input units
-  DenseNorm dense_norm = DenseNorm::none;
-  int auc_expert = 2048;  // expert transitions (evenly spaced) for the per-rollout AUC; 0 = off
-};
+// How R_d enters the reward (batch/reward_mixer.h): constant (V1) | random (V2).
+enum class RewardMix { constant, random };
+inline std::span<const char* const> field_names(RewardMix) {
+  static constexpr const char* names[] = {"constant", "random"};
+  return names;
+}
+inline std::span<const char* const> field_names(DenseForm) {
+  static constexpr const char* names[] = {"softplus", "logit", "f"};
+  return names;
+}
+inline std::span<const char* const> field_names(DenseNorm) {
+  static constexpr const char* names[] = {"none", "running"};
+  return names;
+}
 
-// Reads the AIRL options (keys: hidden, lr, adam_eps, gamma, batch, steps_per_update, dense_form,
-// dense_scale, mixer, normalize_obs, obs_clip, seed, label_smoothing, input_noise, skip_above,
-// update_every, grad_penalty, gp_eps, dense_norm, auc_expert) with their defaults and ranges.
+// AIRL's options, listed once (core/fields.h): X(type, member, config key, default, lo, hi).
+// The list drives the struct, read_airl_def, the state's definition record and airl:config().
+// Read by hand beside it, hence no config key: the sizes (from the env) and `hidden` (a list of
+// whole layer widths).
+//   n_envs           instances per rollout (the random mixer keeps one stream per instance)
+//   gamma            the RL discount (0.99 tank, 0.98 arm)
+//   batch            transitions per side per discriminator step
+//   steps_per_update discriminator steps per rollout
+//   dense_scale      R_d multiplier to match the target reward's scale (recorded)
+//   normalize_obs    statistics fitted once on the demonstrations, then frozen
+// Stabilisers against a discriminator that wins outright; all off by default:
+//   label_smoothing  soft targets 1 - ls (expert) and ls (policy)
+//   input_noise      std of Gaussian noise on the normalised s, s' of both sides
+//   skip_above       skip a step's update while its batch accuracy (mean of the two sides,
+//                    before the update) is >= this; 0 never skips
+//   update_every     train on every k-th rollout only (ratio steps_per_update / k)
+//   grad_penalty     weight of a finite-difference input-gradient penalty; gp_eps its step, in
+//                    normalised input units
+//   auc_expert       expert transitions (evenly spaced) for the per-rollout AUC; 0 = off
+// A field added here is one line; its default must keep the behaviour from before it (older
+// states load without it).
+#define TP_AIRL_FIELDS(X)                                                              \
+  X(int, obs_dim, nullptr, 0, 0, 0)                                                    \
+  X(int, act_dim, nullptr, 0, 0, 0)                                                    \
+  X(int, n_envs, nullptr, 1, 0, 0)                                                     \
+  X(std::vector<int>, hidden, nullptr, (std::vector<int>{128, 128}), 1, 4096)          \
+  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                                  \
+  X(double, adam_eps, "adam_eps", 1e-8, 0.0, 1.0)                                      \
+  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                            \
+  X(int, batch, "batch", 1024, 1, 1 << 22)                                             \
+  X(int, steps_per_update, "steps_per_update", 4, 0, 1000)                             \
+  X(DenseForm, dense_form, "dense_form", DenseForm::softplus, 0, 0)                    \
+  X(double, dense_scale, "dense_scale", 1.0, 0.0, 1e6)                                 \
+  X(RewardMix, mixer, "mixer", RewardMix::constant, 0, 0)                              \
+  X(bool, normalize_obs, "normalize_obs", true, 0, 0)                                  \
+  X(double, obs_clip, "obs_clip", 10.0, 0.1, 1e6)                                      \
+  X(uint64_t, seed, "seed", 0, 0, int64_t(1) << 53)                                    \
+  X(double, label_smoothing, "label_smoothing", 0.0, 0.0, 0.49)                        \
+  X(double, input_noise, "input_noise", 0.0, 0.0, 100.0)                               \
+  X(double, skip_above, "skip_above", 0.0, 0.0, 1.0)                                   \
+  X(int, update_every, "update_every", 1, 1, 1000000)                                  \
+  X(double, grad_penalty, "grad_penalty", 0.0, 0.0, 1e6)                               \
+  X(double, gp_eps, "gp_eps", 0.1, 1e-4, 10.0)                                         \
+  X(DenseNorm, dense_norm, "dense_norm", DenseNorm::none, 0, 0)                        \
+  X(int, auc_expert, "auc_expert", 2048, 0, 1 << 24)
+
+struct AirlDef {
+  TP_AIRL_FIELDS(TP_FIELD_DECLARE)
+};
+TP_FIELD_VISITORS(AirlDef, TP_AIRL_FIELDS)
+
+// Reads the AIRL options (`hidden` and the keys of TP_AIRL_FIELDS) with their defaults and
+// ranges.
 AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs);
 
 // Means over the discriminator steps of the last process() call (accuracies and loss are read

@@ -15,18 +15,7 @@ namespace tp {
 
 BcDef read_bc_def(const Config& c) {
   BcDef d;
-  const std::string loss = c.choice("loss", "mse", {"mse", "nll", "nll_clipped"});
-  d.loss = loss == "mse" ? BcLoss::mse : (loss == "nll" ? BcLoss::nll : BcLoss::nll_clipped);
-  d.lr = c.number("lr", 1e-3, 0.0, 1.0);
-  d.epochs = static_cast<int>(c.integer("epochs", 20, 1, 100000));
-  d.minibatch = static_cast<int>(c.integer("minibatch", 256, 1, 1 << 24));
-  d.val_frac = c.number("val_frac", 0.2, 0.0, 0.9);
-  d.patience = static_cast<int>(c.integer("patience", 5, 1, 100000));
-  d.log_std_floor = c.number("log_std_floor", -2.0, -10.0, 2.0);
-  d.log_std_after = c.number("log_std_after", 0.0, -5.0, 2.0);
-  d.fit_normalizer = c.flag("fit_normalizer", true);
-  d.agree_tol = c.number("agree_tol", 0.1, 0.0, 2.0);
-  d.seed = static_cast<uint64_t>(c.integer("seed", 1, 0, INT64_MAX));
+  read_config_fields(c, d);
   return d;
 }
 

@@ -6,23 +6,38 @@
 
 #include "batch/thread_pool.h"
 #include "core/config.h"
+#include "core/fields.h"
 #include "learners/actor_critic.h"
 #include "learners/ppo_loss.h"
 
 namespace tp {
 
+// Behaviour cloning's options, listed once (core/fields.h): X(type, member, config key, default,
+// lo, hi). Cloning is not checkpointed, so the list drives the struct and read_bc_def.
+//   val_frac       share of episodes held out for validation (split by episode)
+//   patience       epochs without a better validation loss before stopping
+//   log_std_floor  nll: log-std is clamped from below after every step
+//   log_std_after  mse: log-std is set to this once cloning ends
+//   fit_normalizer fit the observation statistics to the demonstrations first
+//   agree_tol      action agreement: every dimension within this of the demonstrator's
+#define TP_BC_FIELDS(X)                                       \
+  X(BcLoss, loss, "loss", BcLoss::mse, 0, 0)                  \
+  X(double, lr, "lr", 1e-3, 0.0, 1.0)                         \
+  X(int, epochs, "epochs", 20, 1, 100000)                     \
+  X(int, minibatch, "minibatch", 256, 1, 1 << 24)             \
+  X(double, val_frac, "val_frac", 0.2, 0.0, 0.9)              \
+  X(int, patience, "patience", 5, 1, 100000)                  \
+  X(double, log_std_floor, "log_std_floor", -2.0, -10.0, 2.0) \
+  X(double, log_std_after, "log_std_after", 0.0, -5.0, 2.0)   \
+  X(bool, fit_normalizer, "fit_normalizer", true, 0, 0)       \
+  X(double, agree_tol, "agree_tol", 0.1, 0.0, 2.0)            \
+  X(uint64_t, seed, "seed", 1, 0, INT64_MAX)
+
 struct BcDef {
-  BcLoss loss = BcLoss::mse;
-  double lr = 1e-3, adam_eps = 1e-8;
-  int epochs = 20, minibatch = 256;
-  double val_frac = 0.2;        // share of episodes held out for validation (split by episode)
-  int patience = 5;             // epochs without a better validation loss before stopping
-  double log_std_floor = -2.0;  // nll: log-std is clamped from below after every step
-  double log_std_after = 0.0;   // mse: log-std is set to this once cloning ends
-  bool fit_normalizer = true;   // fit the observation statistics to the demonstrations first
-  double agree_tol = 0.1;       // action agreement: every dimension within this of the demo's
-  uint64_t seed = 1;
+  TP_BC_FIELDS(TP_FIELD_DECLARE)
+  double adam_eps = 1e-8;  // not an option (never was): Adam's epsilon for cloning
 };
+TP_FIELD_VISITORS(BcDef, TP_BC_FIELDS)
 
 BcDef read_bc_def(const Config& c);
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -18,8 +19,10 @@ namespace tp {
 
 enum class Activation { tanh, relu };
 
-Activation activation_from_name(const std::string& name);
-const char* activation_name(Activation a);
+inline std::span<const char* const> field_names(Activation) {  // core/fields.h
+  static constexpr const char* names[] = {"tanh", "relu"};
+  return names;
+}
 
 // Layer sizes of one network: in -> hidden[0] -> ... -> out. Hidden layers apply the activation;
 // the output layer is affine unless activate_output is set (a shared trunk's last layer).

@@ -16,86 +16,18 @@ namespace tp {
 namespace {
 
 constexpr uint32_t kPpoMagic = 0x4F505054;  // "TPPO"
-// 2: demo_likelihood, demo_injected, update_obs_norm; 3: the guide term
-constexpr uint32_t kPpoVersion = 3;
+// 2: demo_likelihood, demo_injected, update_obs_norm; 3: the guide term; 4: the definition as
+// field records (core/fields.h), so later options need no new version
+constexpr uint32_t kPpoVersion = 4;
 constexpr size_t kParamBlock = 16384;  // fixed blocks for the norm and Adam passes
 
 }  // namespace
-
-DemoTerm demo_term_from_name(const std::string& s) {
-  if (s == "sn_clip") return DemoTerm::sn_clip;
-  if (s == "ppo_clip") return DemoTerm::ppo_clip;
-  if (s == "truncated") return DemoTerm::truncated;
-  if (s == "ignore") return DemoTerm::ignore;
-  throw std::invalid_argument("demo_term '" + s +
-                              "' is not one of sn_clip, ppo_clip, truncated, ignore");
-}
-IsNorm is_norm_from_name(const std::string& s) {
-  if (s == "demo_only") return IsNorm::demo_only;
-  if (s == "code") return IsNorm::code;
-  if (s == "all") return IsNorm::all;
-  throw std::invalid_argument("is_norm '" + s + "' is not one of demo_only, code, all");
-}
-ValueLoss value_loss_from_name(const std::string& s) {
-  if (s == "half_mse") return ValueLoss::half_mse;
-  if (s == "clipped") return ValueLoss::clipped;
-  if (s == "mse") return ValueLoss::mse;
-  if (s == "clipped_only") return ValueLoss::clipped_only;
-  throw std::invalid_argument("value_loss '" + s +
-                              "' is not one of half_mse, clipped, mse, clipped_only");
-}
-const char* demo_term_name(DemoTerm d) {
-  switch (d) {
-    case DemoTerm::sn_clip:
-      return "sn_clip";
-    case DemoTerm::ppo_clip:
-      return "ppo_clip";
-    case DemoTerm::truncated:
-      return "truncated";
-    default:
-      return "ignore";
-  }
-}
-const char* is_norm_name(IsNorm n) {
-  return n == IsNorm::demo_only ? "demo_only" : (n == IsNorm::code ? "code" : "all");
-}
-DemoLikelihood demo_likelihood_from_name(const std::string& s) {
-  if (s == "gaussian") return DemoLikelihood::gaussian;
-  if (s == "clipped") return DemoLikelihood::clipped;
-  throw std::invalid_argument("demo_likelihood '" + s + "' is not one of gaussian, clipped");
-}
-DemoInjected demo_injected_from_name(const std::string& s) {
-  if (s == "in") return DemoInjected::in;
-  if (s == "out") return DemoInjected::out;
-  throw std::invalid_argument("demo_injected '" + s + "' is not one of in, out");
-}
-const char* demo_likelihood_name(DemoLikelihood l) {
-  return l == DemoLikelihood::gaussian ? "gaussian" : "clipped";
-}
-const char* demo_injected_name(DemoInjected d) { return d == DemoInjected::in ? "in" : "out"; }
-GuideOn guide_on_from_name(const std::string& s) {
-  if (s == "demo") return GuideOn::demo;
-  if (s == "all") return GuideOn::all;
-  throw std::invalid_argument("guide_on '" + s + "' is not one of demo, all");
-}
-const char* guide_on_name(GuideOn g) { return g == GuideOn::demo ? "demo" : "all"; }
-const char* value_loss_name(ValueLoss v) {
-  switch (v) {
-    case ValueLoss::half_mse:
-      return "half_mse";
-    case ValueLoss::clipped:
-      return "clipped";
-    case ValueLoss::mse:
-      return "mse";
-    default:
-      return "clipped_only";
-  }
-}
 
 PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
   PpoDef d;
   d.net.obs_dim = obs_dim;
   d.net.act_dim = act_dim;
+  // The network's options without a generic reading (TP_ACTOR_CRITIC_FIELDS).
   const auto hidden = c.numbers("hidden", {64, 64}, 1, 16384);
   if (hidden.empty()) throw ConfigError("config key 'hidden' must list at least one layer width");
   d.net.hidden.clear();
@@ -103,88 +35,43 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
     if (h != std::floor(h)) throw ConfigError("config key 'hidden' must hold integers");
     d.net.hidden.push_back(static_cast<int>(h));
   }
-  d.net.activation = activation_from_name(c.choice("activation", "tanh", {"tanh", "relu"}));
   d.net.shared = c.choice("topology", "shared", {"shared", "separate"}) == "shared";
-  d.net.log_std_init = c.number("log_std_init", 0.0, -5.0, 2.0);
-  d.net.normalize_obs = c.flag("norm_obs", true);
-  d.net.obs_clip = c.number("obs_clip", 10.0, 1e-3, 1e6);
-  d.gamma = c.number("gamma", 0.99, 0.0, 1.0);
-  d.lam = c.number("lam", 0.95, 0.0, 1.0);
-  d.lr = c.number("lr", 3e-4, 0.0, 1.0);
-  d.adam_eps = c.number("adam_eps", 1e-5, 1e-12, 1.0);
-  d.clip = c.number("clip", 0.2, 1e-4, 10.0);
-  d.ent_coef = c.number("ent_coef", 0.0, -1.0, 10.0);
-  d.vf_coef = c.number("vf_coef", 0.5, 0.0, 100.0);
-  d.max_grad_norm = c.number("max_grad_norm", 0.5, 0.0, 1e9);
-  d.epochs = static_cast<int>(c.integer("epochs", 3, 1, 1000));
-  d.minibatch = static_cast<int>(c.integer("minibatch", 2048, 1, 1 << 24));
+  read_config_fields(c, d.net);
+  read_config_fields(c, d.loss);
+  // value_clip = true is the older spelling of value_loss = clipped: it sets that key's default,
+  // and the two may not disagree.
   const bool value_clip = c.flag("value_clip", false);
-  const std::string vl = c.choice("value_loss", value_clip ? "clipped" : "half_mse",
-                                  {"half_mse", "clipped", "mse", "clipped_only"});
-  if (c.has("value_clip") && c.has("value_loss") && value_clip != (vl == "clipped"))
+  if (value_clip) d.value_loss = ValueLoss::clipped;
+  read_config_fields(c, d);
+  if (c.has("value_clip") && c.has("value_loss") && value_clip != (d.value_loss == ValueLoss::clipped))
     throw ConfigError("config keys 'value_clip' and 'value_loss' disagree; give one of them");
-  d.value_loss = value_loss_from_name(vl);
-  d.vf_clip = c.number("vf_clip", 0.2, 1e-6, 1e9);
-  d.normalize_reward = c.flag("norm_reward", true);
-  d.reward_clip = c.number("reward_clip", 10.0, 1e-3, 1e9);
-  d.normalize_adv = c.flag("norm_adv", true);
-  d.demo_term = demo_term_from_name(
-      c.choice("demo_term", "sn_clip", {"sn_clip", "ppo_clip", "truncated", "ignore"}));
-  d.is_norm = is_norm_from_name(c.choice("is_norm", "demo_only", {"demo_only", "code", "all"}));
-  d.logz_weight = c.number("logz_weight", 1e-3, 0.0, 1e3);
-  d.rho_bar = c.number("rho_bar", 1.0, 1e-6, 1e6);
-  d.target_kl = c.number("target_kl", 0.0, 0.0, 1e3);
-  d.demo_likelihood = demo_likelihood_from_name(
-      c.choice("demo_likelihood", "gaussian", {"gaussian", "clipped"}));
-  d.demo_injected = demo_injected_from_name(c.choice("demo_injected", "in", {"in", "out"}));
-  d.update_obs_norm = c.flag("norm_obs_update", true);
-  d.critic_warmup = static_cast<int>(c.integer("critic_warmup", 0, 0, 1 << 30));
-  d.demo_logp = c.choice("demo_logp", "behaviour", {"behaviour", "policy"}) == "behaviour"
-                    ? DemoLogp::behaviour
-                    : DemoLogp::policy;
-  d.guide_coef = c.number("guide_coef", 0.0, 0.0, 1e6);
-  d.guide_decay = c.number("guide_decay", 1.0, 0.0, 1.0);
-  d.guide_on = guide_on_from_name(c.choice("guide_on", "demo", {"demo", "all"}));
-  const std::string gl = c.choice("guide_loss", "nll_clipped", {"mse", "nll", "nll_clipped"});
-  d.guide_loss = gl == "mse" ? BcLoss::mse : (gl == "nll" ? BcLoss::nll : BcLoss::nll_clipped);
-  d.seed = static_cast<uint64_t>(c.integer("seed", 1, 0, INT64_MAX));
   d.net.seed = derive_seed(d.seed, 0x4E4554);  // "NET"
   return d;
 }
 
+namespace {
+
+// Checkpoint format 4 and later: the network's, the loss head's and PPO's own field records.
 void write_ppo_def(ByteWriter& w, const PpoDef& d) {
-  w.put<int32_t>(d.net.obs_dim);
-  w.put<int32_t>(d.net.act_dim);
-  w.put_vector(d.net.hidden);
-  w.put<int32_t>(static_cast<int32_t>(d.net.activation));
-  w.put<uint8_t>(d.net.shared);
-  w.put<double>(d.net.log_std_init);
-  w.put<uint8_t>(d.net.normalize_obs);
-  w.put<double>(d.net.obs_clip);
-  w.put<uint64_t>(d.net.seed);
-  for (double v : {d.gamma, d.lam, d.lr, d.adam_eps, d.clip, d.ent_coef, d.vf_coef, d.max_grad_norm,
-                   d.vf_clip, d.reward_clip, d.logz_weight, d.rho_bar, d.target_kl})
-    w.put<double>(v);
-  w.put<int32_t>(d.epochs);
-  w.put<int32_t>(d.minibatch);
-  w.put<int32_t>(static_cast<int32_t>(d.value_loss));
-  w.put<uint8_t>(d.normalize_reward);
-  w.put<uint8_t>(d.normalize_adv);
-  w.put<int32_t>(static_cast<int32_t>(d.demo_term));
-  w.put<int32_t>(static_cast<int32_t>(d.is_norm));
-  w.put<uint64_t>(d.seed);
-  w.put<int32_t>(static_cast<int32_t>(d.demo_likelihood));
-  w.put<int32_t>(static_cast<int32_t>(d.demo_injected));
-  w.put<uint8_t>(d.update_obs_norm);
-  w.put<int32_t>(d.critic_warmup);
-  w.put<int32_t>(static_cast<int32_t>(d.demo_logp));
-  w.put<double>(d.guide_coef);
-  w.put<double>(d.guide_decay);
-  w.put<int32_t>(static_cast<int32_t>(d.guide_on));
-  w.put<int32_t>(static_cast<int32_t>(d.guide_loss));
+  write_field_record(w, d.net);
+  write_field_record(w, d.loss);
+  write_field_record(w, d);
 }
 
-PpoDef read_ppo_def(ByteReader& r, uint32_t version) {
+PpoDef read_ppo_def(ByteReader& r) {
+  PpoDef d;
+  read_field_record(r, d.net, "PPO checkpoint: network");
+  read_field_record(r, d.loss, "PPO checkpoint: loss");
+  read_field_record(r, d, "PPO checkpoint");
+  return d;
+}
+
+// ---- Frozen legacy code: the definition's layout in checkpoint versions 1 to 3 ----
+// History, not a second field list: these versions are never written again, and this reader
+// must keep reading them exactly as they were written (positional fields, enums as their
+// int32 values, later versions' fields absent from earlier ones and left at the defaults they
+// had then). Never add a field here.
+PpoDef read_ppo_def_v1_to_v3(ByteReader& r, uint32_t version) {
   PpoDef d;
   d.net.obs_dim = r.get<int32_t>();
   d.net.act_dim = r.get<int32_t>();
@@ -195,25 +82,36 @@ PpoDef read_ppo_def(ByteReader& r, uint32_t version) {
   d.net.normalize_obs = r.get<uint8_t>() != 0;
   d.net.obs_clip = r.get<double>();
   d.net.seed = r.get<uint64_t>();
-  for (double* v :
-       {&d.gamma, &d.lam, &d.lr, &d.adam_eps, &d.clip, &d.ent_coef, &d.vf_coef, &d.max_grad_norm,
-        &d.vf_clip, &d.reward_clip, &d.logz_weight, &d.rho_bar, &d.target_kl})
+  for (double* v : {&d.gamma, &d.lam, &d.lr, &d.adam_eps, &d.loss.clip, &d.loss.ent_coef,
+                    &d.vf_coef, &d.max_grad_norm, &d.vf_clip, &d.reward_clip, &d.loss.logz_weight,
+                    &d.loss.rho_bar, &d.target_kl})
     *v = r.get<double>();
   d.epochs = r.get<int32_t>();
   d.minibatch = r.get<int32_t>();
   d.value_loss = static_cast<ValueLoss>(r.get<int32_t>());
   d.normalize_reward = r.get<uint8_t>() != 0;
-  d.normalize_adv = r.get<uint8_t>() != 0;
-  d.demo_term = static_cast<DemoTerm>(r.get<int32_t>());
-  d.is_norm = static_cast<IsNorm>(r.get<int32_t>());
+  d.loss.normalize_adv = r.get<uint8_t>() != 0;
+  d.loss.demo = static_cast<DemoTerm>(r.get<int32_t>());
+  d.loss.norm = static_cast<IsNorm>(r.get<int32_t>());
   d.seed = r.get<uint64_t>();
+  // Version 1 had none of these; its builds behaved as the values below.
+  d.loss.likelihood = DemoLikelihood::gaussian;
+  d.loss.injected = DemoInjected::in;
+  d.update_obs_norm = true;
+  d.critic_warmup = 0;
+  d.demo_logp = DemoLogp::behaviour;
   if (version >= 2) {
-    d.demo_likelihood = static_cast<DemoLikelihood>(r.get<int32_t>());
-    d.demo_injected = static_cast<DemoInjected>(r.get<int32_t>());
+    d.loss.likelihood = static_cast<DemoLikelihood>(r.get<int32_t>());
+    d.loss.injected = static_cast<DemoInjected>(r.get<int32_t>());
     d.update_obs_norm = r.get<uint8_t>() != 0;
     d.critic_warmup = r.get<int32_t>();
     d.demo_logp = static_cast<DemoLogp>(r.get<int32_t>());
   }
+  // Versions 1 and 2 had no guide term: off.
+  d.guide_coef = 0.0;
+  d.guide_decay = 1.0;
+  d.guide_on = GuideOn::demo;
+  d.guide_loss = BcLoss::nll_clipped;
   if (version >= 3) {
     d.guide_coef = r.get<double>();
     d.guide_decay = r.get<double>();
@@ -222,6 +120,9 @@ PpoDef read_ppo_def(ByteReader& r, uint32_t version) {
   }
   return d;
 }
+// ---- End of frozen legacy code ----
+
+}  // namespace
 
 Ppo::Ppo(const PpoDef& def, int n_envs, ThreadPool* pool)
     : def_(def),
@@ -245,11 +146,11 @@ void Ppo::set_lr(double lr) {
 }
 void Ppo::set_ent_coef(double c) {
   if (!(c >= -1 && c <= 10)) throw ConfigError("config key 'ent_coef' must be in [-1, 10]");
-  def_.ent_coef = c;
+  def_.loss.ent_coef = c;
 }
 void Ppo::set_clip(double c) {
   if (!(c >= 1e-4 && c <= 10)) throw ConfigError("config key 'clip' must be in [0.0001, 10]");
-  def_.clip = c;
+  def_.loss.clip = c;
 }
 
 PpoStats Ppo::update(const Rollout& ro) {
@@ -318,7 +219,7 @@ void Ppo::old_policy_logp(const Rollout& ro) {
     for (int j = 0; j < n; ++j) {
       const float* a = ro.actions.data() + size_t(rows[s + j]) * A;
       logp_[rows[s + j]] = static_cast<float>(
-          def_.demo_likelihood == DemoLikelihood::clipped
+          def_.loss.likelihood == DemoLikelihood::clipped
               ? clipped_logp(A, a, m + size_t(j) * A, policy_.log_std())
               : gaussian_logp(A, a, m + size_t(j) * A, policy_.log_std()));
     }
@@ -376,7 +277,7 @@ PpoStats Ppo::train(const PpoBatch& b) {
         &acc.demo_logp, &acc.demo_z, &acc.demo_loss_share, &acc.guide_loss, &acc.guide_share})
     *v /= n;
   acc.lr = def_.lr;
-  acc.ent_coef = def_.ent_coef;
+  acc.ent_coef = def_.loss.ent_coef;
   acc.guide_coef = guide_weight();
   acc.log_std.assign(policy_.log_std(), policy_.log_std() + A);
   acc.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -427,18 +328,8 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   pb.logp_b = mb_logp_.data();
   pb.adv = mb_adv_.data();
   pb.demo = b.demo ? mb_demo_.data() : nullptr;
-  PolicyLossDef ld;
-  ld.clip = def_.clip;
-  ld.ent_coef = def_.ent_coef;
-  ld.normalize_adv = def_.normalize_adv;
-  ld.demo = def_.demo_term;
-  ld.norm = def_.is_norm;
-  ld.logz_weight = def_.logz_weight;
-  ld.rho_bar = def_.rho_bar;
-  ld.likelihood = def_.demo_likelihood;
-  ld.injected = def_.demo_injected;
   PolicyLossStats ps;
-  const double clip_v = def_.value_loss == ValueLoss::clipped_only ? def_.vf_clip : def_.clip;
+  const double clip_v = def_.value_loss == ValueLoss::clipped_only ? def_.vf_clip : def_.loss.clip;
   double lp = 0, lv = 0, norm = 0;
   if (policy_.separate()) {
     // One dispatch: the actor's forward, policy loss, backward and squared-gradient sum on one
@@ -450,7 +341,7 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
       policy_.forward_network(lane, mb_obs_.data(), M);
       if (lane == 0) {
         pb.mean = policy_.mean();
-        lp = policy_loss(pb, ld, work_, dmean_.data(), policy_.log_std_grad(), &ps);
+        lp = policy_loss(pb, def_.loss, work_, dmean_.data(), policy_.log_std_grad(), &ps);
         guide(pb.mean);
         policy_.backward_network(0, mb_obs_.data(), M, dmean_.data());
         sq[0] = sum_squares(g, policy_.network_begin(0), policy_.network_end(0)) +
@@ -466,7 +357,7 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   } else {
     policy_.forward(mb_obs_.data(), M);
     pb.mean = policy_.mean();
-    lp = policy_loss(pb, ld, work_, dmean_.data(), policy_.log_std_grad(), &ps);
+    lp = policy_loss(pb, def_.loss, work_, dmean_.data(), policy_.log_std_grad(), &ps);
     guide(pb.mean);
     lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss, clip_v,
                     def_.vf_coef, dvalue_.data());
@@ -597,7 +488,7 @@ std::unique_ptr<Ppo> Ppo::load(const std::vector<uint8_t>& bytes, ThreadPool* po
   if (version < 1 || version > kPpoVersion)
     throw std::runtime_error("PPO checkpoint version " + std::to_string(version) +
                              " is not supported (expected " + std::to_string(kPpoVersion) + ")");
-  const PpoDef def = read_ppo_def(r, version);
+  const PpoDef def = version >= 4 ? read_ppo_def(r) : read_ppo_def_v1_to_v3(r, version);
   const int n_envs = r.get<int32_t>();
   auto ppo = std::make_unique<Ppo>(def, n_envs, pool);
   auto params = r.get_vector<float>();

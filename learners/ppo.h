@@ -18,42 +18,60 @@
 
 namespace tp {
 
+// PPO's own options, listed once (core/fields.h): X(type, member, config key, default, lo, hi).
+// With the network's (TP_ACTOR_CRITIC_FIELDS) and the loss head's (TP_POLICY_LOSS_FIELDS) they
+// drive read_ppo_def, the checkpoint and agent:info(). Read by hand beside the list: `value_clip`,
+// the older spelling of value_loss = clipped (it sets value_loss's default), and the network's
+// seed, derived from `seed`.
+//   value_loss/vf_clip  vf_clip is the clip range of clipped_only (SB3 clip_range_vf); clipped
+//                       uses the loss head's `clip`
+//   target_kl           > 0: stop the epochs early once an epoch's mean approx_kl exceeds it
+//   update_obs_norm     false: the observation statistics stay as they are (e.g. as behaviour
+//                       cloning fitted them), so the inputs of a warm-started network do not
+//                       drift with the agent's own state visits
+//   critic_warmup       the first `critic_warmup` updates train the critic alone (the value
+//                       head on the shared trunk's features, or the whole critic network), so a
+//                       warm-started actor is not moved by advantages from an untrained critic,
+//                       nor its trunk by the first large value-loss gradients
+//   guide_*             the guide term (an auxiliary imitation loss, not in the paper):
+//                       guide_coef * decay^k times the behaviour-cloning loss `guide_loss`
+//                       towards the demonstrator's action, averaged over the minibatch, at
+//                       update k. guide_on = demo: on the steps the demonstrator's script
+//                       controlled (DAPG's decaying demonstration term on the phased task's own
+//                       demonstrator steps); all: on every step, labelled by asking the
+//                       demonstrator what it would do there (DAgger's labels; needs
+//                       Rollout::expert_actions). 0 = off.
+// A field added here is one line; its default must keep the behaviour from before it (older
+// checkpoints load without it).
+#define TP_PPO_FIELDS(X)                                                        \
+  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                     \
+  X(double, lam, "lam", 0.95, 0.0, 1.0)                                         \
+  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                           \
+  X(double, adam_eps, "adam_eps", 1e-5, 1e-12, 1.0)                             \
+  X(double, vf_coef, "vf_coef", 0.5, 0.0, 100.0)                                \
+  X(double, max_grad_norm, "max_grad_norm", 0.5, 0.0, 1e9)                      \
+  X(int, epochs, "epochs", 3, 1, 1000)                                          \
+  X(int, minibatch, "minibatch", 2048, 1, 1 << 24)                              \
+  X(ValueLoss, value_loss, "value_loss", ValueLoss::half_mse, 0, 0)             \
+  X(double, vf_clip, "vf_clip", 0.2, 1e-6, 1e9)                                 \
+  X(bool, normalize_reward, "norm_reward", true, 0, 0)                          \
+  X(double, reward_clip, "reward_clip", 10.0, 1e-3, 1e9)                        \
+  X(double, target_kl, "target_kl", 0.0, 0.0, 1e3)                              \
+  X(bool, update_obs_norm, "norm_obs_update", true, 0, 0)                       \
+  X(int, critic_warmup, "critic_warmup", 0, 0, 1 << 30)                         \
+  X(DemoLogp, demo_logp, "demo_logp", DemoLogp::behaviour, 0, 0)                \
+  X(double, guide_coef, "guide_coef", 0.0, 0.0, 1e6)                            \
+  X(double, guide_decay, "guide_decay", 1.0, 0.0, 1.0)                          \
+  X(GuideOn, guide_on, "guide_on", GuideOn::demo, 0, 0)                         \
+  X(BcLoss, guide_loss, "guide_loss", BcLoss::nll_clipped, 0, 0)                \
+  X(uint64_t, seed, "seed", 1, 0, INT64_MAX)
+
 struct PpoDef {
   ActorCriticDef net;
-  double gamma = 0.99, lam = 0.95;
-  double lr = 3e-4, adam_eps = 1e-5;
-  double clip = 0.2, ent_coef = 0.0, vf_coef = 0.5, max_grad_norm = 0.5;
-  int epochs = 3, minibatch = 2048;
-  ValueLoss value_loss = ValueLoss::half_mse;
-  double vf_clip = 0.0;  // clip range of clipped_only (SB3 clip_range_vf); clipped uses `clip`
-  bool normalize_reward = true;
-  double reward_clip = 10.0;
-  bool normalize_adv = true;
-  DemoTerm demo_term = DemoTerm::sn_clip;
-  IsNorm is_norm = IsNorm::demo_only;
-  double logz_weight = 1e-3, rho_bar = 1.0;
-  double target_kl = 0.0;  // > 0: stop the epochs early once an epoch's mean approx_kl exceeds it
-  DemoLikelihood demo_likelihood = DemoLikelihood::gaussian;
-  DemoInjected demo_injected = DemoInjected::in;
-  // false: the observation statistics stay as they are (e.g. as behaviour cloning fitted them),
-  // so the inputs of a warm-started network do not drift with the agent's own state visits.
-  bool update_obs_norm = true;
-  // The first `critic_warmup` updates train the critic alone (the value head on the shared
-  // trunk's features, or the whole critic network), so a warm-started actor is not moved by
-  // advantages from an untrained critic, nor its trunk by the first large value-loss gradients.
-  int critic_warmup = 0;
-  DemoLogp demo_logp = DemoLogp::behaviour;
-  // Guide term (an auxiliary imitation loss, not in the paper): guide_coef * decay^k times the
-  // behaviour-cloning loss `guide_loss` towards the demonstrator's action, averaged over the
-  // minibatch, at update k. guide_on = demo: on the steps the demonstrator's script controlled
-  // (DAPG's decaying demonstration term on the phased task's own demonstrator steps);
-  // all: on every step, labelled by asking the demonstrator what it would do there (DAgger's
-  // labels; needs Rollout::expert_actions). 0 = off.
-  double guide_coef = 0.0, guide_decay = 1.0;
-  GuideOn guide_on = GuideOn::demo;
-  BcLoss guide_loss = BcLoss::nll_clipped;
-  uint64_t seed = 0;
+  PolicyLossDef loss;  // clip, ent_coef, norm_adv and the demonstrator term
+  TP_PPO_FIELDS(TP_FIELD_DECLARE)
 };
+TP_FIELD_VISITORS(PpoDef, TP_PPO_FIELDS)
 
 // Reads every PPO option from `c` with its default and range (keys in docs/learners.md). The
 // caller calls c.reject_unknown() once all layers have read their keys.
@@ -181,10 +199,5 @@ class Ppo {
   std::vector<double> partial_;
   std::vector<std::pair<size_t, size_t>> critic_ranges_;  // [begin, end) trained in warm-up
 };
-
-// Writes/reads a PpoDef field by field (checkpoint format).
-void write_ppo_def(ByteWriter& w, const PpoDef& d);
-// `version` is the checkpoint's format version (older ones lack the later fields: defaults).
-PpoDef read_ppo_def(ByteReader& r, uint32_t version);
 
 }  // namespace tp

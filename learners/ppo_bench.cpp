@@ -133,8 +133,8 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
   d.net.seed = opt.seed;
   d.seed = opt.seed;
   d.lr = w.lr;
-  d.clip = w.clip;
-  d.ent_coef = w.ent;
+  d.loss.clip = w.clip;
+  d.loss.ent_coef = w.ent;
   d.vf_coef = 0.5;
   d.max_grad_norm = 0.5;
   d.adam_eps = 1e-5;

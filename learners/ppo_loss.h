@@ -4,9 +4,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
+#include "core/fields.h"
 #include "learners/gaussian.h"
 
 namespace tp {
@@ -43,31 +45,56 @@ enum class DemoLogp { behaviour, policy };
 // Which steps the guide term (PpoDef::guide_coef) imitates the demonstrator on.
 enum class GuideOn { demo, all };
 
-DemoTerm demo_term_from_name(const std::string& s);
-IsNorm is_norm_from_name(const std::string& s);
-ValueLoss value_loss_from_name(const std::string& s);
-const char* demo_term_name(DemoTerm d);
-const char* is_norm_name(IsNorm n);
-const char* value_loss_name(ValueLoss v);
-DemoLikelihood demo_likelihood_from_name(const std::string& s);
-DemoInjected demo_injected_from_name(const std::string& s);
-const char* demo_likelihood_name(DemoLikelihood l);
-const char* demo_injected_name(DemoInjected d);
-GuideOn guide_on_from_name(const std::string& s);
-const char* guide_on_name(GuideOn g);
+// Names of each enum's values in enumerator order (core/fields.h: config choices, checkpoints).
+inline std::span<const char* const> field_names(DemoTerm) {
+  static constexpr const char* names[] = {"sn_clip", "ppo_clip", "truncated", "ignore"};
+  return names;
+}
+inline std::span<const char* const> field_names(IsNorm) {
+  static constexpr const char* names[] = {"demo_only", "code", "all"};
+  return names;
+}
+inline std::span<const char* const> field_names(ValueLoss) {
+  static constexpr const char* names[] = {"half_mse", "clipped", "mse", "clipped_only"};
+  return names;
+}
+inline std::span<const char* const> field_names(DemoLikelihood) {
+  static constexpr const char* names[] = {"gaussian", "clipped"};
+  return names;
+}
+inline std::span<const char* const> field_names(DemoInjected) {
+  static constexpr const char* names[] = {"in", "out"};
+  return names;
+}
+inline std::span<const char* const> field_names(DemoLogp) {
+  static constexpr const char* names[] = {"behaviour", "policy"};
+  return names;
+}
+inline std::span<const char* const> field_names(GuideOn) {
+  static constexpr const char* names[] = {"demo", "all"};
+  return names;
+}
+
+// The loss head's options, listed once (core/fields.h): X(type, member, config key, default,
+// lo, hi). They are PPO's options of the same keys (PpoDef::loss).
+#define TP_POLICY_LOSS_FIELDS(X)                                                        \
+  X(double, clip, "clip", 0.2, 1e-4, 10.0)                                              \
+  X(double, ent_coef, "ent_coef", 0.0, -1.0, 10.0)                                      \
+  X(bool, normalize_adv, "norm_adv", true, 0, 0)                                        \
+  X(DemoTerm, demo, "demo_term", DemoTerm::sn_clip, 0, 0)                               \
+  X(IsNorm, norm, "is_norm", IsNorm::demo_only, 0, 0)                                   \
+  X(double, logz_weight, "logz_weight", 1e-3, 0.0, 1e3)                                 \
+  X(double, rho_bar, "rho_bar", 1.0, 1e-6, 1e6)                                         \
+  X(DemoLikelihood, likelihood, "demo_likelihood", DemoLikelihood::gaussian, 0, 0)      \
+  X(DemoInjected, injected, "demo_injected", DemoInjected::in, 0, 0)
 
 struct PolicyLossDef {
-  double clip = 0.2;
-  double ent_coef = 0.0;
-  bool normalize_adv = true;
-  DemoTerm demo = DemoTerm::sn_clip;
-  IsNorm norm = IsNorm::demo_only;
-  double logz_weight = 1e-3;
-  double rho_bar = 1.0;
-  double log_ratio_limit = 20.0;  // |log pi - log b| is clamped here before exp (no inf/NaN)
-  DemoLikelihood likelihood = DemoLikelihood::gaussian;
-  DemoInjected injected = DemoInjected::in;
+  TP_POLICY_LOSS_FIELDS(TP_FIELD_DECLARE)
+  // Not an option (nor in checkpoints): a numerical guard. |log pi - log b| is clamped here
+  // before exp, so a far-off ratio gives no inf/NaN.
+  double log_ratio_limit = 20.0;
 };
+TP_FIELD_VISITORS(PolicyLossDef, TP_POLICY_LOSS_FIELDS)
 
 // Statistics of one minibatch (means over the samples they concern).
 struct PolicyLossStats {
@@ -295,6 +322,10 @@ double value_loss(int M, const S* v, const S* v_old, const S* ret, ValueLoss kin
 // nll_clipped: -avg_i log of the clipped-action likelihood (edge actions as tail probabilities),
 // so the mean may move beyond an edge the demonstrator saturates and sigma fits the rest.
 enum class BcLoss { mse, nll, nll_clipped };
+inline std::span<const char* const> field_names(BcLoss) {
+  static constexpr const char* names[] = {"mse", "nll", "nll_clipped"};
+  return names;
+}
 template <class S>
 double bc_loss(int M, int A, const S* mean, const S* log_std, const S* act, BcLoss kind, S* dmean,
                S* dlog_std) {

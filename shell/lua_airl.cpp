@@ -205,26 +205,8 @@ int a_config(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
   const AirlDef& d = a.airl->def();
   Config c;
-  c.set("hidden", std::vector<double>(d.hidden.begin(), d.hidden.end()));
-  c.set("lr", d.lr);
-  c.set("adam_eps", d.adam_eps);
-  c.set("gamma", d.gamma);
-  c.set("batch", double(d.batch));
-  c.set("steps_per_update", double(d.steps_per_update));
-  c.set("dense_form", std::string(dense_form_name(d.dense_form)));
-  c.set("dense_scale", d.dense_scale);
-  c.set("mixer", d.mixer);
-  c.set("normalize_obs", d.normalize_obs);
-  c.set("obs_clip", d.obs_clip);
-  c.set("seed", double(d.seed));
-  c.set("label_smoothing", d.label_smoothing);
-  c.set("input_noise", d.input_noise);
-  c.set("skip_above", d.skip_above);
-  c.set("update_every", double(d.update_every));
-  c.set("grad_penalty", d.grad_penalty);
-  c.set("gp_eps", d.gp_eps);
-  c.set("dense_norm", std::string(d.dense_norm == DenseNorm::running ? "running" : "none"));
-  c.set("auc_expert", double(d.auc_expert));
+  c.set("hidden", config_value(d.hidden));  // the one option without a generic reading
+  config_fields(d, c);
   c.set("demos", double(a.demo.demos));
   c.set("demo_transitions", double(a.demo.transitions));
   c.set("demo_envs", double(a.demo.envs));
@@ -311,7 +293,7 @@ int a_tostring(lua_State* L) {
   const AirlDef& d = a.airl->def();
   lua_pushfstring(L, "Airl(%s, obs=%d, demos=%d transitions, form=%s, scale=%f, mixer=%s)",
                   a.env.name.c_str(), d.obs_dim, static_cast<int>(a.airl->expert().size()),
-                  dense_form_name(d.dense_form), d.dense_scale, d.mixer.c_str());
+                  enum_name(d.dense_form), d.dense_scale, enum_name(d.mixer));
   return 1;
 }
 

@@ -4,7 +4,9 @@
 #include <cstring>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
@@ -206,40 +208,53 @@ int a_checksum(lua_State* L) {
   return 1;
 }
 
+// A definition's field as Lua sees it: integers as integers, enums by name.
+void push_field(lua_State* L, double v) {
+  lua_pushnumber(L, v);
+}
+void push_field(lua_State* L, int v) {
+  lua_pushinteger(L, v);
+}
+void push_field(lua_State* L, uint64_t v) {
+  lua_pushinteger(L, static_cast<lua_Integer>(v));
+}
+void push_field(lua_State* L, bool v) {
+  lua_pushboolean(L, v);
+}
+void push_field(lua_State* L, const std::vector<int>& v) {
+  lua_createtable(L, static_cast<int>(v.size()), 0);
+  for (size_t k = 0; k < v.size(); ++k) {
+    lua_pushinteger(L, v[k]);
+    lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+  }
+}
+template <NamedEnum E>
+void push_field(lua_State* L, E v) {
+  lua_pushstring(L, enum_name(v));
+}
+
 int a_info(lua_State* L) {
   Agent& a = check_agent(L, 1);
   const PpoDef& d = a.ppo().def();
   lua_newtable(L);
-  lua_createtable(L, static_cast<int>(d.net.hidden.size()), 0);
-  for (size_t k = 0; k < d.net.hidden.size(); ++k) {
-    lua_pushinteger(L, d.net.hidden[k]);
-    lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
-  }
+  // A summary rather than every option: the keys scripts and the golden outputs read, taken
+  // from the field lists under their config keys, plus the network's two read by hand.
+  static const std::set<std::string_view> kSummary = {
+      "activation",    "gamma",       "lam",    "lr",        "clip",       "ent_coef",  "vf_coef",
+      "max_grad_norm", "logz_weight", "epochs", "minibatch", "value_loss", "demo_term", "is_norm"};
+  auto put = [&](const char*, const char* key, const auto& v, auto, auto) {
+    if (!key || !kSummary.count(key)) return;
+    push_field(L, v);
+    lua_setfield(L, -2, key);
+  };
+  visit_fields(d.net, put);
+  visit_fields(d.loss, put);
+  visit_fields(d, put);
+  push_field(L, d.net.hidden);
   lua_setfield(L, -2, "hidden");
   lua_pushstring(L, d.net.shared ? "shared" : "separate");
   lua_setfield(L, -2, "topology");
-  lua_pushstring(L, activation_name(d.net.activation));
-  lua_setfield(L, -2, "activation");
-  for (auto [k, v] : {std::pair{"gamma", d.gamma},
-                      {"lam", d.lam},
-                      {"lr", d.lr},
-                      {"clip", d.clip},
-                      {"ent_coef", d.ent_coef},
-                      {"vf_coef", d.vf_coef},
-                      {"max_grad_norm", d.max_grad_norm},
-                      {"logz_weight", d.logz_weight},
-                      {"beta", a.beta()}})
-    set_number(L, k, v);
-  lua_pushinteger(L, d.epochs);
-  lua_setfield(L, -2, "epochs");
-  lua_pushinteger(L, d.minibatch);
-  lua_setfield(L, -2, "minibatch");
-  lua_pushstring(L, value_loss_name(d.value_loss));
-  lua_setfield(L, -2, "value_loss");
-  lua_pushstring(L, demo_term_name(d.demo_term));
-  lua_setfield(L, -2, "demo_term");
-  lua_pushstring(L, is_norm_name(d.is_norm));
-  lua_setfield(L, -2, "is_norm");
+  set_number(L, "beta", a.beta());
   lua_pushinteger(L, static_cast<lua_Integer>(a.policy().params().size()));
   lua_setfield(L, -2, "params");
   lua_pushinteger(L, a.ppo().iteration());

@@ -411,7 +411,7 @@ TEST(Airl, RandomMixingAddsTheDenseRewardWithProbabilityOneMinusBeta) {
   const int N = 16;
   MixCase c(N, 71);
   AirlDef def = small_airl_def(1, 1, N, 72);
-  def.mixer = "random";
+  def.mixer = RewardMix::random;
   Airl airl(def, c.expert);
   const double beta = 0.3;
   int64_t with = 0, total = 0;
@@ -440,7 +440,7 @@ TEST(Airl, RandomMixingAddsTheDenseRewardWithProbabilityOneMinusBeta) {
 }
 
 TEST(Airl, AtBetaOneTheDiscriminatorIsFrozenAndTheRewardIsTheTarget) {
-  for (const char* mixer : {"constant", "random"}) {
+  for (const RewardMix mixer : {RewardMix::constant, RewardMix::random}) {
     MixCase c(8, 81);
     AirlDef def = small_airl_def(1, 1, 8, 82);
     def.mixer = mixer;
@@ -449,9 +449,9 @@ TEST(Airl, AtBetaOneTheDiscriminatorIsFrozenAndTheRewardIsTheTarget) {
     const auto params = airl.discriminator().params();
     Rollout& ro = c.run.collect(32);
     airl.process(ro, c.run.policy, 1.0);
-    EXPECT_EQ(airl.discriminator().params(), params) << mixer;
-    EXPECT_EQ(airl.stats().disc_steps, 0) << mixer;
-    EXPECT_EQ(ro.rewards, ro.env_rewards) << mixer;
+    EXPECT_EQ(airl.discriminator().params(), params) << enum_name(mixer);
+    EXPECT_EQ(airl.stats().disc_steps, 0) << enum_name(mixer);
+    EXPECT_EQ(ro.rewards, ro.env_rewards) << enum_name(mixer);
   }
 }
 
@@ -462,7 +462,7 @@ TEST(Airl, SaveLoadRoundTripIsBitIdentical) {
     return std::make_shared<ExpertBuffer>(ExpertBuffer::collect(*track_env(8, 92), 1024));
   };
   AirlDef def = small_airl_def(1, 1, N, 93);
-  def.mixer = "random";
+  def.mixer = RewardMix::random;
   Airl a(def, make_expert());
   for (int it = 0; it < 3; ++it) a.process(run.collect(32), run.policy, 0.25);
   const std::vector<uint8_t> bytes = a.save();
@@ -482,7 +482,7 @@ TEST(Airl, SaveLoadRoundTripIsBitIdentical) {
   std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + bytes.size() / 2);
   EXPECT_THROW(Airl::load(cut, make_expert()), std::runtime_error);
   int64_t size = 0;
-  EXPECT_EQ(Airl::peek_def(bytes, &size).mixer, "random");
+  EXPECT_EQ(Airl::peek_def(bytes, &size).mixer, RewardMix::random);
   EXPECT_EQ(size, 1024);
 }
 
@@ -518,7 +518,7 @@ TEST(AirlConfig, OptionsAreValidatedByName) {
   EXPECT_EQ(d.batch, 512);
   EXPECT_EQ(d.hidden, (std::vector<int>{64, 32}));
   EXPECT_EQ(d.steps_per_update, 4);
-  EXPECT_EQ(d.mixer, "constant");
+  EXPECT_EQ(d.mixer, RewardMix::constant);
   auto fails = [](const char* key, Config::Value v) {
     Config bad;
     bad.set(key, v);

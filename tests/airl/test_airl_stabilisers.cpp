@@ -2,8 +2,10 @@
 // penalty, the f reward form, R_d normalisation, the ranking AUC and the version-2 state format.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
@@ -234,49 +236,35 @@ TEST(Airl, StabiliserStateRoundTripsAndContinuesIdentically) {
   EXPECT_EQ(a.save(), b->save());
 }
 
-TEST(Airl, VersionOneStatesStillLoad) {
-  // A version-1 state is a version-2 one without the new options (after the seed) and without
-  // the trailing rollout counter, noise stream and R_d statistics; rebuild one byte by byte.
+// States of versions 1 and 2 (the layouts before the field record) are tests/golden's
+// airl_v1.state and airl_v2.state, written by the builds of those layouts; GoldenRuns.OldFormats
+// loads and continues them. Here: a newer build's field is refused, and so is an unknown header.
+TEST(Airl, UnknownStateFieldsAndHeadersAreRefused) {
   PolicyRun run(8, 61);
   AirlDef def = small_airl_def(8, 62);
-  def.auc_expert = 0;  // what a version-1 state loads with
   Airl a(def, track_expert(63));
-  for (int it = 0; it < 2; ++it) a.process(run.collect(32), run.policy, 0.0);
-  const std::vector<uint8_t> v2 = a.save();
-  ByteWriter head;
-  head.put_string("taskphase-airl-2");
-  head.put<int32_t>(def.obs_dim);
-  head.put<int32_t>(def.act_dim);
-  head.put<int32_t>(def.n_envs);
-  head.put_vector(def.hidden);
-  const size_t seed_end = head.bytes().size() + 3 * 8 + 2 * 4 + 4 + 8 + (8 + def.mixer.size()) +
-                          1 + 8 + 8;
-  const size_t new_opts = 5 * 8 + 3 * 4;
-  ByteWriter tail;
-  tail.put<int64_t>(0);
-  tail.put<Rng>(Rng(1));
-  RunningMeanStd(1).save(tail);
-  std::vector<uint8_t> v1(v2.begin(), v2.begin() + seed_end);
-  v1.insert(v1.end(), v2.begin() + seed_end + new_opts, v2.end() - tail.bytes().size());
-  const std::string magic1 = "taskphase-airl-1";
-  std::copy(magic1.begin(), magic1.end(), v1.begin() + 8);
-  auto b = Airl::load(v1, track_expert(63));
-  EXPECT_EQ(b->discriminator().params(), a.discriminator().params());
-  EXPECT_EQ(b->def().label_smoothing, 0.0);
-  EXPECT_EQ(b->def().update_every, 1);
-  Rollout& ro = run.collect(32);
-  Rollout copy = ro;
-  a.process(ro, run.policy, 0.0);
-  b->process(copy, run.policy, 0.0);
-  EXPECT_EQ(ro.rewards, copy.rewards);
-  // An unknown header names the versions this build reads.
-  std::vector<uint8_t> bad = v2;
+  a.process(run.collect(32), run.policy, 0.0);
+  const std::vector<uint8_t> v3 = a.save();
+  // A field this build does not know (here: a name changed in place) is an error naming it.
+  std::vector<uint8_t> renamed = v3;
+  const std::string name = "auc_expert";
+  auto at = std::search(renamed.begin(), renamed.end(), name.begin(), name.end());
+  ASSERT_NE(at, renamed.end());
+  at[5] = 'X';
+  try {
+    Airl::load(renamed, track_expert(63));
+    ADD_FAILURE() << "a state with an unknown field loaded";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("aucX"), std::string::npos) << e.what();
+  }
+  std::vector<uint8_t> bad = v3;
   bad[8 + 15] = '9';
   try {
     Airl::load(bad, track_expert(63));
     ADD_FAILURE() << "a version-9 state loaded";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("taskphase-airl-1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("taskphase-airl-3"), std::string::npos) << e.what();
   }
 }
 

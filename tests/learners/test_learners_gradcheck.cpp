@@ -198,9 +198,9 @@ TEST_P(GradCheck, PpoTotalLossEveryValueVariant) {
     std::vector<double> g, gx;
     f.loss(pd, vl, false, &g, &gx);
     const auto num = fd(f.theta, [&] { return f.loss(pd, vl, false, nullptr, nullptr); });
-    EXPECT_LT(rel_err(g, num), 1e-6) << value_loss_name(vl);
+    EXPECT_LT(rel_err(g, num), 1e-6) << enum_name(vl);
     const auto numx = fd(f.x, [&] { return f.loss(pd, vl, false, nullptr, nullptr); });
-    EXPECT_LT(rel_err(gx, numx), 1e-6) << value_loss_name(vl) << " (input)";
+    EXPECT_LT(rel_err(gx, numx), 1e-6) << enum_name(vl) << " (input)";
   }
 }
 
@@ -225,7 +225,7 @@ TEST_P(GradCheck, DemonstratorTermVariants) {
     f.loss(pd, ValueLoss::clipped, true, &g, nullptr);
     const auto num =
         fd(f.theta, [&] { return f.loss(pd, ValueLoss::clipped, true, nullptr, nullptr); });
-    EXPECT_LT(rel_err(g, num), 1e-6) << demo_term_name(v.t) << "/" << is_norm_name(v.n);
+    EXPECT_LT(rel_err(g, num), 1e-6) << enum_name(v.t) << "/" << enum_name(v.n);
   }
 }
 

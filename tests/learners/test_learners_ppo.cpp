@@ -1,8 +1,11 @@
 // PPO through the batched core: beta = 1 identity, determinism, checkpoints, tiny learning tasks.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "batch/control_mixer.h"
@@ -116,6 +119,66 @@ TEST(Ppo, CheckpointRoundTripContinuesBitIdentically) {
   EXPECT_EQ(Ppo::read_file(path), s.ppo->save());
   std::vector<uint8_t> cut(bytes.begin(), bytes.begin() + bytes.size() / 2);
   EXPECT_THROW(Ppo::load(cut, nullptr), std::runtime_error);
+}
+
+// The checkpoint's definition is the field lists' record: every option, set away from its
+// default, comes back as it was; a field this build does not know is refused by name.
+TEST(Ppo, CheckpointKeepsEveryOptionOfTheFieldLists) {
+  Config c = base_config();
+  for (auto [k, v] : {std::pair{"gamma", 0.9},
+                      {"lam", 0.8},
+                      {"adam_eps", 1e-6},
+                      {"clip", 0.3},
+                      {"ent_coef", 0.01},
+                      {"vf_coef", 0.7},
+                      {"max_grad_norm", 0.9},
+                      {"vf_clip", 0.4},
+                      {"reward_clip", 5.0},
+                      {"logz_weight", 0.01},
+                      {"rho_bar", 0.9},
+                      {"target_kl", 0.5},
+                      {"critic_warmup", 2.0},
+                      {"guide_coef", 0.2},
+                      {"guide_decay", 0.5},
+                      {"log_std_init", -0.5},
+                      {"obs_clip", 5.0}})
+    c.set(k, v);
+  for (auto [k, v] : {std::pair{"activation", "relu"},
+                      {"topology", "separate"},
+                      {"value_loss", "clipped_only"},
+                      {"demo_term", "truncated"},
+                      {"is_norm", "all"},
+                      {"demo_likelihood", "clipped"},
+                      {"demo_injected", "out"},
+                      {"demo_logp", "policy"},
+                      {"guide_on", "all"},
+                      {"guide_loss", "mse"}})
+    c.set(k, std::string(v));
+  for (const char* k : {"norm_obs", "norm_reward", "norm_adv", "norm_obs_update"}) c.set(k, false);
+  const PpoDef d = read_ppo_def(c, 3, 2);
+  c.reject_unknown("test ppo");
+  const Ppo ppo(d, 4, nullptr);
+  const auto bytes = ppo.save();
+  const PpoDef e = Ppo::load(bytes, nullptr)->def();
+  // Every option above is away from its default, so a field the record dropped would come back
+  // as its default and a fresh Ppo made from the loaded definition would save other bytes.
+  EXPECT_EQ(Ppo(e, 4, nullptr).save(), bytes);
+  EXPECT_EQ(e.loss.demo, DemoTerm::truncated);
+  EXPECT_EQ(e.guide_on, GuideOn::all);
+  EXPECT_FALSE(e.net.shared);
+  EXPECT_EQ(e.net.seed, d.net.seed);
+  // Renaming a stored field makes it one this build does not know.
+  std::vector<uint8_t> renamed = bytes;
+  const std::string name = "guide_decay";
+  auto at = std::search(renamed.begin(), renamed.end(), name.begin(), name.end());
+  ASSERT_NE(at, renamed.end());
+  at[6] = 'X';
+  try {
+    Ppo::load(renamed, nullptr);
+    ADD_FAILURE() << "a checkpoint with an unknown field loaded";
+  } catch (const std::runtime_error& err) {
+    EXPECT_NE(std::string(err.what()).find("guide_Xecay"), std::string::npos) << err.what();
+  }
 }
 
 TEST(PpoConfig, RejectsUnknownAndOutOfRangeByName) {
