@@ -255,7 +255,7 @@ TEST(Airl, UnknownStateFieldsAndHeadersAreRefused) {
     Airl::load(renamed, track_expert(63));
     ADD_FAILURE() << "a state with an unknown field loaded";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("aucX"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("auc_eXpert"), std::string::npos) << e.what();
   }
   std::vector<uint8_t> bad = v3;
   bad[8 + 15] = '9';
