@@ -411,6 +411,15 @@ int run_checkpoint(lua_State* L) {
   return 0;
 }
 
+int run_rewind(lua_State* L) {
+  RunBox& r = check_open_run(L);
+  const int64_t iter = luaL_checkinteger(L, 2);
+  if (iter < -1)
+    luaL_error(L, "run:rewind: iteration must be >= -1 (got %d)", static_cast<int>(iter));
+  r.store->rewind(r.id, iter);
+  return 0;
+}
+
 int run_latest_checkpoint(lua_State* L) {
   RunBox& r = check_run(L);
   const auto c = r.store->latest_checkpoint(r.id);
@@ -514,6 +523,7 @@ void open_store_module(lua_State* L) {
                                   {"phase", guard<run_phase>},
                                   {"checkpoint", guard<run_checkpoint>},
                                   {"latest_checkpoint", guard<run_latest_checkpoint>},
+                                  {"rewind", guard<run_rewind>},
                                   {"finish", guard<run_finish>},
                                   {"fail", guard<run_fail>},
                                   {nullptr, nullptr}};

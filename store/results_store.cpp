@@ -24,20 +24,35 @@ SqlValue optional_value(const std::optional<double>& v) {
   return v && !std::isnan(*v) ? SqlValue{*v} : SqlValue{};
 }
 
-int64_t read_start_ticks(int64_t pid) {
+// What /proc/PID/stat says of a process: its state letter (R, S, Z, ...) and its start time in
+// clock ticks since boot. state is 0 when the file cannot be read (no such process, no /proc).
+struct ProcStat {
+  char state = 0;
+  int64_t start = 0;
+};
+
+ProcStat read_proc_stat(int64_t pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
   std::string line;
-  if (!std::getline(f, line)) return 0;
+  if (!std::getline(f, line)) return {};
   // Field 2 (comm) may contain spaces and parentheses: fields resume after the last ')'.
   const auto close = line.rfind(')');
-  if (close == std::string::npos) return 0;
+  if (close == std::string::npos || close + 2 >= line.size()) return {};
   std::istringstream rest(line.substr(close + 2));
+  ProcStat out;
   std::string field;
-  // After ')' come fields 3..; starttime is field 22, i.e. the 20th token here.
+  // After ')' come fields 3..: the state is field 3, starttime field 22.
   for (int i = 3; i <= 22 && (rest >> field); ++i) {
-    if (i == 22) return std::stoll(field);
+    if (i == 3) out.state = field.empty() ? 0 : field[0];
+    if (i == 22) {
+      try {
+        out.start = std::stoll(field);
+      } catch (const std::exception&) {
+        out.start = 0;
+      }
+    }
   }
-  return 0;
+  return out;
 }
 
 }  // namespace
@@ -48,20 +63,24 @@ std::string host_name() {
   return buf;
 }
 
+ProcessId process_id(int64_t pid) {
+  return {pid, read_proc_stat(pid).start};
+}
+
 ProcessId this_process() {
-  const int64_t pid = static_cast<int64_t>(getpid());
-  return {pid, read_start_ticks(pid)};
+  return process_id(static_cast<int64_t>(getpid()));
 }
 
 bool process_alive(const ProcessId& p) {
   if (p.pid <= 0) return false;
   if (kill(static_cast<pid_t>(p.pid), 0) != 0 && errno == ESRCH) return false;
-  // The pid exists (or belongs to another user: EPERM). A different start time means the pid was
-  // reused by an unrelated process.
-  if (p.start != 0) {
-    const int64_t now = read_start_ticks(p.pid);
-    if (now != 0 && now != p.start) return false;
-  }
+  // The pid exists (or belongs to another user: EPERM). kill() succeeds on a zombie, which holds
+  // its pid until its parent reaps it: a writer killed with SIGKILL stays one for as long as the
+  // parent (a shell, a test driver) has not called wait(), and it will never write again.
+  const ProcStat now = read_proc_stat(p.pid);
+  if (now.state == 'Z' || now.state == 'X') return false;
+  // A different start time means the pid was reused by an unrelated process.
+  if (p.start != 0 && now.start != 0 && now.start != p.start) return false;
   return true;
 }
 
@@ -251,6 +270,21 @@ int64_t ResultsStore::phase(int64_t run, double beta, int64_t first_iter) {
   ins.run();
   t.commit();
   return idx;
+}
+
+void ResultsStore::rewind(int64_t run, int64_t iter) {
+  Transaction t(db_);
+  require_run(run);
+  for (const char* sql : {"DELETE FROM metrics WHERE run = ?1 AND iter > ?2",
+                          "DELETE FROM episodes WHERE run = ?1 AND iter > ?2",
+                          // The phase starting at iter + 1 was recorded before the checkpoint.
+                          "DELETE FROM phases WHERE run = ?1 AND first_iter > ?2 + 1",
+                          "UPDATE phases SET last_iter = ?2 WHERE run = ?1 AND last_iter > ?2"}) {
+    auto st = db_.prepare(sql);
+    st.bind(1, run).bind(2, iter);
+    st.run();
+  }
+  t.commit();
 }
 
 void ResultsStore::checkpoint(int64_t run, int64_t iter, const std::string& blob) {

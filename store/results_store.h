@@ -77,6 +77,11 @@ class ResultsStore {
   // The iteration after the last logged one (0 for a fresh run).
   int64_t next_iter(int64_t run);
 
+  // Removes what was logged after iteration `iter` (metrics, episodes, phases begun after
+  // iter + 1) in one transaction: a run resumed from its checkpoint at `iter` replays those
+  // iterations, and their rows must not survive beside the replayed ones.
+  void rewind(int64_t run, int64_t iter);
+
   void checkpoint(int64_t run, int64_t iter, const std::string& blob);
   std::optional<Checkpoint> latest_checkpoint(int64_t run);
 
@@ -103,7 +108,10 @@ struct ProcessId {
   int64_t start;  // start time in clock ticks since boot; 0 if unknown
 };
 ProcessId this_process();
-// True if the process `p` on this host still runs (and is the same process, not a reused pid).
+// The identity of process `pid` as /proc shows it now (start 0 if it cannot be read).
+ProcessId process_id(int64_t pid);
+// True if the process `p` on this host still runs: not a zombie, and the same process (same
+// start time), not a reused pid.
 bool process_alive(const ProcessId& p);
 
 }  // namespace tp::store

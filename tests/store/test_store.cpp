@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
 
@@ -346,6 +347,103 @@ TEST(StoreRecovery, LiveWriterIsLeftAlone) {
   EXPECT_EQ(s.recovered_runs(), 0);
   EXPECT_EQ(s.status(run), "running");
   EXPECT_THROW(s.resume(run), SqlError);
+}
+
+// The state letter /proc/PID/stat shows for `pid` (0 if unreadable).
+char proc_state(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(f, line);
+  const auto close = line.rfind(')');
+  return close == std::string::npos || close + 2 >= line.size() ? 0 : line[close + 2];
+}
+
+TEST(StoreRecovery, ZombieWriterIsDeadAndItsRunResumable) {
+  TempDir dir;
+  const std::string path = dir.file("r.db");
+  // A writer killed with SIGKILL whose parent has not reaped it yet: kill(pid, 0) still succeeds.
+  int gate[2];
+  ASSERT_EQ(pipe(gate), 0);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    close(gate[1]);
+    char c;
+    while (read(gate[0], &c, 1) < 0) {
+    }
+    _exit(0);
+  }
+  close(gate[0]);
+  const ProcessId writer = process_id(child);
+  EXPECT_GT(writer.start, 0);
+  EXPECT_TRUE(process_alive(writer));
+  int64_t run = 0;
+  {
+    ResultsStore s(path);
+    run = make_sample_run(s);
+    auto st = s.db().prepare("UPDATE runs SET pid = ?1, pid_start = ?2 WHERE id = ?3");
+    st.bind(1, int64_t{child}).bind(2, writer.start).bind(3, run);
+    st.run();
+    // While the writer lives, its run is left alone and cannot be taken over.
+    ResultsStore other(path);
+    EXPECT_EQ(other.recovered_runs(), 0);
+    EXPECT_THROW(other.resume(run), SqlError);
+  }
+  close(gate[1]);  // the child exits and stays a zombie: nobody waits for it yet
+  for (int i = 0; i < 500 && proc_state(child) != 'Z'; ++i) usleep(10000);
+  ASSERT_EQ(proc_state(child), 'Z');
+  ASSERT_EQ(kill(child, 0), 0) << "a zombie's pid still exists";
+  EXPECT_FALSE(process_alive(writer));
+  {
+    ResultsStore s(path);
+    EXPECT_EQ(s.recovered_runs(), 1);
+    EXPECT_EQ(s.status(run), "interrupted");
+    EXPECT_NO_THROW(s.resume(run));
+    EXPECT_EQ(s.status(run), "running");
+  }
+  ASSERT_EQ(waitpid(child, nullptr, 0), child);
+}
+
+TEST(StoreRecovery, WriterPidWithAnotherStartTimeIsDead) {
+  TempDir dir;
+  const std::string path = dir.file("r.db");
+  int64_t run = 0;
+  const ProcessId parent = process_id(getppid());
+  ASSERT_GT(parent.start, 0);
+  {
+    ResultsStore s(path);
+    run = make_sample_run(s);
+    // The parent is alive, but it is not the process that started this run: the pid was reused.
+    auto st = s.db().prepare("UPDATE runs SET pid = ?1, pid_start = ?2 WHERE id = ?3");
+    st.bind(1, parent.pid).bind(2, parent.start + 1).bind(3, run);
+    st.run();
+  }
+  ResultsStore s(path);
+  EXPECT_EQ(s.recovered_runs(), 1);
+  EXPECT_EQ(s.status(run), "interrupted");
+  EXPECT_NO_THROW(s.resume(run));
+}
+
+TEST(StoreRewind, RemovesWhatWasLoggedAfterTheIteration) {
+  TempDir dir;
+  ResultsStore s(dir.file("r.db"));
+  const int64_t run = s.new_run({"rw", "tank", "ppo", 1, "{}", ""});
+  s.phase(run, 0.1, 0);
+  for (int64_t i = 0; i < 6; ++i) {
+    if (i == 3) s.phase(run, 0.2, 3);
+    if (i == 5) s.phase(run, 0.3, 5);
+    s.log(run, i, {{"loss", static_cast<double>(i)}}, {}, {{std::nullopt, 1.0 * i, 2}});
+  }
+  s.rewind(run, 3);
+  EXPECT_EQ(s.next_iter(run), 4);
+  EXPECT_EQ(scalar_int(s.db(), "SELECT max(iter) FROM metrics"), 3);
+  EXPECT_EQ(scalar_int(s.db(), "SELECT count(*) FROM episodes"), 4);
+  // Phases 0 (iterations 0-2) and 1 (from 3) stay; phase 1 now ends at 3; phase 2 is gone.
+  EXPECT_EQ(scalar_text(s.db(),
+                        "SELECT group_concat(idx || ':' || first_iter || '-' || last_iter) "
+                        "FROM (SELECT * FROM phases ORDER BY idx)"),
+            "0:0-2,1:3-3");
+  EXPECT_THROW(s.rewind(run + 1, 0), SqlError);
 }
 
 TEST(StoreProcess, ReusedPidIsNotAlive) {
