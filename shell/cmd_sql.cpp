@@ -2,11 +2,13 @@
 #include <sqlite3.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -129,8 +131,19 @@ SqlValue parse_parameter(const std::string& s) {
   return SqlValue{s};
 }
 
+// The error for a statement that would change the database when --write was not given.
+store::SqlError write_refused(const std::string& db_path, const std::string& statement) {
+  const size_t first = std::min(statement.find_first_not_of(" \t\r\n"), statement.size());
+  std::string text = statement.substr(first, 60);
+  for (char& c : text) c = (c == '\n' || c == '\r' || c == '\t') ? ' ' : c;
+  return store::SqlError("'" + text + (statement.size() - first > 60 ? "...'" : "'") +
+                         " would modify " + db_path +
+                         ", which is opened read-only; give --write to allow changes");
+}
+
 int sql_main(int argc, char** argv) {
   Format format = Format::table;
+  bool write = false;
   std::string file, db_path, query;
   std::vector<std::string> params;
   bool have_query = false;
@@ -140,6 +153,8 @@ int sql_main(int argc, char** argv) {
       format = Format::csv;
     } else if (a == "--json") {
       format = Format::json;
+    } else if (a == "--write") {
+      write = true;
     } else if (a == "-f" || a == "--file") {
       if (i + 1 >= argc) {
         std::fprintf(stderr, "taskphase sql: %s needs a file name\n", a.c_str());
@@ -192,19 +207,40 @@ int sql_main(int argc, char** argv) {
     }
   }
   try {
-    // A database we may not write (a shared results file, a read-only mount) is still readable.
+    // Read-only unless asked: the command is mostly used to read results, and a pasted or
+    // mistyped statement must not be able to destroy weeks of runs. A database we may not write
+    // (a shared results file, a read-only mount) is still readable with --write.
     std::unique_ptr<store::Database> handle;
-    try {
-      handle = std::make_unique<store::Database>(db_path);
-    } catch (const store::SqlError&) {
+    if (write) {
+      try {
+        handle = std::make_unique<store::Database>(db_path);
+      } catch (const store::SqlError&) {
+        handle = std::make_unique<store::Database>(db_path, true);
+      }
+    } else {
       handle = std::make_unique<store::Database>(db_path, true);
     }
     store::Database& db = *handle;
     const auto statements = db.split(query);
     if (statements.empty()) throw store::SqlError("the query is empty");
+    if (!write) {
+      // Refuse before anything runs, so a rejected script has printed nothing. A statement that
+      // does not prepare yet (it names a database a preceding ATTACH adds) is checked when it
+      // runs below.
+      for (const std::string& text : statements) {
+        std::optional<store::Statement> st;
+        try {
+          st.emplace(db.prepare(text));
+        } catch (const store::SqlError&) {
+          break;
+        }
+        if (!st->readonly()) throw write_refused(db_path, text);
+      }
+    }
     size_t next_positional = 0;
     for (const std::string& text : statements) {
       store::Statement st = db.prepare(text);
+      if (!write && !st.readonly()) throw write_refused(db_path, text);
       for (int p = 1; p <= st.parameter_count(); ++p) {
         const std::string name = st.parameter_name(p);
         if (name.size() > 1 && name[0] != '?') {
@@ -247,7 +283,13 @@ int sql_main(int argc, char** argv) {
     }
   } catch (const store::SqlError& e) {
     std::fflush(stdout);
-    std::fprintf(stderr, "taskphase sql: %s\n", e.what());
+    std::string msg = e.what();
+    // SQLite's own refusal (a PRAGMA it reports as read-only, a read-only file) does not say how
+    // to get past it.
+    if (!write && msg.find("readonly database") != std::string::npos) {
+      msg += " (taskphase sql opens databases read-only; give --write to allow changes)";
+    }
+    std::fprintf(stderr, "taskphase sql: %s\n", msg.c_str());
     return 1;
   }
   return 0;
@@ -256,18 +298,22 @@ int sql_main(int argc, char** argv) {
 }  // namespace
 
 extern const Command command_sql{
-    "sql", "[--csv | --json] DB (QUERY | -f FILE.sql) [params...]",
+    "sql", "[--csv | --json] [--write] DB (QUERY | -f FILE.sql) [params...]",
     "run SQL on a results database and print the result",
     "Runs QUERY (one or more SQL statements) on the SQLite database DB and prints each result\n"
-    "as an aligned table (numbers right-aligned, NULL blank, a row count at the end).\n\n"
+    "as an aligned table (numbers right-aligned, NULL blank, a row count at the end).\n"
+    "DB is opened read-only: a statement that would change it is refused before anything\n"
+    "runs, unless --write is given.\n\n"
     "options:\n"
     "  --csv         print CSV (RFC 4180 quoting, header line, NULL as an empty field)\n"
     "  --json        print a JSON array of objects per statement (NULL/NaN/inf as null)\n"
-    "  -f FILE.sql   read the query from a file, e.g. data/sql/queries/*.sql\n\n"
+    "  -f FILE.sql   read the query from a file, e.g. data/sql/queries/*.sql\n"
+    "  --write       open DB for writing (INSERT, UPDATE, DELETE, DROP, PRAGMA settings...)\n\n"
     "parameters: name=value binds :name (also @name, $name); other arguments bind ? and ?N in\n"
     "order. Values that read as integers or reals are bound as numbers, NULL as NULL, anything\n"
     "else as text.\n\n"
-    "exit status: 0 on success, 1 if SQLite rejects the query (its message is printed),\n"
+    "exit status: 0 on success, 1 if SQLite rejects the query (its message is printed) or it\n"
+    "would write without --write,\n"
     "2 for bad arguments or a missing database file.\n"
     "useful views: v_runs, v_latest_metrics, v_curve, v_phase_summary, v_episode_stats.\n",
     sql_main};

@@ -258,6 +258,73 @@ TEST(ShellSql, TableCsvJsonAndParameters) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("absent.db")));
 }
 
+TEST(ShellSql, ReadOnlyUnlessWriteIsGiven) {
+  TempDir dir;
+  const std::string db = dir.file("r.db");
+  const auto script = dir.write("fill.lua",
+                                "local db = taskphase.store.open(arg.db)\n"
+                                "local run = db:new_run{name = 'a', seed = 3}\n"
+                                "for i = 0, 2 do run:log(i, {loss = i}) end\n"
+                                "run:finish()\n");
+  ASSERT_EQ(run_taskphase(dir, {"run", script, "db=" + db}).exit_code, 0);
+  const auto count = [&](const std::string& table) {
+    return run_taskphase(dir, {"sql", "--csv", db, "SELECT count(*) FROM " + table}).out;
+  };
+  ASSERT_EQ(count("metrics"), "count(*)\n3\n");
+
+  // Every kind of write is refused, names --write, and leaves the database as it was.
+  for (const std::string q : {"DROP TABLE runs", "DELETE FROM metrics", "UPDATE runs SET seed = 4",
+                              "INSERT INTO experiments(name) VALUES ('x')",
+                              "PRAGMA user_version = 7", "CREATE TABLE t(x)", "VACUUM"}) {
+    const auto r = run_taskphase(dir, {"sql", db, q});
+    EXPECT_EQ(r.exit_code, 1) << q;
+    EXPECT_TRUE(contains(r.err, "--write")) << q << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << q << ": " << r.out;
+  }
+  // A write after a read is refused before the read prints anything.
+  auto r = run_taskphase(dir, {"sql", db, "SELECT 1; DELETE FROM metrics"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_TRUE(contains(r.err, "'DELETE FROM metrics' would modify " + db)) << r.err;
+  EXPECT_EQ(count("metrics"), "count(*)\n3\n");
+  EXPECT_EQ(run_taskphase(dir, {"sql", "--csv", db, "SELECT seed FROM runs"}).out, "seed\n3\n");
+  EXPECT_EQ(run_taskphase(dir, {"sql", "--csv", db, "PRAGMA user_version"}).out,
+            "user_version\n1\n");
+
+  // With --write the same statements run.
+  r = run_taskphase(dir, {"sql", "--write", db, "DELETE FROM metrics WHERE iter > 0"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(count("metrics"), "count(*)\n1\n");
+  r = run_taskphase(
+      dir, {"sql", "--write", "--csv", db, "UPDATE runs SET seed = 9; SELECT seed FROM runs"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "seed\n9\n");
+  EXPECT_TRUE(contains(run_taskphase(dir, {"sql", "--help"}).out, "--write"));
+}
+
+TEST(ShellStore, RunRewindDropsWhatFollowsTheIteration) {
+  TempDir dir;
+  const std::string db = dir.file("r.db");
+  const auto script =
+      dir.write("rewind.lua",
+                "local db = taskphase.store.open(arg.db)\n"
+                "local run = db:new_run{name = 'a'}\n"
+                "for i = 0, 4 do run:log(i, {loss = i}, {episodes = {{ret = i, length = 1}}}) end\n"
+                "run:rewind(1)\n"
+                "local m = db:query('SELECT count(*) AS n, max(iter) AS last FROM metrics')[1]\n"
+                "local e = db:query('SELECT count(*) AS n FROM episodes')[1]\n"
+                "print(m.n, m.last, e.n)\n"
+                "print(pcall(run.rewind, run, -2))\n"
+                "run:finish()\n"
+                "print(pcall(run.rewind, run, 0))\n");
+  const auto r = run_taskphase(dir, {"run", script, "db=" + db});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "2\t1\t2\n")) << r.out;
+  EXPECT_TRUE(contains(r.out, "false\t")) << r.out;
+  EXPECT_TRUE(contains(r.out, "iteration must be >= -1 (got -2)")) << r.out;
+  EXPECT_TRUE(contains(r.out, "is closed (status finished)")) << r.out;
+}
+
 TEST(ShellSql, ExampleQueryFilesRunThroughTheCommand) {
   TempDir dir;
   const std::string db = dir.file("r.db");
