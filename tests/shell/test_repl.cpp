@@ -61,28 +61,26 @@ class PtySession {
     }
   }
 
-  // Reads until `marker` appears in the output since the last call (or timeout); returns it all.
+  // Reads until `marker` appears in the output since the last call and returns that output, up to
+  // and including the marker. On timeout the test fails, and what arrived (which lacks the
+  // marker) is returned, so no check on it can pass by accident.
   std::string read_until(const std::string& marker, double timeout_s = 10) {
-    const auto deadline =
-        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (std::chrono::steady_clock::now() < deadline) {
-      const auto pos = buffer_.find(marker);
-      if (pos != std::string::npos) {
-        std::string out = buffer_.substr(0, pos + marker.size());
-        buffer_.erase(0, pos + marker.size());
-        return out;
-      }
-      pollfd p{fd_, POLLIN, 0};
-      if (poll(&p, 1, 20) > 0) {
-        char buf[4096];
-        const ssize_t n = read(fd_, buf, sizeof buf);
-        if (n <= 0) break;
-        buffer_.append(buf, static_cast<size_t>(n));
-      }
+    if (!read_for(marker, timeout_s)) {
+      ADD_FAILURE() << "timeout waiting for '" << marker << "'; the REPL printed: " << buffer_;
+      std::string out = buffer_;
+      buffer_.clear();
+      return out;
     }
-    std::string out = "(timeout waiting for '" + marker + "') " + buffer_;
-    buffer_.clear();
+    const auto end = buffer_.find(marker) + marker.size();
+    std::string out = buffer_.substr(0, end);
+    buffer_.erase(0, end);
     return out;
+  }
+
+  // Reads whatever arrives for `seconds` and drops it (the child must never block on a full pty).
+  void drain(double seconds) {
+    read_for("", seconds, true);
+    buffer_.clear();
   }
 
   // Waits for the process to exit; returns its exit code (-1 on timeout or signal).
@@ -91,7 +89,7 @@ class PtySession {
         std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     int status = 0;
     while (std::chrono::steady_clock::now() < deadline) {
-      read_until("\x01", 0.05);  // drain output so the child never blocks on a full pty
+      drain(0.05);
       if (waitpid(pid_, &status, WNOHANG) == pid_) {
         pid_ = -1;
         return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -104,6 +102,24 @@ class PtySession {
   const std::string& history() const { return history_; }
 
  private:
+  // Reads into buffer_ until it holds `marker` (true) or `timeout_s` passes (false); with
+  // `until_timeout` it keeps reading to the end of the time whatever arrives.
+  bool read_for(const std::string& marker, double timeout_s, bool until_timeout = false) {
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    for (;;) {
+      if (!until_timeout && buffer_.find(marker) != std::string::npos) return true;
+      if (std::chrono::steady_clock::now() >= deadline) return false;
+      pollfd p{fd_, POLLIN, 0};
+      if (poll(&p, 1, 20) > 0) {
+        char buf[4096];
+        const ssize_t n = read(fd_, buf, sizeof buf);
+        if (n <= 0) return !until_timeout && buffer_.find(marker) != std::string::npos;
+        buffer_.append(buf, static_cast<size_t>(n));
+      }
+    }
+  }
+
   pid_t pid_ = -1;
   int fd_ = -1;
   std::string buffer_, history_;
@@ -212,8 +228,10 @@ TEST(Repl, HistoryPersistsBetweenSessions) {
   s.read_until("> ");
   s.send("\x10\r");  // Ctrl-P recalls the previous session's line
   s.send("remembered + 41\r");
-  const std::string out = s.read_until("42");
-  EXPECT_TRUE(contains(out, "42")) << out;
+  // Only a recalled and re-run "remembered = 1" makes the global a number in this new session.
+  const std::string out = s.read_until("42\r\n");
+  EXPECT_TRUE(contains(out, "remembered = 1")) << out;
+  EXPECT_FALSE(contains(out, "nil value")) << out;
   s.read_until("> ");
   s.send("\x04");
   EXPECT_EQ(s.wait_exit(), 0);
@@ -225,8 +243,9 @@ TEST(Repl, DashIRunsAScriptThenKeepsItsGlobals) {
   PtySession s(dir, {"-i", script, "n=21"});
   s.read_until("> ");
   s.send("answer\r");
+  // The value, printed on the line after the echoed input.
   const std::string out = s.read_until("42\r\n");
-  EXPECT_TRUE(contains(out, "42")) << out;
+  EXPECT_TRUE(contains(out, "answer\r\n42\r\n")) << out;
   s.send("\x04");
   EXPECT_EQ(s.wait_exit(), 0);
 }
