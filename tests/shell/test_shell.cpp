@@ -1,7 +1,11 @@
 // The taskphase executable end to end: scripts, errors with file:line, arguments, sql, help, runs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <map>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "shell/commands.h"
 #include "tests/shell/run_process.h"
@@ -325,6 +329,32 @@ TEST(ShellStore, RunRewindDropsWhatFollowsTheIteration) {
   EXPECT_TRUE(contains(r.out, "is closed (status finished)")) << r.out;
 }
 
+// CSV text with the fields of the named columns replaced by "*" (wall-clock values, pids).
+std::string mask_columns(const std::string& csv, const std::vector<std::string>& names) {
+  std::vector<bool> masked;
+  std::string out, line;
+  std::istringstream in(csv);
+  bool header = true;
+  while (std::getline(in, line)) {
+    std::vector<std::string> fields;
+    std::string f;
+    std::istringstream ls(line);
+    while (std::getline(ls, f, ',')) fields.push_back(f);
+    if (!line.empty() && line.back() == ',') fields.emplace_back();
+    for (size_t c = 0; c < fields.size(); ++c) {
+      if (header) {
+        masked.push_back(std::find(names.begin(), names.end(), fields[c]) != names.end());
+      } else if (c < masked.size() && masked[c]) {
+        fields[c] = "*";
+      }
+      out += (c ? "," : "") + fields[c];
+    }
+    out += "\n";
+    header = false;
+  }
+  return out;
+}
+
 TEST(ShellSql, ExampleQueryFilesRunThroughTheCommand) {
   TempDir dir;
   const std::string db = dir.file("r.db");
@@ -332,27 +362,76 @@ TEST(ShellSql, ExampleQueryFilesRunThroughTheCommand) {
       "fill.lua",
       "local db = taskphase.store.open(arg.db)\n"
       "for seed = 1, 2 do\n"
-      "  local run = db:new_run{name = 's' .. seed, seed = seed, experiment = 'e', domain = 'd'}\n"
+      "  local run = db:new_run{name = 's' .. seed, seed = seed, experiment = 'e', domain = 'd',\n"
+      "                         algorithm = 'temporal'}\n"
       "  run:phase(0.5, 0)\n"
       "  for i = 0, 3 do\n"
       "    if i == 2 then run:phase(1.0) end\n"
-      "    run:log(i, {ret = i * seed, eval_score = i, demo_level = i == 0 and 1 or nil},\n"
-      "            {episodes = {{ret = i, length = 4}}})\n"
+      "    run:log(i, {ret = i * seed, eval_score = i, beta = i < 2 and 0.5 or 1,\n"
+      "                demo_level = i == 0 and 1 or nil},\n"
+      "            {env_steps = 10 * (i + 1), wall_s = i,\n"
+      "             episodes = {{ret = i, length = 4, success = i == 3}}})\n"
       "  end\n"
       "  if seed == 1 then run:finish() else run:fail('stopped') end\n"
       "end\n");
   ASSERT_EQ(run_taskphase(dir, {"run", script, "db=" + db}).exit_code, 0);
+  // Worked out from the script: run s1 finished, s2 failed ('stopped'); ret = seed * iter,
+  // eval_score = iter, env_steps = 10 (iter + 1), wall_s = iter, demo_level 1 at iteration 0,
+  // beta 0.5 for iterations 0-1 and 1 for 2-3, success only at iteration 3. The parameterised
+  // queries are asked about run 2 and key ret.
+  const std::map<std::string, std::string> expected = {
+      {"beta_one_reached.sql",
+       "run,domain,algorithm,seed,iter,env_steps,wall_s,max_beta\n"
+       "1,d,temporal,1,2,30,2,1\n2,d,temporal,2,2,30,2,1\n"},
+      {"episode_stats.sql",
+       "iter,phase,beta,episodes,mean_return,mean_length,success_rate\n"
+       "0,0,0.5,1,0,4,0\n1,0,0.5,1,1,4,0\n2,1,1,1,2,4,0\n3,1,1,1,3,4,1\n"},
+      {"eval_by_beta.sql",
+       "run,domain,algorithm,seed,phase,beta,first_iter,last_iter,evaluations,eval_mean,"
+       "eval_best\n"
+       "1,d,temporal,1,0,0.5,0,1,2,0.5,1\n1,d,temporal,1,1,1,2,3,2,2.5,3\n"
+       "2,d,temporal,2,0,0.5,0,1,2,0.5,1\n2,d,temporal,2,1,1,2,3,2,2.5,3\n"},
+      {"final_eval_by_method.sql",
+       "domain,algorithm,seeds,eval_mean,eval_std,demonstrator,env_steps\n"
+       "d,temporal,2,3,0,1,40\n"},
+      {"final_metric_by_config.sql",
+       "experiment,domain,algorithm,seeds,mean,std,min,max\ne,d,temporal,1,3,0,3,3\n"},
+      {"learning_curve.sql",
+       "iter,env_steps,wall_s,value\n0,10,0,0\n1,20,1,2\n2,30,2,4\n3,40,3,6\n"},
+      {"metric_keys.sql",
+       "run,key,iters,first_iter,last_iter,last_value\n"
+       "1,beta,4,0,3,1\n1,demo_level,1,0,0,1\n1,eval_score,4,0,3,3\n1,ret,4,0,3,3\n"
+       "2,beta,4,0,3,1\n2,demo_level,1,0,0,1\n2,eval_score,4,0,3,3\n2,ret,4,0,3,6\n"},
+      {"phase_summary.sql",
+       "idx,beta,first_iter,last_iter,iters,episodes,mean_return,success_rate\n"
+       "0,0.5,0,1,2,2,0.5,0\n1,1,2,3,2,2,2.5,0.5\n"},
+      {"phasing_summary.sql",
+       "run,name,algorithm,seed,max_beta,steps_to_beta_1,train_score_300,last_eval,"
+       "final_eval_20480,final_eval_se,env_steps,wall_s,status\n"
+       "1,s1,temporal,1,1,30,,3,,,40,3,finished\n2,s2,temporal,2,1,30,,3,,,40,3,failed\n"},
+      {"runs_overview.sql",
+       "id,experiment,name,domain,algorithm,seed,status,last_iter,env_steps,duration_s,error\n"
+       "2,e,s2,d,temporal,2,failed,3,40,*,stopped\n1,e,s1,d,temporal,1,finished,3,40,*,\n"},
+      {"steps_to_demonstrator.sql",
+       "run,domain,algorithm,seed,demonstrator,env_steps,iter\n"
+       "1,d,temporal,1,1,20,1\n2,d,temporal,2,1,20,1\n"},
+      {"unfinished_runs.sql",
+       "id,name,status,host,pid,last_iter,checkpoint_iter,error\n"
+       "2,s2,failed,*,*,3,,stopped\n"},
+  };
   int n = 0;
   for (const auto& e :
        std::filesystem::directory_iterator(std::string(TP_SOURCE_DIR) + "/data/sql/queries")) {
     if (e.path().extension() != ".sql") continue;
     ++n;
-    const auto r = run_taskphase(dir, {"sql", db, "-f", e.path().string(), "run=1", "key=ret"});
+    const auto r =
+        run_taskphase(dir, {"sql", "--csv", db, "-f", e.path().string(), "run=2", "key=ret"});
     EXPECT_EQ(r.exit_code, 0) << e.path() << ": " << r.err;
-    EXPECT_TRUE(contains(r.out, "row")) << r.out;
-    EXPECT_FALSE(contains(r.out, "(0 rows)")) << e.path() << "\n" << r.out;
+    const auto want = expected.find(e.path().filename().string());
+    ASSERT_NE(want, expected.end()) << e.path() << " has no expected result in this test";
+    EXPECT_EQ(mask_columns(r.out, {"duration_s", "host", "pid"}), want->second) << e.path();
   }
-  EXPECT_GE(n, 5);
+  EXPECT_EQ(n, static_cast<int>(expected.size()));
 }
 
 TEST(ShellProgress, PlainLinesWhenNotATerminal) {

@@ -264,7 +264,8 @@ TEST(StoreViews, AnswerTheCommonQuestions) {
   runs.reset();
 }
 
-// Every file in data/sql/queries runs against a real database and returns its rows.
+// Every file in data/sql/queries runs against a real database and returns exactly the rows
+// worked out by hand from the sample runs.
 TEST(StoreQueries, ExampleQueriesRun) {
   TempDir dir;
   ResultsStore s(dir.file("r.db"));
@@ -273,6 +274,59 @@ TEST(StoreQueries, ExampleQueriesRun) {
   s.end_run(a, "finished");
   const std::map<std::string, SqlValue> params = {{":run", SqlValue{a}},
                                                   {":key", SqlValue{std::string("return")}}};
+  // Run a finished, run b still running (owned by this process), both with 6 iterations:
+  // return = eval_score = iter, env_steps = 100 (iter + 1), wall_s = iter / 2, demo_level 2 at
+  // iteration 0, phases 0.25 (0-2), 0.5 (3-4), 1 (5), one episode per iteration (ret iter,
+  // length 10 + iter, success on odd iterations), checkpoints at 4 and 5.
+  const std::string me = host_name() + "," + std::to_string(getpid());
+  const std::map<std::string, std::string> expected = {
+      {"beta_one_reached.sql",
+       "run,domain,algorithm,seed,iter,env_steps,wall_s,max_beta\n"
+       "1,tank,ppo,1,5,600,2.5,1\n2,tank,ppo,2,5,600,2.5,1\n"},
+      {"episode_stats.sql",
+       "iter,phase,beta,episodes,mean_return,mean_length,success_rate\n"
+       "0,0,0.25,1,0,10,0\n1,0,0.25,1,1,11,1\n2,0,0.25,1,2,12,0\n3,1,0.5,1,3,13,1\n"
+       "4,1,0.5,1,4,14,0\n5,2,1,1,5,15,1\n"},
+      {"eval_by_beta.sql",
+       "run,domain,algorithm,seed,phase,beta,first_iter,last_iter,evaluations,eval_mean,"
+       "eval_best\n"
+       "1,tank,ppo,1,0,0.25,0,2,3,1,2\n1,tank,ppo,1,1,0.5,3,4,2,3.5,4\n"
+       "1,tank,ppo,1,2,1,5,5,1,5,5\n2,tank,ppo,2,0,0.25,0,2,3,1,2\n"
+       "2,tank,ppo,2,1,0.5,3,4,2,3.5,4\n2,tank,ppo,2,2,1,5,5,1,5,5\n"},
+      {"final_eval_by_method.sql",
+       "domain,algorithm,seeds,eval_mean,eval_std,demonstrator,env_steps\n"
+       "tank,ppo,2,5,0,2,600\n"},
+      // Finished runs only: a alone.
+      {"final_metric_by_config.sql",
+       "experiment,domain,algorithm,seeds,mean,std,min,max\nexp,tank,ppo,1,5,0,5,5\n"},
+      {"learning_curve.sql",
+       "iter,env_steps,wall_s,value\n0,100,0,0\n1,200,0.5,1\n2,300,1,2\n3,400,1.5,3\n"
+       "4,500,2,4\n5,600,2.5,5\n"},
+      {"metric_keys.sql",
+       "run,key,iters,first_iter,last_iter,last_value\n"
+       "1,demo_level,1,0,0,2\n1,eval_score,6,0,5,5\n1,loss,6,0,5,0.1666666667\n"
+       "1,return,6,0,5,5\n2,demo_level,1,0,0,2\n2,eval_score,6,0,5,5\n"
+       "2,loss,6,0,5,0.1666666667\n2,return,6,0,5,5\n"},
+      {"phase_summary.sql",
+       "idx,beta,first_iter,last_iter,iters,episodes,mean_return,success_rate\n"
+       "0,0.25,0,2,3,3,1,0.3333\n1,0.5,3,4,2,2,3.5,0.5\n2,1,5,5,1,1,5,1\n"},
+      // No beta, train_score_300 or final_eval_score metrics in the sample; wall_s is rounded.
+      {"phasing_summary.sql",
+       "run,name,algorithm,seed,max_beta,steps_to_beta_1,train_score_300,last_eval,"
+       "final_eval_20480,final_eval_se,env_steps,wall_s,status\n"
+       "1,a,ppo,1,NULL,NULL,NULL,5,NULL,NULL,600,3,finished\n"
+       "2,b,ppo,2,NULL,NULL,NULL,5,NULL,NULL,600,3,running\n"},
+      {"runs_overview.sql",
+       "id,experiment,name,domain,algorithm,seed,status,last_iter,env_steps,duration_s,error\n"
+       "2,exp,b,tank,ppo,2,running,5,600,*,\n1,exp,a,tank,ppo,1,finished,5,600,*,\n"},
+      // eval_score first reaches demo_level (2) at iteration 2.
+      {"steps_to_demonstrator.sql",
+       "run,domain,algorithm,seed,demonstrator,env_steps,iter\n"
+       "1,tank,ppo,1,2,300,2\n2,tank,ppo,2,2,300,2\n"},
+      {"unfinished_runs.sql",
+       "id,name,status,host,pid,last_iter,checkpoint_iter,error\n2,b,running," + me +
+           ",5,5,NULL\n"},
+  };
   int files = 0;
   for (const auto& entry :
        std::filesystem::directory_iterator(std::string(TP_SOURCE_DIR) + "/data/sql/queries")) {
@@ -293,9 +347,23 @@ TEST(StoreQueries, ExampleQueriesRun) {
       const ResultSet rs = fetch_all(st);
       EXPECT_FALSE(rs.columns.empty()) << entry.path();
       EXPECT_FALSE(rs.rows.empty()) << entry.path() << " returned no rows on the sample data";
+      // The whole result, compared with the values worked out by hand from make_sample_run
+      // (duration_s is wall-clock time between two timestamps, so it is only masked).
+      std::string got;
+      for (size_t c = 0; c < rs.columns.size(); ++c) got += (c ? "," : "") + rs.columns[c];
+      got += "\n";
+      for (const auto& row : rs.rows) {
+        for (size_t c = 0; c < row.size(); ++c) {
+          got += (c ? "," : "") + (rs.columns[c] == "duration_s" ? "*" : to_text(row[c]));
+        }
+        got += "\n";
+      }
+      const auto want = expected.find(entry.path().filename().string());
+      ASSERT_NE(want, expected.end()) << entry.path() << " has no expected result in this test";
+      EXPECT_EQ(got, want->second) << entry.path();
     }
   }
-  EXPECT_GE(files, 5);
+  EXPECT_EQ(files, static_cast<int>(expected.size()));
 }
 
 TEST(StoreRecovery, DeadWriterIsMarkedInterruptedAndResumable) {
