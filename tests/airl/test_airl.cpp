@@ -320,10 +320,23 @@ TEST(Airl, ExpertLogPiComesFromThePolicyWithoutGradient) {
   EXPECT_EQ(f1, f2);
   EXPECT_FLOAT_EQ(r1, static_cast<float>(softplus(double(f1) - lp)));
   EXPECT_FLOAT_EQ(r2, static_cast<float>(softplus(double(f1) - lp2)));
-  // The policy must be able to answer log pi(a_E | s_E).
-  float a = 0.25f, o = 0.5f, logp = 0.0f;
-  run.policy.log_prob(&o, &a, 1, &logp);
-  EXPECT_TRUE(std::isfinite(logp));
+  // log pi(a_E | s_E) is the diagonal Gaussian's density at the expert's action: mean from the
+  // deterministic action, sigma from the log-std parameter (moved off its initial 0 so the
+  // sigma terms count).
+  run.policy.log_std()[0] = -0.7f;
+  const float obs[2] = {0.5f, -1.25f}, acts[2] = {0.25f, 0.9f};
+  float logp[2], mean[2], lp_mean[2], v[2];
+  const float zero[2] = {0.0f, 0.0f};
+  run.policy.log_prob(obs, acts, 2, logp);
+  run.policy.act(obs, 2, zero, true, mean, lp_mean, v);
+  for (int k = 0; k < 2; ++k) {
+    const double sigma = std::exp(-0.7), z = (double(acts[k]) - mean[k]) / sigma;
+    const double expect = -0.5 * z * z - std::log(sigma) - 0.5 * std::log(2.0 * M_PI);
+    EXPECT_NEAR(logp[k], expect, 1e-5) << "sample " << k;
+    // At its own mean the density is the peak, -log(sigma) - log(2 pi) / 2.
+    EXPECT_NEAR(lp_mean[k], 0.7 - 0.5 * std::log(2.0 * M_PI), 1e-5) << "sample " << k;
+  }
+  EXPECT_GT(std::fabs(logp[0] - logp[1]), 1e-3) << "the two actions sit at different distances";
 }
 
 TEST(Airl, SeparatesTheDemonstratorFromARandomPolicy) {

@@ -72,7 +72,11 @@ TEST(AirlLearning, PpoOnTheDenseRewardAloneMovesTowardsTheDemonstratorsStates) {
       "mean |x|: random policy %.3f, after 200 updates %.3f, demonstrator %.3f; slope %.3f\n",
       first, last, demo, slope);
   EXPECT_LT(last, 0.6 * first);
+  // x' = x - a, so a = slope * x moves x towards 0 only for 0 < slope < 2 (1 lands on 0 in one
+  // step, above 1 overshoots to the other side); at 2 or more the agent would push x away.
+  // Measured: 1.59.
   EXPECT_GT(slope, 0.5);
+  EXPECT_LT(slope, 2.0);
 }
 
 }  // namespace

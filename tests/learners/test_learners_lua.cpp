@@ -83,15 +83,48 @@ TEST(LearnersLua, BehaviourCloningAndEvaluation) {
   LuaState state = new_lua_state();
   lua_State* L = state.get();
   ASSERT_EQ(run(L, std::string(kSetup) + "return 'ok'"), "ok");
+  // Cloning moves the agent's action towards the demonstrator's: measured on the states of a
+  // fixed second batch, the mean gap |clip(mean) - demonstrator| before and after.
   EXPECT_EQ(run(L, R"(
+    probe = taskphase.make("tank", {n = 16, seed = 9, episode_steps = 64, opponent = false})
+    for _ = 1, 20 do probe:step(probe:demonstrator()) end
+    function gap()
+      local a, d = agent:act(probe:observation()), probe:demonstrator()
+      local s = 0
+      for i = 1, 16 do
+        for j = 1, 3 do s = s + math.abs(math.max(-1, math.min(1, a[i][j])) - d[i][j]) end
+      end
+      return s / 48
+    end
+    local before = gap()
     local st = agent:bc{steps = 8 * 512, epochs = 5}
-    assert(st.val_rows > 0 and st.val_loss < st.train_loss * 10)
-    assert(st.val_agreement > 0.3, "agreement " .. st.val_agreement)
-    local act, v = agent:act(env:observation())
+    local after = gap()
+    -- Measured: gap 0.752 before, 0.089 after; agreement 0.826; val/train loss 0.83.
+    assert(before > 0.5 and after < 0.2 and after < before / 4,
+           ("gap %.3f -> %.3f"):format(before, after))
+    assert(st.val_agreement > 0.6, "agreement " .. st.val_agreement)
+    assert(st.val_loss < 1.5 * st.train_loss, "validation loss " .. st.val_loss)
+    -- Every demonstration step is a row, split by episode into training and validation.
+    assert(st.train_rows + st.val_rows == 8 * 512 and st.val_rows > 0)
+    return "ok")"),
+            "ok");
+  EXPECT_EQ(run(L, R"(
+    local act = agent:act(env:observation())
     assert(act.shape[1] == 8 and act.shape[2] == 3)
-    local eps = taskphase.evaluate("tank", {policy = agent, episodes = 2,
-                                            config = {episode_steps = 64, opponent = false}})
-    assert(#eps == 2)
+    -- Evaluation plays the first episode of each of 2 fresh instances with the cloned agent:
+    -- deterministic, so twice the same numbers, and each game runs to its 64-step limit.
+    local opts = {policy = agent, episodes = 2, seed = 5,
+                  config = {episode_steps = 64, opponent = false}}
+    local e1, e2 = taskphase.evaluate("tank", opts), taskphase.evaluate("tank", opts)
+    assert(#e1 == 2 and #e2 == 2)
+    local keys = {}
+    for k in pairs(e1[1]) do keys[#keys + 1] = k end
+    table.sort(keys)
+    for i = 1, 2 do
+      assert(e1[i].length == 64, "length " .. tostring(e1[i].length))
+      for _, k in ipairs(keys) do assert(e1[i][k] == e2[i][k], k) end
+    end
+    assert(#keys >= 10, table.concat(keys, ","))
     return "ok")"),
             "ok");
 }

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 
 #include "core/domain.h"
 #include "engine/registry.h"
@@ -30,9 +31,28 @@ TEST(TankMap, EmbeddedMapIsTheSpecBlocksMap) {
   EXPECT_EQ(m.spawn[kBlue].y, 50.0);
   EXPECT_EQ(m.spawn[kRed].x, 800.0);
   EXPECT_EQ(m.frame_size(), 34);
-  // The file in data/maps is the same text as the embedded copy.
-  const TankModel f = load_map_file(std::string(TP_SOURCE_DIR) + "/data/maps/blocks_1v1.map");
-  EXPECT_EQ(f.obstacles.size(), 4u);
+  // The file in data/maps is the same text as the embedded copy, and loads to the same model.
+  const std::string path = std::string(TP_SOURCE_DIR) + "/data/maps/blocks_1v1.map";
+  std::ifstream in(path);
+  const std::string file_text((std::istreambuf_iterator<char>(in)),
+                              std::istreambuf_iterator<char>());
+  EXPECT_EQ(file_text, default_map_text());
+  const TankModel f = load_map_file(path);
+  auto same_square = [](const Square& a, const Square& b) {
+    return a.centre.x == b.centre.x && a.centre.y == b.centre.y && a.size == b.size;
+  };
+  EXPECT_EQ(f.arena_w, m.arena_w);
+  EXPECT_EQ(f.arena_h, m.arena_h);
+  ASSERT_EQ(f.obstacles.size(), m.obstacles.size());
+  for (size_t k = 0; k < m.obstacles.size(); ++k) {
+    EXPECT_TRUE(same_square(f.obstacles[k], m.obstacles[k])) << "obstacle " << k;
+  }
+  for (int team : {kBlue, kRed}) {
+    EXPECT_TRUE(same_square(f.base[team], m.base[team])) << "base " << team;
+    EXPECT_TRUE(same_square(f.flag_home[team], m.flag_home[team])) << "flag " << team;
+    EXPECT_EQ(f.spawn[team].x, m.spawn[team].x);
+    EXPECT_EQ(f.spawn[team].y, m.spawn[team].y);
+  }
 }
 
 TEST(TankMap, MalformedMapsAreRejectedWithTheLine) {

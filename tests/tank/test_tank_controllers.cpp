@@ -192,20 +192,26 @@ TEST(TankDemonstrator, MirrorMatchIsAnEvenDuel) {
   // The demonstrator mirrors red, so a full episode is an even exchange of kills.
   TankOptions o;
   auto d = make_tank(1, o);
-  d->reset(0, 1, nullptr);
-  std::vector<float> obs(136);
-  float a[3], r;
-  uint8_t term, trunc;
-  for (int t = 0; t < 20480; ++t) {
-    d->demonstrate(0, 1, a);
-    d->step(0, 1, a, obs.data(), &r, &term, &trunc);
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    d->reset(0, seed, nullptr);
+    std::vector<float> obs(136);
+    float a[3], r;
+    uint8_t term, trunc;
+    for (int t = 0; t < 20480; ++t) {
+      d->demonstrate(0, 1, a);
+      d->step(0, 1, a, obs.data(), &r, &term, &trunc);
+    }
+    const TankSnapshot s = d->snapshot(0);
+    // Measured on seeds 1-4: 80-84 deaths a side, at most 4 apart. Neither tank ever gets
+    // through to the other's flag, so the even score is 0 to 0 rather than a balance of
+    // captures: asserting the difference alone would hold for any game without captures.
+    EXPECT_GT(s.tank[kBlue].deaths, 60) << "seed " << seed;
+    EXPECT_GT(s.tank[kRed].deaths, 60) << "seed " << seed;
+    EXPECT_LE(std::abs(s.tank[kBlue].deaths - s.tank[kRed].deaths), 8) << "seed " << seed;
+    EXPECT_EQ(s.tank[kBlue].captures, 0) << "seed " << seed;
+    EXPECT_EQ(s.tank[kRed].captures, 0) << "seed " << seed;
+    EXPECT_EQ(trunc, 1);
   }
-  const TankSnapshot s = d->snapshot(0);
-  EXPECT_GT(s.tank[kBlue].deaths, 40);
-  EXPECT_GT(s.tank[kRed].deaths, 40);
-  EXPECT_LE(std::abs(s.tank[kBlue].deaths - s.tank[kRed].deaths), 10);
-  EXPECT_EQ(s.tank[kBlue].captures - s.tank[kRed].captures, 0);
-  EXPECT_EQ(trunc, 1);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // agreement.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <thread>
@@ -90,6 +91,7 @@ TEST(TankDeterminism, SetStateOfGetStateReplaysExactly) {
   Driver dr(d, {3});
   for (int t = 0; t < 700; ++t) dr.step(1);
   const std::vector<uint8_t> saved = d.get_state(0);
+  const std::vector<float> obs_saved = dr.obs;
   EXPECT_EQ(d.get_state(0), saved);
   d.set_state(0, saved);
   EXPECT_EQ(d.get_state(0), saved);  // exact no-op
@@ -101,8 +103,11 @@ TEST(TankDeterminism, SetStateOfGetStateReplaysExactly) {
   }
   d.set_state(0, saved);
   dr.rng = rng_saved;
-  std::vector<float> now(136);
+  // The restored instance observes what it observed when the state was taken.
+  std::vector<float> now(d.spec().observation.dim());
   d.observation(0, now.data());
+  EXPECT_EQ(now, obs_saved);
+  EXPECT_NE(now, first.back()) << "the observation did change after the save";
   for (int t = 0; t < 400; ++t) {
     dr.step(1);
     ASSERT_EQ(dr.obs, first[t]) << t;
@@ -202,13 +207,21 @@ TEST(TankCollisionModes, TrueShapesGameRunsWithBothSidesScoring) {
   o.collision_mode = CollisionMode::kBox2dTrueShapes;
   TankDomain d(4, o);
   Driver dr(d, {0, 1, 2, 3});
-  for (int t = 0; t < 6000; ++t) dr.step(1);
-  double info[10], events = 0;
-  for (int i = 0; i < 4; ++i) {
-    d.episode_info(i, info);
-    events += info[0] + info[1] + info[2] + info[3];
+  // episode_info counts within the current episode, so the highest count any instance reached
+  // is kept per statistic: blue_captures, red_captures, blue_deaths, red_deaths.
+  double most[4] = {0, 0, 0, 0}, info[10];
+  for (int t = 0; t < 6000; ++t) {
+    dr.step(1);
+    for (int i = 0; i < 4; ++i) {
+      d.episode_info(i, info);
+      for (int k = 0; k < 4; ++k) most[k] = std::max(most[k], info[k]);
+    }
   }
-  EXPECT_GT(events, 0);
+  // Both sides score: each captures the flag and each destroys the other's tank.
+  EXPECT_GT(most[0], 0) << "blue captures";
+  EXPECT_GT(most[1], 0) << "red captures";
+  EXPECT_GT(most[3], 0) << "blue kills (red deaths)";
+  EXPECT_GT(most[2], 0) << "red kills (blue deaths)";
 }
 
 }  // namespace
