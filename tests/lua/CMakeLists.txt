@@ -17,9 +17,10 @@ add_test(NAME lua.resume_after_kill
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.resume_after_kill PROPERTIES LABELS slow TIMEOUT 300)
 
-# The main job of README's first command, on a small budget.
+# The main job of README's first command, on a small budget: exit status, its message and the run
+# it leaves in the database. The script's exit status decides (no PASS_REGULAR_EXPRESSION, which
+# would make ctest ignore it).
 add_test(NAME lua.quickstart
-         COMMAND taskphase run ${CMAKE_SOURCE_DIR}/scripts/quickstart.lua budget=65536
-                 db=${CMAKE_CURRENT_BINARY_DIR}/quickstart-test.db)
-set_tests_properties(lua.quickstart PROPERTIES LABELS slow TIMEOUT 300
-                     PASS_REGULAR_EXPRESSION "results are in .*quickstart-test.db \\(run [0-9]+\\)")
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_quickstart.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.quickstart PROPERTIES LABELS slow TIMEOUT 300)
