@@ -59,7 +59,9 @@ class ByteReader {
     const uint64_t n = get<uint64_t>();
     if (n > static_cast<uint64_t>(end_ - p_) / sizeof(T)) fail();
     std::vector<T> v(n);
-    std::memcpy(v.data(), p_, sizeof(T) * n);
+    // An empty vector's data() may be null, and memcpy from or to null is undefined even for 0
+    // bytes (found by tests/fuzz: an empty vector in a snapshot).
+    if (n) std::memcpy(v.data(), p_, sizeof(T) * n);
     p_ += sizeof(T) * n;
     return v;
   }

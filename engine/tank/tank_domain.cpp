@@ -227,10 +227,46 @@ TankSnapshot TankDomain::snapshot(int i) const {
   return s;
 }
 
-void TankDomain::restore(int i, const TankSnapshot& s) {
-  if (s.bullet_count < 0 || s.bullet_count > kMaxBullets) {
-    throw std::invalid_argument("tank snapshot: bullet_count out of range");
+namespace {
+
+// Refuses a snapshot whose values no game can reach before any of it is applied: carriers and
+// bullet owners index the per-team arrays, and flags outside 0/1 break the rules' branches
+// (found by tests/fuzz: a damaged state made a flag carrier of team 63).
+void check_snapshot(const TankSnapshot& s) {
+  auto bad = [](const std::string& what, long long v) {
+    throw std::invalid_argument("tank snapshot: " + what + " out of range (" + std::to_string(v) +
+                                "); the state is damaged or not from this build");
+  };
+  auto flag01 = [&](const char* what, uint8_t v) {
+    if (v > 1) bad(what, v);
+  };
+  if (s.bullet_count < 0 || s.bullet_count > kMaxBullets) bad("bullet_count", s.bullet_count);
+  if (s.t < 0) bad("t", s.t);
+  if (s.episode_steps < 1 || s.episode_steps > 10000000) bad("episode_steps", s.episode_steps);
+  flag01("opponent_on", s.opponent_on);
+  flag01("opponent_fire", s.opponent_fire);
+  for (int k = 0; k < 2; ++k) {
+    const TankSnapshot::Tank& T = s.tank[k];
+    flag01("dead", T.dead);
+    flag01("ghost", T.ghost);
+    flag01("carrying", T.carrying);
+    flag01("dest_blue", T.dest_blue);
+    if (T.block > (kBlockUp | kBlockRight | kBlockDown | kBlockLeft)) bad("block", T.block);
+    if (s.flag[k].carrier != kNoCarrier && s.flag[k].carrier != kBlue &&
+        s.flag[k].carrier != kRed) {
+      bad("flag carrier", s.flag[k].carrier);
+    }
   }
+  for (int j = 0; j < s.bullet_count; ++j) {
+    if (s.bullet[j].owner > 1) bad("bullet owner", s.bullet[j].owner);
+    flag01("bullet term", s.bullet[j].term);
+  }
+}
+
+}  // namespace
+
+void TankDomain::restore(int i, const TankSnapshot& s) {
+  check_snapshot(s);
 #define TP_SET_TANK(type, name) d_.tank[k].name[i] = s.tank[k].name;
   for (int k = 0; k < 2; ++k) {
     TP_TANK_FIELDS(TP_SET_TANK)
