@@ -13,6 +13,9 @@ endif()
 option(TP_NATIVE "Optimise for the build machine's instruction set (-march=native)" ON)
 option(TP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TP_BUILD_TESTS "Build the GoogleTest suite" ON)
+# libFuzzer harnesses of every parser (tests/fuzz/, docs/testing.md); needs clang. They also build
+# without it as corpus replayers, which the GoogleTest builds run.
+option(TP_FUZZ "Build the libFuzzer harnesses with coverage, ASan and UBSan (clang only)" OFF)
 
 # Deterministic maths: never -ffast-math; keep FP contraction explicit so results do not
 # depend on whether the compiler fuses a*b+c differently between call sites.
@@ -22,6 +25,15 @@ if(TP_NATIVE)
 endif()
 if(TP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(TP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TP_FUZZ=ON needs clang: cmake -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
+  endif()
+  # Every library is instrumented for coverage; only the harnesses link libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -58,7 +70,11 @@ add_subdirectory(learners)
 add_subdirectory(store)
 add_subdirectory(shell)
 add_subdirectory(bench)
-if(TP_BUILD_TESTS)
+if(TP_BUILD_TESTS OR TP_FUZZ)
   enable_testing()
+endif()
+if(TP_BUILD_TESTS)
   add_subdirectory(tests)
+elseif(TP_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -13,6 +13,7 @@ add_library(tp_shell STATIC
   repl.cpp
   commands.cpp
   cmd_run.cpp
+  run_args.cpp
   cmd_repl.cpp
   cmd_sql.cpp
   lua_array.cpp      # batched core

@@ -8,69 +8,10 @@
 #include "shell/lua_modules.h"
 #include "shell/lua_state.h"
 #include "shell/repl.h"
+#include "shell/run_args.h"
 
 namespace tp::shell {
 namespace {
-
-bool valid_key(const std::string& k) {
-  if (k.empty()) return false;
-  bool start = true;
-  for (char c : k) {
-    const bool alpha = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
-    const bool digit = c >= '0' && c <= '9';
-    if (c == '.') {
-      if (start) return false;
-      start = true;
-      continue;
-    }
-    if (start ? !alpha : !(alpha || digit)) return false;
-    start = false;
-  }
-  return !start;
-}
-
-// Pushes the value text of a key=value argument: numbers as numbers, true/false as booleans.
-void push_argument_value(lua_State* L, const std::string& v) {
-  if (v == "true" || v == "false") {
-    lua_pushboolean(L, v == "true");
-  } else if (v.empty() || lua_stringtonumber(L, v.c_str()) == 0) {
-    lua_pushlstring(L, v.data(), v.size());
-  }
-}
-
-// Sets arg[a][b][c] = value for key "a.b.c" (the table `arg` is at `tidx`). Returns an error
-// message, empty on success.
-std::string set_argument(lua_State* L, int tidx, const std::string& key, const std::string& value) {
-  lua_pushvalue(L, tidx);
-  size_t start = 0;
-  for (;;) {
-    const size_t dot = key.find('.', start);
-    const std::string part = key.substr(start, dot == std::string::npos ? dot : dot - start);
-    if (dot == std::string::npos) {
-      if (lua_getfield(L, -1, part.c_str()) != LUA_TNIL) {
-        lua_pop(L, 2);
-        return "argument '" + key + "' is given twice";
-      }
-      lua_pop(L, 1);
-      push_argument_value(L, value);
-      lua_setfield(L, -2, part.c_str());
-      lua_pop(L, 1);
-      return "";
-    }
-    const int t = lua_getfield(L, -1, part.c_str());
-    if (t == LUA_TNIL) {
-      lua_pop(L, 1);
-      lua_newtable(L);
-      lua_pushvalue(L, -1);
-      lua_setfield(L, -3, part.c_str());
-    } else if (t != LUA_TTABLE) {
-      lua_pop(L, 2);
-      return "argument '" + key + "' conflicts with '" + key.substr(0, dot) + "'";
-    }
-    lua_remove(L, -2);
-    start = dot + 1;
-  }
-}
 
 int run_main(int argc, char** argv) {
   bool interactive = false;
@@ -106,28 +47,12 @@ int run_main(int argc, char** argv) {
   const int arg_idx = lua_gettop(L);
   lua_pushstring(L, script ? script : "");
   lua_rawseti(L, arg_idx, 0);
-  int positional = 0;
-  for (; i < argc; ++i) {
-    const std::string a = argv[i];
-    const auto eq = a.find('=');
-    if (eq == std::string::npos) {
-      push_argument_value(L, a);
-      lua_rawseti(L, arg_idx, ++positional);
-      continue;
-    }
-    const std::string key = a.substr(0, eq);
-    if (!valid_key(key)) {
-      std::fprintf(stderr,
-                   "taskphase run: bad argument '%s': keys are names such as lr or ppo.lr\n",
-                   a.c_str());
-      return 2;
-    }
-    const std::string err = set_argument(L, arg_idx, key, a.substr(eq + 1));
-    if (!err.empty()) {
-      std::fprintf(stderr, "taskphase run: %s\n", err.c_str());
-      return 2;
-    }
+  RunArguments parsed;
+  if (!set_run_arguments(L, arg_idx, std::vector<std::string>(argv + i, argv + argc), parsed)) {
+    std::fprintf(stderr, "taskphase run: %s\n", parsed.error.c_str());
+    return 2;
   }
+  const int positional = parsed.positional;
   lua_setglobal(L, "arg");
 
   auto fail = [&](StateEnd how) {

@@ -92,6 +92,16 @@ SavedAirl parse_state(lua_State* L, int idx) {
   out.demo.seed = r.get<uint64_t>();
   out.inner = r.get_vector<uint8_t>();
   r.expect_done();
+  // The same ranges taskphase.airl accepts: a damaged state must not order the collection of
+  // billions of demonstrations (or a negative number of them) before anything else is checked.
+  if (out.demo.demos < 1 || out.demo.demos > (1 << 24) || out.demo.envs < 1 ||
+      out.demo.envs > (1 << 16) || out.demo.transitions < 1 ||
+      out.demo.transitions > (int64_t(1) << 34) || out.demo.seed > (uint64_t(1) << 53)) {
+    throw std::runtime_error("AIRL state is corrupt: its demonstrations (demos " +
+                             std::to_string(out.demo.demos) + ", envs " +
+                             std::to_string(out.demo.envs) + ", transitions " +
+                             std::to_string(out.demo.transitions) + ") are out of range");
+  }
   return out;
 }
 
@@ -151,12 +161,14 @@ int a_load(lua_State* L) {
   if (saved.env_name != a.env.name)
     throw std::runtime_error("AIRL state was made on '" + saved.env_name + "', this one on '" +
                              a.env.name + "'");
+  // Sizes first: re-collecting demonstrations for a state that cannot fit is wasted minutes.
+  const AirlDef def = Airl::peek_def(saved.inner);
+  if (def.n_envs != a.airl->def().n_envs || def.obs_dim != a.airl->def().obs_dim ||
+      def.act_dim != a.airl->def().act_dim)
+    throw std::runtime_error("AIRL state is for another batch size or observation size");
   auto expert = saved.demo == a.demo ? a.airl->expert_ptr() : collect_demos(a.env, saved.demo);
   std::shared_ptr<Airl> loaded =
       Airl::load(saved.inner, std::move(expert), std::min(a.env.threads, 2));
-  if (loaded->def().n_envs != a.airl->def().n_envs ||
-      loaded->def().obs_dim != a.airl->def().obs_dim)
-    throw std::runtime_error("AIRL state is for another batch size or observation size");
   a.airl = std::move(loaded);
   a.demo = saved.demo;
   return 0;

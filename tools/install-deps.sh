@@ -3,9 +3,12 @@
 set -eu
 
 # Keep this list complete: a fresh Debian 12 machine needs nothing else to build and test.
+# clang and libclang-rt-14-dev (libFuzzer's runtime, only a recommendation of clang) are for the
+# fuzz build (TP_FUZZ=ON, docs/testing.md).
 PACKAGES="build-essential cmake pkg-config git clang-format
 libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 libedit-dev
-libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread"
+libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread
+clang libclang-rt-14-dev"
 
 missing=""
 for p in $PACKAGES; do
