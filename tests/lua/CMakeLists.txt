@@ -24,3 +24,16 @@ add_test(NAME lua.quickstart
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_quickstart.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.quickstart PROPERTIES LABELS slow TIMEOUT 300)
+
+# SIGKILL at random moments (5 kills on the tank, 4 on pick-and-place), resumed each time, against
+# an uninterrupted run of the same seed (docs/testing.md). About 25 s and 30 s.
+add_test(NAME lua.kill_at_random_tank
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_kill_at_random.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR} temporal.lua 5 3 domain=tank preset=quick budget=40960 n=4
+                 steps=2048 eval_every=3 eval_episodes=2 checkpoint_every=3 threads=2)
+add_test(NAME lua.kill_at_random_pickplace
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_kill_at_random.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR} reward.lua 4 3 domain=pickplace preset=quick budget=20000
+                 eval_every=3 eval_episodes=2 checkpoint_every=3 threads=2)
+set_tests_properties(lua.kill_at_random_tank lua.kill_at_random_pickplace PROPERTIES LABELS slow
+                     TIMEOUT 300)
