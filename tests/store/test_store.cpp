@@ -500,7 +500,10 @@ TEST(StoreRewind, RemovesWhatWasLoggedAfterTheIteration) {
   for (int64_t i = 0; i < 6; ++i) {
     if (i == 3) s.phase(run, 0.2, 3);
     if (i == 5) s.phase(run, 0.3, 5);
-    s.log(run, i, {{"loss", static_cast<double>(i)}}, {}, {{std::nullopt, 1.0 * i, 2}});
+    Episode e;
+    e.ret = 1.0 * static_cast<double>(i);
+    e.length = 2;
+    s.log(run, i, {{"loss", static_cast<double>(i)}}, {}, {e});
   }
   s.rewind(run, 3);
   EXPECT_EQ(s.next_iter(run), 4);
