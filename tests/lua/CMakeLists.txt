@@ -17,9 +17,23 @@ add_test(NAME lua.resume_after_kill
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.resume_after_kill PROPERTIES LABELS slow TIMEOUT 300)
 
-# The main job of README's first command, on a small budget.
+# The main job of README's first command, on a small budget: exit status, its message and the run
+# it leaves in the database. The script's exit status decides (no PASS_REGULAR_EXPRESSION, which
+# would make ctest ignore it).
 add_test(NAME lua.quickstart
-         COMMAND taskphase run ${CMAKE_SOURCE_DIR}/scripts/quickstart.lua budget=65536
-                 db=${CMAKE_CURRENT_BINARY_DIR}/quickstart-test.db)
-set_tests_properties(lua.quickstart PROPERTIES LABELS slow TIMEOUT 300
-                     PASS_REGULAR_EXPRESSION "results are in .*quickstart-test.db \\(run [0-9]+\\)")
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_quickstart.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.quickstart PROPERTIES LABELS slow TIMEOUT 300)
+
+# SIGKILL at random moments (5 kills on the tank, 4 on pick-and-place), resumed each time, against
+# an uninterrupted run of the same seed (docs/testing.md). About 25 s and 30 s.
+add_test(NAME lua.kill_at_random_tank
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_kill_at_random.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR} temporal.lua 5 3 domain=tank preset=quick budget=40960 n=4
+                 steps=2048 eval_every=3 eval_episodes=2 checkpoint_every=3 threads=2)
+add_test(NAME lua.kill_at_random_pickplace
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_kill_at_random.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR} reward.lua 4 3 domain=pickplace preset=quick budget=20000
+                 eval_every=3 eval_episodes=2 checkpoint_every=3 threads=2)
+set_tests_properties(lua.kill_at_random_tank lua.kill_at_random_pickplace PROPERTIES LABELS slow
+                     TIMEOUT 300)

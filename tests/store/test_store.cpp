@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
 
@@ -263,7 +264,8 @@ TEST(StoreViews, AnswerTheCommonQuestions) {
   runs.reset();
 }
 
-// Every file in data/sql/queries runs against a real database and returns its rows.
+// Every file in data/sql/queries runs against a real database and returns exactly the rows
+// worked out by hand from the sample runs.
 TEST(StoreQueries, ExampleQueriesRun) {
   TempDir dir;
   ResultsStore s(dir.file("r.db"));
@@ -272,6 +274,59 @@ TEST(StoreQueries, ExampleQueriesRun) {
   s.end_run(a, "finished");
   const std::map<std::string, SqlValue> params = {{":run", SqlValue{a}},
                                                   {":key", SqlValue{std::string("return")}}};
+  // Run a finished, run b still running (owned by this process), both with 6 iterations:
+  // return = eval_score = iter, env_steps = 100 (iter + 1), wall_s = iter / 2, demo_level 2 at
+  // iteration 0, phases 0.25 (0-2), 0.5 (3-4), 1 (5), one episode per iteration (ret iter,
+  // length 10 + iter, success on odd iterations), checkpoints at 4 and 5.
+  const std::string me = host_name() + "," + std::to_string(getpid());
+  const std::map<std::string, std::string> expected = {
+      {"beta_one_reached.sql",
+       "run,domain,algorithm,seed,iter,env_steps,wall_s,max_beta\n"
+       "1,tank,ppo,1,5,600,2.5,1\n2,tank,ppo,2,5,600,2.5,1\n"},
+      {"episode_stats.sql",
+       "iter,phase,beta,episodes,mean_return,mean_length,success_rate\n"
+       "0,0,0.25,1,0,10,0\n1,0,0.25,1,1,11,1\n2,0,0.25,1,2,12,0\n3,1,0.5,1,3,13,1\n"
+       "4,1,0.5,1,4,14,0\n5,2,1,1,5,15,1\n"},
+      {"eval_by_beta.sql",
+       "run,domain,algorithm,seed,phase,beta,first_iter,last_iter,evaluations,eval_mean,"
+       "eval_best\n"
+       "1,tank,ppo,1,0,0.25,0,2,3,1,2\n1,tank,ppo,1,1,0.5,3,4,2,3.5,4\n"
+       "1,tank,ppo,1,2,1,5,5,1,5,5\n2,tank,ppo,2,0,0.25,0,2,3,1,2\n"
+       "2,tank,ppo,2,1,0.5,3,4,2,3.5,4\n2,tank,ppo,2,2,1,5,5,1,5,5\n"},
+      {"final_eval_by_method.sql",
+       "domain,algorithm,seeds,eval_mean,eval_std,demonstrator,env_steps\n"
+       "tank,ppo,2,5,0,2,600\n"},
+      // Finished runs only: a alone.
+      {"final_metric_by_config.sql",
+       "experiment,domain,algorithm,seeds,mean,std,min,max\nexp,tank,ppo,1,5,0,5,5\n"},
+      {"learning_curve.sql",
+       "iter,env_steps,wall_s,value\n0,100,0,0\n1,200,0.5,1\n2,300,1,2\n3,400,1.5,3\n"
+       "4,500,2,4\n5,600,2.5,5\n"},
+      {"metric_keys.sql",
+       "run,key,iters,first_iter,last_iter,last_value\n"
+       "1,demo_level,1,0,0,2\n1,eval_score,6,0,5,5\n1,loss,6,0,5,0.1666666667\n"
+       "1,return,6,0,5,5\n2,demo_level,1,0,0,2\n2,eval_score,6,0,5,5\n"
+       "2,loss,6,0,5,0.1666666667\n2,return,6,0,5,5\n"},
+      {"phase_summary.sql",
+       "idx,beta,first_iter,last_iter,iters,episodes,mean_return,success_rate\n"
+       "0,0.25,0,2,3,3,1,0.3333\n1,0.5,3,4,2,2,3.5,0.5\n2,1,5,5,1,1,5,1\n"},
+      // No beta, train_score_300 or final_eval_score metrics in the sample; wall_s is rounded.
+      {"phasing_summary.sql",
+       "run,name,algorithm,seed,max_beta,steps_to_beta_1,train_score_300,last_eval,"
+       "final_eval_20480,final_eval_se,env_steps,wall_s,status\n"
+       "1,a,ppo,1,NULL,NULL,NULL,5,NULL,NULL,600,3,finished\n"
+       "2,b,ppo,2,NULL,NULL,NULL,5,NULL,NULL,600,3,running\n"},
+      {"runs_overview.sql",
+       "id,experiment,name,domain,algorithm,seed,status,last_iter,env_steps,duration_s,error\n"
+       "2,exp,b,tank,ppo,2,running,5,600,*,\n1,exp,a,tank,ppo,1,finished,5,600,*,\n"},
+      // eval_score first reaches demo_level (2) at iteration 2.
+      {"steps_to_demonstrator.sql",
+       "run,domain,algorithm,seed,demonstrator,env_steps,iter\n"
+       "1,tank,ppo,1,2,300,2\n2,tank,ppo,2,2,300,2\n"},
+      {"unfinished_runs.sql",
+       "id,name,status,host,pid,last_iter,checkpoint_iter,error\n2,b,running," + me +
+           ",5,5,NULL\n"},
+  };
   int files = 0;
   for (const auto& entry :
        std::filesystem::directory_iterator(std::string(TP_SOURCE_DIR) + "/data/sql/queries")) {
@@ -292,9 +347,23 @@ TEST(StoreQueries, ExampleQueriesRun) {
       const ResultSet rs = fetch_all(st);
       EXPECT_FALSE(rs.columns.empty()) << entry.path();
       EXPECT_FALSE(rs.rows.empty()) << entry.path() << " returned no rows on the sample data";
+      // The whole result, compared with the values worked out by hand from make_sample_run
+      // (duration_s is wall-clock time between two timestamps, so it is only masked).
+      std::string got;
+      for (size_t c = 0; c < rs.columns.size(); ++c) got += (c ? "," : "") + rs.columns[c];
+      got += "\n";
+      for (const auto& row : rs.rows) {
+        for (size_t c = 0; c < row.size(); ++c) {
+          got += (c ? "," : "") + (rs.columns[c] == "duration_s" ? "*" : to_text(row[c]));
+        }
+        got += "\n";
+      }
+      const auto want = expected.find(entry.path().filename().string());
+      ASSERT_NE(want, expected.end()) << entry.path() << " has no expected result in this test";
+      EXPECT_EQ(got, want->second) << entry.path();
     }
   }
-  EXPECT_GE(files, 5);
+  EXPECT_EQ(files, static_cast<int>(expected.size()));
 }
 
 TEST(StoreRecovery, DeadWriterIsMarkedInterruptedAndResumable) {
@@ -346,6 +415,106 @@ TEST(StoreRecovery, LiveWriterIsLeftAlone) {
   EXPECT_EQ(s.recovered_runs(), 0);
   EXPECT_EQ(s.status(run), "running");
   EXPECT_THROW(s.resume(run), SqlError);
+}
+
+// The state letter /proc/PID/stat shows for `pid` (0 if unreadable).
+char proc_state(pid_t pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  std::getline(f, line);
+  const auto close = line.rfind(')');
+  return close == std::string::npos || close + 2 >= line.size() ? 0 : line[close + 2];
+}
+
+TEST(StoreRecovery, ZombieWriterIsDeadAndItsRunResumable) {
+  TempDir dir;
+  const std::string path = dir.file("r.db");
+  // A writer killed with SIGKILL whose parent has not reaped it yet: kill(pid, 0) still succeeds.
+  int gate[2];
+  ASSERT_EQ(pipe(gate), 0);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    close(gate[1]);
+    char c;
+    while (read(gate[0], &c, 1) < 0) {
+    }
+    _exit(0);
+  }
+  close(gate[0]);
+  const ProcessId writer = process_id(child);
+  EXPECT_GT(writer.start, 0);
+  EXPECT_TRUE(process_alive(writer));
+  int64_t run = 0;
+  {
+    ResultsStore s(path);
+    run = make_sample_run(s);
+    auto st = s.db().prepare("UPDATE runs SET pid = ?1, pid_start = ?2 WHERE id = ?3");
+    st.bind(1, int64_t{child}).bind(2, writer.start).bind(3, run);
+    st.run();
+    // While the writer lives, its run is left alone and cannot be taken over.
+    ResultsStore other(path);
+    EXPECT_EQ(other.recovered_runs(), 0);
+    EXPECT_THROW(other.resume(run), SqlError);
+  }
+  close(gate[1]);  // the child exits and stays a zombie: nobody waits for it yet
+  for (int i = 0; i < 500 && proc_state(child) != 'Z'; ++i) usleep(10000);
+  ASSERT_EQ(proc_state(child), 'Z');
+  ASSERT_EQ(kill(child, 0), 0) << "a zombie's pid still exists";
+  EXPECT_FALSE(process_alive(writer));
+  {
+    ResultsStore s(path);
+    EXPECT_EQ(s.recovered_runs(), 1);
+    EXPECT_EQ(s.status(run), "interrupted");
+    EXPECT_NO_THROW(s.resume(run));
+    EXPECT_EQ(s.status(run), "running");
+  }
+  ASSERT_EQ(waitpid(child, nullptr, 0), child);
+}
+
+TEST(StoreRecovery, WriterPidWithAnotherStartTimeIsDead) {
+  TempDir dir;
+  const std::string path = dir.file("r.db");
+  int64_t run = 0;
+  const ProcessId parent = process_id(getppid());
+  ASSERT_GT(parent.start, 0);
+  {
+    ResultsStore s(path);
+    run = make_sample_run(s);
+    // The parent is alive, but it is not the process that started this run: the pid was reused.
+    auto st = s.db().prepare("UPDATE runs SET pid = ?1, pid_start = ?2 WHERE id = ?3");
+    st.bind(1, parent.pid).bind(2, parent.start + 1).bind(3, run);
+    st.run();
+  }
+  ResultsStore s(path);
+  EXPECT_EQ(s.recovered_runs(), 1);
+  EXPECT_EQ(s.status(run), "interrupted");
+  EXPECT_NO_THROW(s.resume(run));
+}
+
+TEST(StoreRewind, RemovesWhatWasLoggedAfterTheIteration) {
+  TempDir dir;
+  ResultsStore s(dir.file("r.db"));
+  const int64_t run = s.new_run({"rw", "tank", "ppo", 1, "{}", ""});
+  s.phase(run, 0.1, 0);
+  for (int64_t i = 0; i < 6; ++i) {
+    if (i == 3) s.phase(run, 0.2, 3);
+    if (i == 5) s.phase(run, 0.3, 5);
+    Episode e;
+    e.ret = 1.0 * static_cast<double>(i);
+    e.length = 2;
+    s.log(run, i, {{"loss", static_cast<double>(i)}}, {}, {e});
+  }
+  s.rewind(run, 3);
+  EXPECT_EQ(s.next_iter(run), 4);
+  EXPECT_EQ(scalar_int(s.db(), "SELECT max(iter) FROM metrics"), 3);
+  EXPECT_EQ(scalar_int(s.db(), "SELECT count(*) FROM episodes"), 4);
+  // Phases 0 (iterations 0-2) and 1 (from 3) stay; phase 1 now ends at 3; phase 2 is gone.
+  EXPECT_EQ(scalar_text(s.db(),
+                        "SELECT group_concat(idx || ':' || first_iter || '-' || last_iter) "
+                        "FROM (SELECT * FROM phases ORDER BY idx)"),
+            "0:0-2,1:3-3");
+  EXPECT_THROW(s.rewind(run + 1, 0), SqlError);
 }
 
 TEST(StoreProcess, ReusedPidIsNotAlive) {
