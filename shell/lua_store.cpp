@@ -284,6 +284,13 @@ int db_query(lua_State* L) {
   ResultsStore& s = check_db(L);
   const char* sql = luaL_checkstring(L, 2);
   store::Statement st = s.db().prepare(sql);
+  // Reading only: a query that writes could break the store's own bookkeeping (phases'
+  // last_iter, a run's status) behind its back. Writes go through the run's calls.
+  if (!st.readonly()) {
+    return luaL_error(L,
+                      "db:query is read-only; change a run through its calls (run:log, "
+                      "run:phase, run:rewind, run:checkpoint, run:finish, ...) or db:exec");
+  }
   const int nparams = lua_gettop(L) - 2;
   if (nparams != st.parameter_count()) {
     luaL_error(L, "the query takes %d parameter(s) but %d were given", st.parameter_count(),

@@ -112,10 +112,7 @@ function M.main(method, args)
     resume_state = checkpoint.unpack(blob)
     -- Iterations logged after the checkpoint are replayed from it (bit-identically: every random
     -- stream is in the checkpoint), so their rows are removed first and written again.
-    db:query("DELETE FROM metrics WHERE run = ? AND iter > ?", run.id, iter)
-    db:query("DELETE FROM episodes WHERE run = ? AND iter > ?", run.id, iter)
-    db:query("DELETE FROM phases WHERE run = ? AND first_iter > ?", run.id, iter + 1)
-    db:query("UPDATE phases SET last_iter = ? WHERE run = ? AND last_iter > ?", iter, run.id, iter)
+    run:rewind(iter)
     agent = taskphase.load(resume_state.agent, env)
     env:load_state(resume_state.env)
     if method == "reward" then

@@ -306,7 +306,7 @@ TEST(ShellSql, ReadOnlyUnlessWriteIsGiven) {
   EXPECT_TRUE(contains(run_taskphase(dir, {"sql", "--help"}).out, "--write"));
 }
 
-TEST(ShellStore, RunRewindDropsWhatFollowsTheIteration) {
+TEST(ShellStore, RunRewindDropsWhatFollowsTheIterationAndQueryOnlyReads) {
   TempDir dir;
   const std::string db = dir.file("r.db");
   const auto script =
@@ -319,6 +319,8 @@ TEST(ShellStore, RunRewindDropsWhatFollowsTheIteration) {
                 "local e = db:query('SELECT count(*) AS n FROM episodes')[1]\n"
                 "print(m.n, m.last, e.n)\n"
                 "print(pcall(run.rewind, run, -2))\n"
+                "print(pcall(db.query, db, 'DELETE FROM metrics'))\n"
+                "print(#db:query('SELECT * FROM metrics'))\n"
                 "run:finish()\n"
                 "print(pcall(run.rewind, run, 0))\n");
   const auto r = run_taskphase(dir, {"run", script, "db=" + db});
@@ -327,6 +329,9 @@ TEST(ShellStore, RunRewindDropsWhatFollowsTheIteration) {
   EXPECT_TRUE(contains(r.out, "false\t")) << r.out;
   EXPECT_TRUE(contains(r.out, "iteration must be >= -1 (got -2)")) << r.out;
   EXPECT_TRUE(contains(r.out, "is closed (status finished)")) << r.out;
+  // db:query only reads: the DELETE is refused, naming the run's calls, and the rows stay.
+  EXPECT_TRUE(contains(r.out, "db:query is read-only; change a run through its calls")) << r.out;
+  EXPECT_TRUE(contains(r.out, "\n2\n")) << r.out;
 }
 
 // CSV text with the fields of the named columns replaced by "*" (wall-clock values, pids).
