@@ -73,6 +73,7 @@ class ByteReader {
     return s;
   }
   bool done() const { return p_ == end_; }
+  size_t left() const { return static_cast<size_t>(end_ - p_); }  // bytes not yet read
   void expect_done() const {
     if (!done())
       throw std::runtime_error(what_ + ": " + std::to_string(end_ - p_) +

@@ -52,13 +52,13 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
 namespace {
 
 // Checkpoint format 4 and later: the network's, the loss head's and PPO's own field records.
-void write_ppo_def(ByteWriter& w, const PpoDef& d) {
+void encode_ppo_def(ByteWriter& w, const PpoDef& d) {
   write_field_record(w, d.net);
   write_field_record(w, d.loss);
   write_field_record(w, d);
 }
 
-PpoDef read_ppo_def(ByteReader& r) {
+PpoDef decode_ppo_def(ByteReader& r) {
   PpoDef d;
   read_field_record(r, d.net, "PPO checkpoint: network");
   read_field_record(r, d.loss, "PPO checkpoint: loss");
@@ -71,7 +71,7 @@ PpoDef read_ppo_def(ByteReader& r) {
 // must keep reading them exactly as they were written (positional fields, enums as their
 // int32 values, later versions' fields absent from earlier ones and left at the defaults they
 // had then). Never add a field here.
-PpoDef read_ppo_def_v1_to_v3(ByteReader& r, uint32_t version) {
+PpoDef decode_ppo_def_v1_to_v3(ByteReader& r, uint32_t version) {
   PpoDef d;
   d.net.obs_dim = r.get<int32_t>();
   d.net.act_dim = r.get<int32_t>();
@@ -466,7 +466,7 @@ std::vector<uint8_t> Ppo::save(const std::map<std::string, std::vector<uint8_t>>
   ByteWriter w;
   w.put<uint32_t>(kPpoMagic);
   w.put<uint32_t>(kPpoVersion);
-  write_ppo_def(w, def_);  // always the newest version's layout
+  encode_ppo_def(w, def_);  // always the newest version's layout
   w.put<int32_t>(n_envs_);
   w.put_vector(policy_.params());
   w.put_vector(adam_.m());
@@ -492,8 +492,20 @@ std::unique_ptr<Ppo> Ppo::load(const std::vector<uint8_t>& bytes, ThreadPool* po
   if (version < 1 || version > kPpoVersion)
     throw std::runtime_error("PPO checkpoint version " + std::to_string(version) +
                              " is not supported (expected " + std::to_string(kPpoVersion) + ")");
-  const PpoDef def = version >= 4 ? read_ppo_def(r) : read_ppo_def_v1_to_v3(r, version);
+  const PpoDef def = version >= 4 ? decode_ppo_def(r) : decode_ppo_def_v1_to_v3(r, version);
   const int n_envs = r.get<int32_t>();
+  // Sizes are checked before anything is allocated from them: a damaged file must be refused,
+  // not turned into a multi-gigabyte allocation.
+  if (n_envs < 1 || n_envs > (1 << 24))
+    throw std::runtime_error("PPO checkpoint: instance count " + std::to_string(n_envs) +
+                             " is out of range [1, 16777216] (damaged file?)");
+  {
+    size_t params = 0, prev = static_cast<size_t>(def.net.obs_dim);
+    for (int h : def.net.hidden) params += (prev + 1) * static_cast<size_t>(h), prev = size_t(h);
+    if (def.net.obs_dim < 1 || def.net.act_dim < 1 || params > r.left() / sizeof(float))
+      throw std::runtime_error(
+          "PPO checkpoint: its network is larger than the parameters it holds (damaged file?)");
+  }
   auto ppo = std::make_unique<Ppo>(def, n_envs, pool);
   auto params = r.get_vector<float>();
   auto m = r.get_vector<float>();

@@ -44,8 +44,18 @@ end
 function M.unpack(blob)
   local ok, magic, lua_text, agent, env, airl = pcall(string.unpack, "<s4s4s4s4s4", blob)
   if not ok or magic ~= MAGIC then error("checkpoint: not a taskphase run checkpoint (or truncated)", 2) end
-  local chunk = load("return " .. lua_text, "checkpoint", "t", {})
-  local state = chunk()
+  -- The Lua part is data written by pack: a table constructor. A damaged or hostile one is
+  -- refused with load's own message, and stopped if it runs more instructions than any written
+  -- state needs (a constructor runs a few per value).
+  local chunk, err = load("return " .. lua_text, "checkpoint", "t", {})
+  if not chunk then error("checkpoint: its Lua part is damaged: " .. tostring(err), 2) end
+  local limit = 100 * #lua_text + 1000
+  local hook, mask, count = debug.gethook()
+  debug.sethook(function() error("checkpoint: its Lua part does not finish (damaged?)") end, "", limit)
+  local ran, state = pcall(chunk)
+  debug.sethook(hook, mask, count)
+  if not ran then error("checkpoint: " .. tostring(state), 2) end
+  if type(state) ~= "table" then error("checkpoint: its Lua part is not a table (damaged?)", 2) end
   return { loop = state.loop, schedule = state.schedule, agent = agent, env = env,
     airl = airl ~= "" and airl or nil }
 end

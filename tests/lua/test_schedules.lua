@@ -124,6 +124,12 @@ t.test("schedule state survives a checkpoint round trip", function()
   t.eq(s2:update(episodes(2, 1), {}), true, "the restored window completes after 2 more episodes")
   t.near(s2:value(), 0.2, 1e-12, "beta")
   t.raises(function() checkpoint.unpack("garbage") end, "checkpoint")
+  -- A damaged or hostile Lua part is refused, neither run forever nor reported as a nil call.
+  local function blob_with(text) return string.pack("<s4s4s4s4s4", "TPCK1", text, "A", "E", "") end
+  t.raises(function() checkpoint.unpack(blob_with("(function() while true do end end)()")) end,
+    "does not finish")
+  t.raises(function() checkpoint.unpack(blob_with("{ loop = ")) end, "damaged")
+  t.raises(function() checkpoint.unpack(blob_with("42")) end, "not a table")
 end)
 
 t.finish()

@@ -412,8 +412,9 @@ TEST(ShellSql, ExampleQueryFilesRunThroughTheCommand) {
        "0,0.5,0,1,2,2,0.5,0\n1,1,2,3,2,2,2.5,0.5\n"},
       {"phasing_summary.sql",
        "run,name,algorithm,seed,max_beta,steps_to_beta_1,train_score_300,last_eval,"
-       "final_eval_20480,final_eval_se,env_steps,wall_s,status\n"
-       "1,s1,temporal,1,1,30,,3,,,40,3,finished\n2,s2,temporal,2,1,30,,3,,,40,3,failed\n"},
+       "final_eval_20480,final_eval_se,final_sampled_20480,final_sampled_se,env_steps,wall_s,"
+       "status\n"
+       "1,s1,temporal,1,1,30,,3,,,,,40,3,finished\n2,s2,temporal,2,1,30,,3,,,,,40,3,failed\n"},
       {"runs_overview.sql",
        "id,experiment,name,domain,algorithm,seed,status,last_iter,env_steps,duration_s,error\n"
        "2,e,s2,d,temporal,2,failed,3,40,*,stopped\n1,e,s1,d,temporal,1,finished,3,40,*,\n"},

@@ -313,9 +313,10 @@ TEST(StoreQueries, ExampleQueriesRun) {
       // No beta, train_score_300 or final_eval_score metrics in the sample; wall_s is rounded.
       {"phasing_summary.sql",
        "run,name,algorithm,seed,max_beta,steps_to_beta_1,train_score_300,last_eval,"
-       "final_eval_20480,final_eval_se,env_steps,wall_s,status\n"
-       "1,a,ppo,1,NULL,NULL,NULL,5,NULL,NULL,600,3,finished\n"
-       "2,b,ppo,2,NULL,NULL,NULL,5,NULL,NULL,600,3,running\n"},
+       "final_eval_20480,final_eval_se,final_sampled_20480,final_sampled_se,env_steps,wall_s,"
+       "status\n"
+       "1,a,ppo,1,NULL,NULL,NULL,5,NULL,NULL,NULL,NULL,600,3,finished\n"
+       "2,b,ppo,2,NULL,NULL,NULL,5,NULL,NULL,NULL,NULL,600,3,running\n"},
       {"runs_overview.sql",
        "id,experiment,name,domain,algorithm,seed,status,last_iter,env_steps,duration_s,error\n"
        "2,exp,b,tank,ppo,2,running,5,600,*,\n1,exp,a,tank,ppo,1,finished,5,600,*,\n"},
