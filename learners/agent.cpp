@@ -128,10 +128,8 @@ IterationStats Agent::iterate(const IterateDef& def) {
   mixer_def_ = md;
 
   const auto t0 = Clock::now();
-  const PpoDef& pd = ppo_->def();
-  const bool label = pd.guide_coef > 0 && pd.guide_on == GuideOn::all;
   collector_->collect(env, ppo_->policy(), beta < 1.0 ? mixer_.get() : nullptr, T, ro_,
-                      def.deterministic, label);
+                      def.deterministic, ppo_->needs_expert_labels());
   const double collect_s = seconds_since(t0);
   double reward_s = 0;
   if (def.reward) {

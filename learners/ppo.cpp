@@ -185,7 +185,7 @@ PpoStats Ppo::update(const Rollout& ro) {
   b.adv = adv_.data();
   b.ret = ret_.data();
   b.demo = ro.demo.data();
-  if (def_.guide_coef > 0 && def_.guide_on == GuideOn::all) {
+  if (needs_expert_labels()) {
     if (ro.expert_actions.size() != ro.actions.size())
       throw std::invalid_argument(
           "ppo guide_on=all needs the demonstrator's label on every step; the rollout has none");
@@ -243,6 +243,7 @@ PpoStats Ppo::train(const PpoBatch& b) {
     g_mean_.resize(size_t(M) * A);
     g_act_.resize(size_t(M) * A);
     g_dmean_.resize(size_t(M) * A);
+    g_dls_.resize(A);
     g_rows_.resize(M);
   }
   perm_.resize(B);
@@ -322,7 +323,7 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   }
   auto guide = [&](const float* mean) {
     if (gm == 0) return;
-    add_guide(mean, M, dmean_.data(), policy_.log_std_grad(), acc, gm);
+    add_guide(mean, M, gw, dmean_.data(), policy_.log_std_grad(), acc, gm);
   };
   PolicyBatch<float> pb;
   pb.M = M;
@@ -401,27 +402,29 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   kl_epoch += ps.approx_kl;
 }
 
+bool Ppo::needs_expert_labels() const {
+  return def_.guide_coef > 0 && def_.guide_on == GuideOn::all;
+}
+
 double Ppo::guide_weight() const {
   if (def_.guide_coef <= 0) return 0.0;
   return def_.guide_coef * std::pow(def_.guide_decay, static_cast<double>(iteration_));
 }
 
-void Ppo::add_guide(const float* mean, int M, float* dmean, float* dlog_std, PpoStats& acc,
-                    int gm) {
+void Ppo::add_guide(const float* mean, int M, double weight, float* dmean, float* dlog_std,
+                    PpoStats& acc, int gm) {
   // L_guide = w / M * sum over labelled rows of the BC loss: bc_loss averages over its gm rows,
   // so its value and gradients are scaled by w * gm / M.
   const int A = policy_.act_dim();
   for (int r = 0; r < gm; ++r)
     std::memcpy(&g_mean_[size_t(r) * A], mean + size_t(g_rows_[r]) * A, sizeof(float) * A);
-  float dls[64];
-  if (A > 64) throw std::invalid_argument("ppo guide term: at most 64 action dimensions");
   const double loss = bc_loss(gm, A, g_mean_.data(), policy_.log_std(), g_act_.data(),
-                              def_.guide_loss, g_dmean_.data(), dls);
-  const double scale = guide_weight() * gm / M;
+                              def_.guide_loss, g_dmean_.data(), g_dls_.data());
+  const double scale = weight * gm / M;
   for (int r = 0; r < gm; ++r)
     for (int k = 0; k < A; ++k)
       dmean[size_t(g_rows_[r]) * A + k] += static_cast<float>(scale * g_dmean_[size_t(r) * A + k]);
-  for (int k = 0; k < A; ++k) dlog_std[k] += static_cast<float>(scale * dls[k]);
+  for (int k = 0; k < A; ++k) dlog_std[k] += static_cast<float>(scale * g_dls_[k]);
   acc.guide_loss += loss;
   acc.guide_share += double(gm) / M;
 }

@@ -154,6 +154,9 @@ class Ppo {
   // The epochs of shuffled minibatches on a prepared batch.
   PpoStats train(const PpoBatch& batch);
 
+  // True when update() needs Rollout::expert_actions (the guide term on every row).
+  bool needs_expert_labels() const;
+
   // Schedules: take effect from the next minibatch step.
   void set_lr(double lr);
   void set_ent_coef(double c);
@@ -179,7 +182,8 @@ class Ppo {
   double guide_weight() const;
   // Adds the guide term's gradient over the gm labelled rows (g_rows_, g_act_) to dmean (A x M)
   // and dlog_std, and its unweighted loss to acc.
-  void add_guide(const float* mean, int M, float* dmean, float* dlog_std, PpoStats& acc, int gm);
+  void add_guide(const float* mean, int M, double weight, float* dmean, float* dlog_std,
+                 PpoStats& acc, int gm);
 
   PpoDef def_;
   int n_envs_;
@@ -193,7 +197,7 @@ class Ppo {
   // Preallocated per-update and per-minibatch buffers.
   std::vector<float> obs_, rew_, adv_, ret_, logp_;
   std::vector<float> mb_obs_, mb_act_, mb_logp_, mb_val_, mb_adv_, mb_ret_, dmean_, dvalue_;
-  std::vector<float> g_mean_, g_act_, g_dmean_;  // the guide term's labelled rows
+  std::vector<float> g_mean_, g_act_, g_dmean_, g_dls_;  // the guide term's labelled rows
   std::vector<int> g_rows_;
   std::vector<uint8_t> mb_demo_;
   std::vector<int> perm_;
