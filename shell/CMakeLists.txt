@@ -16,6 +16,9 @@ add_library(tp_shell STATIC
   run_args.cpp
   cmd_repl.cpp
   cmd_sql.cpp
+  cmd_merge.cpp      # results databases into one
+  cmd_sweep.cpp      # grids of runs, locally or as a Slurm job array
+  sweep.cpp
   lua_array.cpp      # batched core
   lua_env.cpp
   cmd_bench_env.cpp

@@ -17,6 +17,8 @@
   X(run)                   \
   X(repl)                  \
   X(sql)                   \
+  X(merge)                 \
+  X(sweep)                 \
   X(bench_tank)            \
   X(bench_pickplace)       \
   X(bench_slide)           \

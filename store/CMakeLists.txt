@@ -1,4 +1,5 @@
-# store/: the SQLite results store (runs, phases, metrics, episodes, checkpoints). Used only by shell/.
+# store/: the SQLite results store (runs, phases, metrics, episodes, checkpoints) and merging of
+# stores. Used only by shell/.
 
 # The schema is compiled into the binary so `taskphase` works from any directory.
 set(TP_SCHEMA_FILE ${CMAKE_SOURCE_DIR}/data/sql/schema.sql)
@@ -14,7 +15,7 @@ add_custom_target(tp_code_version
   BYPRODUCTS ${TP_VERSION_HEADER}
   COMMENT "Checking the code version")
 
-add_library(tp_store STATIC sqlite.cpp results_store.cpp code_version.cpp)
+add_library(tp_store STATIC sqlite.cpp results_store.cpp merge.cpp code_version.cpp)
 add_dependencies(tp_store tp_code_version)
 target_include_directories(tp_store PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(tp_store PUBLIC SQLite::SQLite3 tp_core)

@@ -84,19 +84,27 @@ bool process_alive(const ProcessId& p) {
   return true;
 }
 
+int schema_version() {
+  return kSchemaVersion;
+}
+
+void apply_schema(Database& db) {
+  auto v = db.prepare("PRAGMA user_version");
+  v.step();
+  const int64_t version = v.integer(0);
+  v.reset();
+  if (version > kSchemaVersion) {
+    throw SqlError("database '" + db.path() + "' has schema version " + std::to_string(version) +
+                   " but this taskphase knows only up to " + std::to_string(kSchemaVersion));
+  }
+  db.exec(kSchemaSql);
+  db.exec("PRAGMA user_version = " + std::to_string(kSchemaVersion));
+}
+
 ResultsStore::ResultsStore(const std::string& path) : db_(path) {
   {
     Transaction t(db_);
-    auto v = db_.prepare("PRAGMA user_version");
-    v.step();
-    const int64_t version = v.integer(0);
-    v.reset();
-    if (version > kSchemaVersion) {
-      throw SqlError("database '" + path + "' has schema version " + std::to_string(version) +
-                     " but this taskphase knows only up to " + std::to_string(kSchemaVersion));
-    }
-    db_.exec(kSchemaSql);
-    db_.exec("PRAGMA user_version = " + std::to_string(kSchemaVersion));
+    apply_schema(db_);
     t.commit();
   }
   insert_metric_.emplace(

@@ -18,6 +18,12 @@ const char* code_version();
 // This machine's host name, as stored in runs.host.
 std::string host_name();
 
+// The schema version this build writes (PRAGMA user_version of every database it opens).
+int schema_version();
+// Creates or updates the schema of `db` (idempotent) and stamps it with schema_version(); a
+// database with a newer version is refused. The caller holds the transaction.
+void apply_schema(Database& db);
+
 // What a new run records about itself. config_json must be a JSON object.
 struct RunInfo {
   std::string name;

@@ -21,6 +21,7 @@ struct SqlError : std::runtime_error {
 // One SQL value as read from or bound to a statement. Blobs are kept as bytes in a string.
 struct Blob {
   std::string bytes;
+  friend bool operator==(const Blob&, const Blob&) = default;
 };
 using SqlValue = std::variant<std::monostate, int64_t, double, std::string, Blob>;
 
