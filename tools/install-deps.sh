@@ -4,11 +4,14 @@ set -eu
 
 # Keep this list complete: a fresh Debian 12 machine needs nothing else to build and test.
 # clang and libclang-rt-14-dev (libFuzzer's runtime, only a recommendation of clang) are for the
-# fuzz build (TP_FUZZ=ON, docs/testing.md).
+# fuzz build (TP_FUZZ=ON, docs/testing.md). slurmctld, slurmd, slurm-client and munge are for the
+# Slurm test of `taskphase sweep`, which starts its own daemons from a temporary configuration
+# (the packages' system services are not used).
 PACKAGES="build-essential cmake pkg-config git clang-format
 libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 libedit-dev
 libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread
-clang libclang-rt-14-dev"
+clang libclang-rt-14-dev
+slurmctld slurmd slurm-client munge"
 
 missing=""
 for p in $PACKAGES; do
