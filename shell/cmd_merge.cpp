@@ -1,5 +1,6 @@
 // `taskphase merge OUT.db IN.db...`: copies the runs of several results databases into one.
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,8 @@ int merge_main(int argc, char** argv) {
   }
   const std::string out = paths.front();
   const std::vector<std::string> inputs(paths.begin() + 1, paths.end());
+  std::error_code ec;
+  const bool existed = std::filesystem::exists(out, ec);
   try {
     const store::MergeReport report = store::merge_databases(out, inputs);
     if (!quiet) {
@@ -49,7 +52,8 @@ int merge_main(int argc, char** argv) {
       std::printf("%s: %lld runs\n", out.c_str(), static_cast<long long>(report.runs_total));
     }
   } catch (const store::MergeError& e) {
-    std::fprintf(stderr, "taskphase merge: %s; %s was not changed\n", e.what(), out.c_str());
+    std::fprintf(stderr, "taskphase merge: %s; %s was not %s\n", e.what(), out.c_str(),
+                 existed ? "changed" : "created");
     return 1;
   }
   return 0;

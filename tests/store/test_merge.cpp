@@ -118,12 +118,14 @@ TEST(Merge, RemapsIdsAndMergesExperimentsByName) {
                    "SELECT count(*) FROM episodes e JOIN runs r ON r.id = e.run "
                    "WHERE e.ret <> 0.5 * e.iter + r.seed"),
             0);
-  // The union of the inputs' content, nothing more, nothing less.
+  // Both inputs' rows, each once, with the one experiment both have counted once.
   auto expected = content(a);
   const auto cb = content(b);
   expected.insert(expected.end(), cb.begin(), cb.end());
   std::sort(expected.begin(), expected.end());
-  expected.erase(std::unique(expected.begin(), expected.end()), expected.end());
+  const auto shared = std::find(expected.begin(), expected.end(), "experiment|shared|");
+  ASSERT_NE(shared, expected.end());
+  expected.erase(shared);
   EXPECT_EQ(content(out), expected);
 }
 

@@ -243,10 +243,21 @@ TEST(SweepLocal, InterruptedSweepStopsItsTasksAndGoesOnWhenRunAgain) {
   const std::string script = dir.write("writer.lua", test::kSweepWriter);
   {
     Process p(with_bin(writer_sweep(dir, script, {"sleep=0.15"})), dir, "", {}, "first");
-    ASSERT_TRUE(p.wait_for_output(
-        [](const std::string& out) { return contains(out, "[start] task 2"); }, 30))
-        << p.err();
-    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    // Interrupted once every task has a checkpoint to resume from.
+    bool all = false;
+    for (int i = 0; i < 1200 && !all; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(25));
+      all = true;
+      for (const char* db : {"sw/task-000.db", "sw/task-001.db", "sw/task-002.db"}) {
+        try {
+          all = all && fs::exists(dir.file(db)) &&
+                test::count_rows(dir.file(db), "SELECT count(*) FROM checkpoints") > 0;
+        } catch (const std::exception&) {
+          all = false;  // being created
+        }
+      }
+    }
+    ASSERT_TRUE(all) << p.out() << p.err();
     p.signal(SIGINT);
     const auto r = p.wait(60);
     EXPECT_EQ(r.exit_code, 130) << r.out << r.err;
