@@ -213,7 +213,8 @@ TEST(SweepLocal, AKilledTaskResumesOnRerunAndFinishedOnesAreSkipped) {
   const int64_t logged = test::count_rows(db1, "SELECT count(*) FROM metrics");
   EXPECT_LT(logged, 12);
 
-  auto r = test::run_taskphase(dir, writer_sweep(dir, script, {"--merge"}));
+  // The same command again (the same arguments: another grid in the directory is refused).
+  auto r = test::run_taskphase(dir, writer_sweep(dir, script, {"sleep=0.15", "--merge"}));
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_TRUE(contains(r.out, "3 tasks, 2 finished before, 1 to run")) << r.out;
   EXPECT_TRUE(contains(r.out, "[start] task 1 seed=2: resuming run 1 from iteration ")) << r.out;
@@ -270,7 +271,7 @@ TEST(SweepLocal, InterruptedSweepStopsItsTasksAndGoesOnWhenRunAgain) {
               1)
         << db;
   }
-  const auto r = test::run_taskphase(dir, writer_sweep(dir, script, {}));
+  const auto r = test::run_taskphase(dir, writer_sweep(dir, script, {"sleep=0.15"}));
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_TRUE(contains(r.out, "[start] task 0 seed=1: resuming run 1")) << r.out;
   EXPECT_TRUE(contains(r.out, "3 of 3 tasks finished")) << r.out;
