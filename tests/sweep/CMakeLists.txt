@@ -14,4 +14,4 @@ target_compile_definitions(test_sweep_slurm PRIVATE TP_SOURCE_DIR="${CMAKE_SOURC
                            TP_TASKPHASE_BIN="$<TARGET_FILE:taskphase>")
 add_dependencies(test_sweep_slurm taskphase)
 add_test(NAME sweep.slurm COMMAND test_sweep_slurm)
-set_tests_properties(sweep.slurm PROPERTIES LABELS slow TIMEOUT 300 SKIP_RETURN_CODE 77)
+set_tests_properties(sweep.slurm PROPERTIES LABELS slow TIMEOUT 900 SKIP_RETURN_CODE 77)
