@@ -8,7 +8,10 @@
 --   ppo.KEY=VALUE, env.KEY=VALUE, bc.KEY=VALUE, airl.KEY=VALUE: override one learner, domain,
 --     behaviour-cloning or discriminator option (e.g. ppo.lr=3e-5 bc.loss=nll airl.lr=7e-5)
 --   demo_random_prob=P: share of the demonstrator's steps replaced by a random action (tank: 0.2)
---   final_eval=K: games of the closing evaluation of the agent alone (tank: 32 of 20480 steps; 0: none)
+--   final_eval=K: episodes of the closing evaluation of the agent alone (tank: 32 games of 20480
+--     steps; arm: 100 episodes; 0: none)
+--   pretrain_steps=N: behaviour-clone the demonstrator on N of its steps before the first update
+--     (any method; 0: no warm start); bc.KEY=VALUE then sets the cloning options
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
 
 local curriculum = require("lib.curriculum")
@@ -22,7 +25,7 @@ local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = t
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
   ppo = true, env = true, bc = true, airl = true, fixed_beta = true, demo_random_prob = true,
-  final_eval = true }
+  final_eval = true, pretrain_steps = true }
 
 local function copy(t)
   local out = {}
@@ -75,10 +78,31 @@ function M.main(method, args)
   end
 
   -- ppo.KEY=VALUE and env.KEY=VALUE override single learner or domain options of the preset.
+  -- A list is written with commas: ppo.hidden=256,256,256.
+  for _, group in ipairs({ "ppo", "airl" }) do
+    local t = args[group]
+    if type(t) == "table" and type(t.hidden) == "string" then
+      local list = {}
+      for part in t.hidden:gmatch("[^,]+") do
+        local v = math.tointeger(tonumber(part))
+        if not v or v < 1 then error(("argument %s.hidden=%s must be positive integers separated by commas"):format(group, t.hidden), 2) end
+        list[#list + 1] = v
+      end
+      t.hidden = list
+    end
+  end
   for k, v in pairs(args.ppo or {}) do p.ppo[k] = v end
   for k, v in pairs(args.env or {}) do p.env[k] = v end
+  if args.pretrain_steps ~= nil then
+    local k = args.pretrain_steps
+    if math.type(k) ~= "integer" or k < 0 then error("argument pretrain_steps must be an integer >= 0", 2) end
+    if k == 0 then p.pretrain_steps = nil else
+      p.pretrain_steps = k
+      p.bc = p.bc or { loss = "nll_clipped" }
+    end
+  end
   if args.bc then
-    if not p.pretrain_steps then error("bc.KEY=VALUE: this method and preset have no behaviour-cloning warm start", 2) end
+    if not p.pretrain_steps then error("bc.KEY=VALUE: this method and preset have no behaviour-cloning warm start (add pretrain_steps=N)", 2) end
     p.bc = p.bc or {}
     for k, v in pairs(args.bc) do p.bc[k] = v end
   end
@@ -101,7 +125,7 @@ function M.main(method, args)
   local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
     steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl),
     mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc), demo_random_prob = demo_random_prob,
-    fixed_beta = args.fixed_beta }
+    fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps }
 
   local db = taskphase.store.open(db_path)
   local run, resume_state, agent, airl

@@ -96,6 +96,8 @@ local function arm(domain, method, preset)
   p.budget = preset == "paper" and 20000000 or 300000
   p.eval_every, p.eval_episodes = preset == "paper" and 50 or 15, 50
   p.checkpoint_every = 25
+  -- Every arm run ends with the agent alone on 100 fresh episodes (success at the last step).
+  p.final_eval = { episodes = 100, label = "episodes" }
   -- Table A.1/A.2: (256,256,256) tanh, gamma 0.98, lambda 0.95, lr 3e-4, clip 0.2, ent 0.005,
   -- 4 minibatches of 256, 3 epochs (code).
   p.ppo = { hidden = { 256, 256, 256 }, topology = "shared", value_clip = true, gamma = 0.98, lam = 0.95, lr = 3e-4, clip = 0.2,
@@ -140,6 +142,15 @@ local function arm(domain, method, preset)
       p.airl.input_noise = 1
       p.airl.skip_above = 0.8
       p.airl.lr = 7e-5
+      -- Warm start (docs/reward_phasing.md, "Warm start"): behaviour cloning of the demonstrator
+      -- on 51,200 of its steps (the paper's number of demonstration transitions), fitting sigma as
+      -- well; PPO then keeps the clone's observation statistics and trains the critic alone for
+      -- its first 20 updates. The authors' runs resumed from pre-trained policy weights (not
+      -- published); from a fresh policy the agent stays at the idle policy's success.
+      p.pretrain_steps = 1024 * 50
+      p.bc = { loss = "nll_clipped" }
+      p.ppo.norm_obs_update = false
+      p.ppo.critic_warmup = 20
     end
   else
     p.schedule = function() return schedules.constant(1) end

@@ -65,6 +65,16 @@ t.test("reward phasing on pick-and-place logs AIRL statistics and fixed-clock ph
   end
   t.eq(one(db, "SELECT value FROM metrics WHERE run = ? AND key = 'control_beta' AND iter = 5", id).value, 1.0,
     "reward phasing leaves control to the agent")
+  -- The quick arm preset starts from behaviour cloning of the demonstrator (51,200 steps), and the
+  -- run ends with the agent alone on 100 episodes, mean action and samples.
+  local bc = one(db, "SELECT value FROM metrics WHERE run = ? AND key = 'bc_eval_score' AND iter = 0", id)
+  t.eq(bc ~= nil, true, "the warm start's evaluation is logged")
+  local cfg = one(db, "SELECT json_extract(config, '$.pretrain_steps') AS k FROM runs WHERE id = ?", id)
+  t.eq(cfg.k, 51200, "pretrain_steps in the stored config")
+  for _, key in ipairs({ "final_eval_score", "final_eval_sampled_score" }) do
+    local r = one(db, "SELECT value FROM metrics WHERE run = ? AND key = ?", id, key)
+    t.eq(r ~= nil and r.value >= 0 and r.value <= 1, true, key .. " is a success rate")
+  end
 end)
 
 t.test("bad arguments are rejected by name", function()
