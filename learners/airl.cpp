@@ -470,6 +470,7 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
     }
     // update_every = k trains on every k-th rollout only (the first one included).
     const bool train = rollouts_ % def_.update_every == 0;
+    const bool warming = rollouts_ < def_.warmup;
     ++rollouts_;
     for (int k = 0; train && k < def_.steps_per_update; ++k) {
       const AirlAccuracy a = train_step(ro, policy);
@@ -507,6 +508,11 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
       sum += dense_[k];
     }
     stats_.dense_reward_mean = total ? sum / double(total) : 0.0;
+    if (warming) {
+      // Statistics and AUC still describe the discriminator; the learner sees R_f only.
+      std::fill(dense_.begin(), dense_.end(), 0.0f);
+      stats_.dense_weight = 0.0;
+    }
     if (def_.auc_expert > 0 && total > 0) {
       expert_scores(policy, def_.auc_expert, auc_r_, auc_f_);
       stats_.dense_auc = ranking_auc(auc_r_.data(), int64_t(auc_r_.size()), raw_.data(),

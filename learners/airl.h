@@ -223,6 +223,9 @@ inline std::span<const char* const> field_names(DenseNorm) {
 //   grad_penalty     weight of a finite-difference input-gradient penalty; gp_eps its step, in
 //                    normalised input units
 //   auc_expert       expert transitions (evenly spaced) for the per-rollout AUC; 0 = off
+//   warmup           the first k rollouts train the discriminator but mix no R_d in (R = R_f):
+//                    from random weights it ranks a warm-started policy's transitions above the
+//                    demonstrator's (AUC < 0.5) and would hand that policy an arbitrary reward
 // A field added here is one line; its default must keep the behaviour from before it (older
 // states load without it).
 #define TP_AIRL_FIELDS(X)                                                              \
@@ -248,7 +251,8 @@ inline std::span<const char* const> field_names(DenseNorm) {
   X(double, grad_penalty, "grad_penalty", 0.0, 0.0, 1e6)                               \
   X(double, gp_eps, "gp_eps", 0.1, 1e-4, 10.0)                                         \
   X(DenseNorm, dense_norm, "dense_norm", DenseNorm::none, 0, 0)                        \
-  X(int, auc_expert, "auc_expert", 2048, 0, 1 << 24)
+  X(int, auc_expert, "auc_expert", 2048, 0, 1 << 24)                                   \
+  X(int, warmup, "warmup", 0, 0, 1 << 30)
 
 struct AirlDef {
   TP_AIRL_FIELDS(TP_FIELD_DECLARE)

@@ -180,6 +180,45 @@ TEST(Airl, UpdateEveryAndSkipAboveControlTheSteps) {
   EXPECT_GT(frozen.stats().disc_loss, 0.0);
 }
 
+// warmup = k: the first k rollouts train the discriminator exactly as without it, but the
+// learner's reward is the target reward alone; from rollout k + 1 on R_d is mixed in again.
+TEST(Airl, WarmupTrainsTheDiscriminatorAndMixesNoDenseReward) {
+  AirlDef def = small_airl_def(8, 35);
+  AirlDef warm_def = def;
+  warm_def.warmup = 2;
+  Airl plain(def, track_expert(36)), warm(warm_def, track_expert(36));
+  PolicyRun run(8, 37);
+  for (int it = 0; it < 3; ++it) {
+    Rollout& ro = run.collect(32);
+    Rollout copy = ro;
+    plain.process(ro, run.policy, 0.25);
+    warm.process(copy, run.policy, 0.25);
+    EXPECT_EQ(warm.discriminator().params(), plain.discriminator().params()) << "rollout " << it;
+    EXPECT_EQ(warm.stats().dense_reward_mean, plain.stats().dense_reward_mean);
+    if (it < 2) {
+      EXPECT_EQ(copy.rewards, copy.env_rewards) << "rollout " << it << " mixed R_d in";
+      EXPECT_EQ(warm.stats().dense_weight, 0.0);
+      EXPECT_NE(ro.rewards, ro.env_rewards);
+    } else {
+      EXPECT_EQ(copy.rewards, ro.rewards) << "after the warm-up the rewards are the plain ones";
+      EXPECT_EQ(warm.stats().dense_weight, 0.75);
+    }
+  }
+  // The count survives a save and load: a resumed run does not warm up again.
+  warm_def.warmup = 4;
+  Airl w4(warm_def, track_expert(36));
+  for (int it = 0; it < 3; ++it) w4.process(run.collect(32), run.policy, 0.25);
+  auto back = Airl::load(w4.save(), track_expert(36));
+  Rollout& ro = run.collect(32);
+  Rollout copy = ro;
+  w4.process(ro, run.policy, 0.25);
+  back->process(copy, run.policy, 0.25);
+  EXPECT_EQ(copy.rewards, copy.env_rewards) << "rollout 4 of a warm-up of 4";
+  EXPECT_EQ(ro.rewards, copy.rewards);
+  back->process(copy = run.collect(32), run.policy, 0.25);
+  EXPECT_NE(copy.rewards, copy.env_rewards) << "rollout 5 mixes R_d in";
+}
+
 // Mean logit gap between the sides after training: a penalised (smoother) discriminator, or one
 // that sees noisy inputs or soft labels, separates the 1-D task less sharply.
 double logit_gap(const AirlDef& def) {
