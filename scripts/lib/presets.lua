@@ -151,6 +151,10 @@ local function arm(domain, method, preset)
       p.bc = { loss = "nll_clipped" }
       p.ppo.norm_obs_update = false
       p.ppo.critic_warmup = 20
+      -- The discriminator trains on the first 100 rollouts without its R_d reaching the learner:
+      -- from random weights it ranks the clone's transitions above the demonstrator's (AUC
+      -- 0.3-0.45) and its reward undid the clone (success 0.19 -> 0.06 in 60 updates).
+      p.airl.warmup = 100
     end
   else
     p.schedule = function() return schedules.constant(1) end

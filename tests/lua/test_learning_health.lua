@@ -1,4 +1,4 @@
--- Learning-health checks of the quick tank preset through the real shell: fixed seeds, short
+-- Learning-health checks of the quick tank and pick-and-place presets through the real shell: fixed seeds, short
 -- budgets, thresholds measured beforehand (docs/results.md, "Learning-health checks").
 local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/?.lua;" .. here .. "/../../scripts/?.lua;" .. package.path
@@ -50,6 +50,27 @@ t.test("a cloned agent in full control keeps most of its score through its first
   local score = metric(id, "train_score_300", 40)
   print(("  beta 1: train_score_300 after 40 updates %.3f"):format(score))
   assert(score >= -0.5, ("score %.3f: the first PPO updates destroyed the clone"):format(score))
+end)
+
+local function run_reward(args)
+  args.domain, args.preset, args.db, args.threads, args.quiet = "pickplace", "quick", db_path, 2, true
+  args.final_eval = 0
+  local id = experiment.main("reward", args)
+  db = db or taskphase.store.open(db_path)
+  return id
+end
+
+t.test("reward phasing on pick-and-place keeps the clone while the discriminator warms up", function()
+  -- 60 updates (20 of the critic alone) from the quick preset's clone, seed 1. Measured: the
+  -- clone's training success (train_score_300) is 0.19 at the first update; after 60 updates
+  -- 0.35 with the preset's 100-rollout warm-up of the discriminator and 0.06 without it (the
+  -- random discriminator's R_d ranks the clone above the demonstrator, AUC 0.3-0.45).
+  local warm = run_reward { seed = 1, budget = 60 * 1024, eval_every = 1000 }
+  local cold = run_reward { seed = 1, budget = 60 * 1024, eval_every = 1000, airl = { warmup = 0 } }
+  local w, c = metric(warm, "train_score_300", 60), metric(cold, "train_score_300", 60)
+  print(("  pick-and-place, 60 updates: success %.3f with the warm-up, %.3f without"):format(w, c))
+  assert(w >= 0.25, ("success %.3f after 60 updates with the warm-up: the clone was lost"):format(w))
+  assert(c <= 0.15, ("success %.3f without the warm-up: the check no longer tells the two apart"):format(c))
 end)
 
 t.finish()
