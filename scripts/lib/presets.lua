@@ -111,6 +111,19 @@ local function arm(domain, method, preset)
       return schedules.threshold { alpha = 0.015, beta0 = 0.1, window = 50, threshold = thr,
         unit = "rollouts", metric = "mean_reward" }
     end
+    if preset ~= "paper" then
+      -- As on the tank: Algorithm 1's train(pi, K_s) as behaviour cloning of the demonstrator
+      -- (51,200 of its steps), separate actor and critic, the clone's observation statistics
+      -- kept and 20 critic-only updates; the budget lets beta reach 1 at the fastest rate the
+      -- schedule allows (60 raises, at least 51 rollouts apart: 3.1 M steps).
+      p.pretrain_steps = 1024 * 50
+      p.bc = { loss = "nll_clipped" }
+      p.ppo.topology = "separate"
+      p.ppo.norm_obs_update = false
+      p.ppo.critic_warmup = 20
+      p.budget = 3500000
+      p.eval_every = 50
+    end
   elseif method == "reward" then
     -- Every 200 updates; alpha 0.015, then 0.001 after 75 % (appendix text; the code used 0.01);
     -- anneal lr to 7e-5, entropy to 0.001 and the discriminator lr to 7e-5 after 75 %.
