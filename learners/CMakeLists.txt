@@ -1,5 +1,5 @@
-# learners/: Eigen networks, Adam, PPO with the demonstrator term, behaviour cloning, AIRL and the
-# training Agent. Drives domains only through batch/ (VecEnv), never the engine.
+# learners/: Eigen networks, Adam, PPO with the demonstrator term and RND, behaviour cloning,
+# AIRL and the training Agent. Drives domains only through batch/ (VecEnv), never the engine.
 add_library(tp_learners STATIC
   memory.cpp
   gemm.cpp
@@ -11,6 +11,7 @@ add_library(tp_learners STATIC
   agent.cpp
   ppo_bench.cpp
   airl.cpp
+  rnd.cpp
   expert_buffer.cpp)
 target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_batch tp_core Threads::Threads
                       ${CMAKE_DL_LIBS})

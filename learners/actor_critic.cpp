@@ -75,10 +75,13 @@ ActorCritic::ActorCritic(const ActorCriticDef& def, ThreadPool* pool)
     critic_ = Mlp<float>(c);
     actor_off_ = 0;
     critic_off_ = a.param_count();
-    log_std_off_ = critic_off_ + c.param_count();
+    int_off_ = critic_off_ + c.param_count();
+    if (def.int_value) int_critic_ = Mlp<float>(c);
+    log_std_off_ = int_off_ + (def.int_value ? c.param_count() : 0);
     params_.assign(log_std_off_ + def.act_dim, 0.0f);
     init_mlp(a, params_.data() + actor_off_, def.seed, 0, root2, 0.01);
     init_mlp(c, params_.data() + critic_off_, def.seed, 1, root2, 1.0);
+    if (def.int_value) init_mlp(c, params_.data() + int_off_, def.seed, 2, root2, 1.0);
   } else {
     std::vector<int> inner(def.hidden.begin(), def.hidden.end() - 1);
     const int H = def.hidden.back();
@@ -89,16 +92,19 @@ ActorCritic::ActorCritic(const ActorCriticDef& def, ThreadPool* pool)
       c.trunk = Mlp<float>(t);
       c.mean_head = Mlp<float>(m);
       c.value_head = Mlp<float>(v);
+      if (def.int_value) c.int_head = Mlp<float>(v);
     }
     trunk_off_ = 0;
     mhead_off_ = t.param_count();
     vhead_off_ = mhead_off_ + m.param_count();
-    log_std_off_ = vhead_off_ + v.param_count();
+    int_off_ = vhead_off_ + v.param_count();
+    log_std_off_ = int_off_ + (def.int_value ? v.param_count() : 0);
     params_.assign(log_std_off_ + def.act_dim, 0.0f);
     // The trunk's last layer is a hidden layer: gain sqrt(2).
     init_mlp(t, params_.data() + trunk_off_, def.seed, 0, root2, root2);
     init_mlp(m, params_.data() + mhead_off_, def.seed, 1, root2, 0.01);
     init_mlp(v, params_.data() + vhead_off_, def.seed, 2, root2, 1.0);
+    if (def.int_value) init_mlp(v, params_.data() + int_off_, def.seed, 3, root2, 1.0);
     chunks_[1].grad.assign(params_.size(), 0.0f);
   }
   for (int j = 0; j < def.act_dim; ++j) params_[log_std_off_ + j] = float(def.log_std_init);
@@ -118,10 +124,12 @@ std::vector<ActorCritic::Block> ActorCritic::layout() const {
   if (!def_.shared) {
     add_mlp("actor", actor_.shape(), actor_off_);
     add_mlp("critic", critic_.shape(), critic_off_);
+    if (def_.int_value) add_mlp("int_critic", int_critic_.shape(), int_off_);
   } else {
     add_mlp("trunk", chunks_[0].trunk.shape(), trunk_off_);
     add_mlp("mean_head", chunks_[0].mean_head.shape(), mhead_off_);
     add_mlp("value_head", chunks_[0].value_head.shape(), vhead_off_);
+    if (def_.int_value) add_mlp("int_value_head", chunks_[0].int_head.shape(), int_off_);
   }
   out.push_back({"log_std", log_std_off_, size_t(def_.act_dim)});
   return out;
@@ -158,28 +166,34 @@ void ActorCritic::chunk_bounds(int M, int lane, int& begin, int& end) const {
   end = lane == 0 ? half : M;
 }
 
-void ActorCritic::forward(const float* obs, int M, bool need_mean, bool need_value) {
+void ActorCritic::forward(const float* obs, int M, bool need_mean, bool need_value, bool need_int) {
+  need_int = need_int && def_.int_value;
   const float* p = params_.data();
   const int od = def_.obs_dim, A = def_.act_dim;
   if (!def_.shared) {
-    const int lanes = (need_mean ? 1 : 0) + (need_value ? 1 : 0);
-    if (lanes == 2) {
+    auto critics = [&] {
+      if (need_value) critic_.forward(p + critic_off_, obs, M);
+      if (need_int) int_critic_.forward(p + int_off_, obs, M);
+    };
+    const bool any_critic = need_value || need_int;
+    if (need_mean && any_critic) {
       run_lanes(2, [&](int lane) {
         if (lane == 0)
           actor_.forward(p + actor_off_, obs, M);
         else
-          critic_.forward(p + critic_off_, obs, M);
+          critics();
       });
     } else if (need_mean) {
       actor_.forward(p + actor_off_, obs, M);
-    } else if (need_value) {
-      critic_.forward(p + critic_off_, obs, M);
+    } else {
+      critics();
     }
     return;
   }
   if (mean_buf_.size() < size_t(M) * A) {
     mean_buf_.resize(size_t(M) * A);
     value_buf_.resize(M);
+    if (def_.int_value) int_buf_.resize(M);
   }
   run_lanes(chunk_count(M), [&](int lane) {
     int b, e;
@@ -197,6 +211,10 @@ void ActorCritic::forward(const float* obs, int M, bool need_mean, bool need_val
       c.value_head.forward(p + vhead_off_, c.trunk.output(), n);
       std::copy(c.value_head.output(), c.value_head.output() + n, value_buf_.data() + b);
     }
+    if (need_int) {
+      c.int_head.forward(p + int_off_, c.trunk.output(), n);
+      std::copy(c.int_head.output(), c.int_head.output() + n, int_buf_.data() + b);
+    }
   });
 }
 
@@ -208,7 +226,32 @@ const float* ActorCritic::values() const {
   return def_.shared ? value_buf_.data() : critic_.output();
 }
 
-void ActorCritic::backward(const float* obs, int M, float* dmean, float* dvalue) {
+const float* ActorCritic::int_values() const {
+  if (!def_.int_value) throw std::logic_error("this actor-critic has no intrinsic value");
+  return def_.shared ? int_buf_.data() : int_critic_.output();
+}
+
+void ActorCritic::int_value(const float* obs, int n, float* out) {
+  if (!def_.int_value) throw std::logic_error("this actor-critic has no intrinsic value");
+  const float* p = params_.data();
+  // Rows are independent, so a rollout goes through in pieces that keep the trunk's buffers at
+  // minibatch size.
+  constexpr int kPiece = 2048;
+  Chunk& c = chunks_[0];
+  for (int s = 0; s < n; s += kPiece) {
+    const int m = std::min(kPiece, n - s);
+    if (!def_.shared) {
+      int_critic_.forward(p + int_off_, obs + size_t(s) * def_.obs_dim, m);
+      std::copy(int_critic_.output(), int_critic_.output() + m, out + s);
+      continue;
+    }
+    c.trunk.forward(p + trunk_off_, obs + size_t(s) * def_.obs_dim, m);
+    c.int_head.forward(p + int_off_, c.trunk.output(), m);
+    std::copy(c.int_head.output(), c.int_head.output() + m, out + s);
+  }
+}
+
+void ActorCritic::backward(const float* obs, int M, float* dmean, float* dvalue, float* dint) {
   const float* p = params_.data();
   float* g = grads_.data();
   const int od = def_.obs_dim, A = def_.act_dim;
@@ -219,11 +262,10 @@ void ActorCritic::backward(const float* obs, int M, float* dmean, float* dvalue)
           actor_.backward(p + actor_off_, g + actor_off_, obs, M, dmean, nullptr);
         else
           std::fill(g + actor_off_, g + critic_off_, 0.0f);
+      } else if (dvalue || dint) {
+        backward_network(1, obs, M, dvalue, dint);
       } else {
-        if (dvalue)
-          critic_.backward(p + critic_off_, g + critic_off_, obs, M, dvalue, nullptr);
-        else
-          std::fill(g + critic_off_, g + log_std_off_, 0.0f);
+        std::fill(g + critic_off_, g + log_std_off_, 0.0f);
       }
     });
     return;
@@ -258,7 +300,15 @@ void ActorCritic::backward(const float* obs, int M, float* dmean, float* dvalue)
       c.value_head.backward(p + vhead_off_, gl + vhead_off_, trunk_out, n, dvalue + b, dtv);
       for (size_t k = 0; k < size_t(H) * n; ++k) dtrunk[k] += dtv[k];
     } else {
-      std::fill(gl + vhead_off_, gl + log_std_off_, 0.0f);
+      std::fill(gl + vhead_off_, gl + int_off_, 0.0f);
+    }
+    if (def_.int_value) {
+      if (dint) {
+        c.int_head.backward(p + int_off_, gl + int_off_, trunk_out, n, dint + b, dtv);
+        for (size_t k = 0; k < size_t(H) * n; ++k) dtrunk[k] += dtv[k];
+      } else {
+        std::fill(gl + int_off_, gl + log_std_off_, 0.0f);
+      }
     }
     c.trunk.backward(p + trunk_off_, gl + trunk_off_, obs + size_t(b) * od, n, dtrunk, nullptr);
   });
@@ -274,20 +324,31 @@ void ActorCritic::backward(const float* obs, int M, float* dmean, float* dvalue)
 
 void ActorCritic::forward_network(int net, const float* obs, int M) {
   if (def_.shared) throw std::logic_error("forward_network needs the separate topology");
-  if (net == 0)
+  if (net == 0) {
     actor_.forward(params_.data() + actor_off_, obs, M);
-  else
-    critic_.forward(params_.data() + critic_off_, obs, M);
+    return;
+  }
+  critic_.forward(params_.data() + critic_off_, obs, M);
+  if (def_.int_value) int_critic_.forward(params_.data() + int_off_, obs, M);
 }
 
-void ActorCritic::backward_network(int net, const float* obs, int M, float* dout) {
+void ActorCritic::backward_network(int net, const float* obs, int M, float* dout, float* dint) {
   if (def_.shared) throw std::logic_error("backward_network needs the separate topology");
   const float* p = params_.data();
   float* g = grads_.data();
-  if (net == 0)
+  if (net == 0) {
     actor_.backward(p + actor_off_, g + actor_off_, obs, M, dout, nullptr);
-  else
+    return;
+  }
+  if (dout)
     critic_.backward(p + critic_off_, g + critic_off_, obs, M, dout, nullptr);
+  else
+    std::fill(g + critic_off_, g + int_off_, 0.0f);
+  if (!def_.int_value) return;
+  if (dint)
+    int_critic_.backward(p + int_off_, g + int_off_, obs, M, dint, nullptr);
+  else
+    std::fill(g + int_off_, g + log_std_off_, 0.0f);
 }
 
 void ActorCritic::act(const float* obs, int n, const float* noise, bool deterministic,

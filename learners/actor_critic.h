@@ -32,12 +32,17 @@ namespace tp {
 
 struct ActorCriticDef {
   TP_ACTOR_CRITIC_FIELDS(TP_FIELD_DECLARE)
+  // A second value output for RND's intrinsic return (learners/rnd.h): a head on the shared
+  // trunk, or a third MLP beside the separate critic. Not a field: it follows PPO's RND
+  // option, so checkpoints without RND keep their bytes.
+  bool int_value = false;
 };
 TP_FIELD_VISITORS(ActorCriticDef, TP_ACTOR_CRITIC_FIELDS)
 
 // Canonical parameter order (fixed; checksums and checkpoints depend on it):
-//   separate: actor MLP layers (W, b each), critic MLP layers, log-std;
-//   shared:   trunk layers, mean head (W, b), value head (W, b), log-std.
+//   separate: actor MLP layers (W, b each), critic MLP layers, [intrinsic critic layers], log-std;
+//   shared:   trunk layers, mean head (W, b), value head (W, b), [intrinsic head (W, b)], log-std.
+// The bracketed blocks exist with int_value only; without them the layout is the same as before.
 // Each W is out x in, column-major (PyTorch's weight transposed in memory).
 //
 // Threads: work is cut into two fixed lanes whatever the pool size, so results never depend on
@@ -61,18 +66,26 @@ class ActorCritic : public BatchPolicy {
   void log_prob(const float* obs, const float* action, int n, float* logp) override;
 
   // Training path on normalised observations, column-major obs_dim x M (sample j = column j).
-  void forward(const float* obs, int M, bool need_mean = true, bool need_value = true);
-  const float* mean() const;    // act_dim x M after forward()
-  const float* values() const;  // M after forward()
-  // Writes every gradient except log-std's (the loss head writes that one directly). dmean and
-  // dvalue are consumed (overwritten); a null one counts as zero.
-  void backward(const float* obs, int M, float* dmean, float* dvalue);
+  // need_int: also the intrinsic value (int_value networks only; collection never asks for it).
+  void forward(const float* obs, int M, bool need_mean = true, bool need_value = true,
+               bool need_int = false);
+  const float* mean() const;        // act_dim x M after forward()
+  const float* values() const;      // M after forward()
+  const float* int_values() const;  // M after forward() with need_int
+  // Writes every gradient except log-std's (the loss head writes that one directly). dmean,
+  // dvalue and dint are consumed (overwritten); a null one counts as zero.
+  void backward(const float* obs, int M, float* dmean, float* dvalue, float* dint = nullptr);
+  // The intrinsic value of n normalised observations (no mean, no extrinsic value: the
+  // collector never asks for it, so PPO computes it for a whole rollout at once).
+  void int_value(const float* obs, int n, float* out);
+  bool has_int_value() const { return def_.int_value; }
 
-  // Separate topology only: one network's passes (0 = actor, 1 = critic), so a caller can run
-  // each network's forward, loss and backward on its own lane in a single dispatch.
+  // Separate topology only: one network's passes (0 = actor, 1 = critic and the intrinsic critic
+  // when there is one), so a caller can run each network's forward, loss and backward on its own
+  // lane in a single dispatch.
   bool separate() const { return !def_.shared; }
   void forward_network(int net, const float* obs, int M);
-  void backward_network(int net, const float* obs, int M, float* dout);
+  void backward_network(int net, const float* obs, int M, float* dout, float* dint = nullptr);
   // [begin, end) of a network's parameters in the flat vector (log-std excluded).
   size_t network_begin(int net) const { return net == 0 ? actor_off_ : critic_off_; }
   size_t network_end(int net) const { return net == 0 ? critic_off_ : log_std_off_; }
@@ -107,7 +120,7 @@ class ActorCritic : public BatchPolicy {
 
  private:
   struct Chunk {
-    Mlp<float> trunk, mean_head, value_head;
+    Mlp<float> trunk, mean_head, value_head, int_head;
     std::vector<float> grad;              // lane 1's private gradient buffer (lane 0 writes grads_)
     std::vector<float> dtrunk, dtrunk_v;  // dL/d(trunk output) from the mean and value heads
   };
@@ -120,9 +133,10 @@ class ActorCritic : public BatchPolicy {
   std::vector<float> params_, grads_;
   size_t actor_off_ = 0, critic_off_ = 0, log_std_off_ = 0;
   size_t trunk_off_ = 0, mhead_off_ = 0, vhead_off_ = 0;
-  Mlp<float> actor_, critic_;  // separate topology
-  Chunk chunks_[2];            // shared topology
-  std::vector<float> mean_buf_, value_buf_, obs_buf_;
+  size_t int_off_ = 0;  // the intrinsic head or critic (int_value), else log_std_off_
+  Mlp<float> actor_, critic_, int_critic_;  // separate topology
+  Chunk chunks_[2];                         // shared topology
+  std::vector<float> mean_buf_, value_buf_, int_buf_, obs_buf_;
 };
 
 template <class F>

@@ -1,11 +1,13 @@
 // The training agent: collect -> reward hook -> PPO update, its checkpoint and its BC warm start.
 #include "learners/agent.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <map>
 #include <stdexcept>
 
+#include "batch/builtin_policies.h"
 #include "core/bytes.h"
 
 namespace tp {
@@ -128,6 +130,8 @@ IterationStats Agent::iterate(const IterateDef& def) {
   mixer_def_ = md;
 
   const auto t0 = Clock::now();
+  int64_t rnd_init = 0;
+  if (Rnd* rnd = ppo_->rnd(); rnd && !rnd->seeded()) rnd_init = seed_rnd(*rnd);
   collector_->collect(env, ppo_->policy(), beta < 1.0 ? mixer_.get() : nullptr, T, ro_,
                       def.deterministic, ppo_->needs_expert_labels());
   const double collect_s = seconds_since(t0);
@@ -139,6 +143,7 @@ IterationStats Agent::iterate(const IterateDef& def) {
   }
   IterationStats s;
   s.update = ppo_->update(ro_);
+  s.update.rnd.rnd_init_steps = rnd_init;
   const double wall = seconds_since(t0);
   total_env_steps_ += ro_.env_steps;
 
@@ -182,6 +187,24 @@ IterationStats Agent::iterate(const IterateDef& def) {
     def.reward->report(s.reward);
   }
   return s;
+}
+
+int64_t Agent::seed_rnd(Rnd& rnd) {
+  VecEnv& env = *env_;
+  const int N = env.size();
+  const uint64_t seed = derive_seed(ppo_->def().seed, 0x524E4449);  // "RNDI"
+  auto random = make_builtin_policy(BuiltinPolicy::random, env.domain(), N, seed, &env.pool());
+  RolloutCollector col(N, env.act_dim(), seed);
+  Rollout ro;
+  // In rollouts of at most 128 steps (the reference's lumps), each merged as one batch.
+  for (int left = rnd.def().init_steps; left > 0;) {
+    const int T = std::min(left, 128);
+    col.collect(env, *random, nullptr, T, ro);
+    rnd.seed_observations(ro.obs.data(), T * N);
+    left -= T;
+  }
+  rnd.mark_seeded();
+  return int64_t(rnd.def().init_steps) * N;
 }
 
 BcWarmStartDef Agent::read_bc_def(const Config& c) const {

@@ -66,14 +66,16 @@ struct IterationStats {
   std::vector<std::pair<std::string, double>> reward;
 };
 
-// Calls f(name, value) for every scalar statistic: TP_ITERATION_STATS, TP_PPO_STATS, mean_return
-// and score when present, then the reward hook's. Integer fields keep their integer type.
+// Calls f(name, value) for every scalar statistic: TP_ITERATION_STATS, TP_PPO_STATS, RND's
+// (TP_RND_STATS, with RND only), mean_return and score when present, then the reward hook's.
+// Integer fields keep their integer type.
 template <class F>
 void for_each_scalar(const IterationStats& s, F&& f) {
 #define TP_VISIT_FIELD(type, name, init) f(#name, s.name);
   TP_ITERATION_STATS(TP_VISIT_FIELD)
 #undef TP_VISIT_FIELD
   for_each_field(s.update, f);
+  if (s.update.rnd_on) for_each_field(s.update.rnd, f);
   if (s.mean_return) f("mean_return", *s.mean_return);
   if (s.score) f("score", *s.score);
   for (const auto& [k, v] : s.reward) f(k.c_str(), v);
@@ -120,6 +122,9 @@ class Agent {
  private:
   Agent() = default;
   uint64_t mixer_seed() const;
+  // RND's observation statistics from `init_steps` uniformly random actions per instance (once,
+  // before the first collection); returns the env steps taken.
+  int64_t seed_rnd(Rnd& rnd);
 
   VecEnv* env_ = nullptr;
   std::unique_ptr<Ppo> ppo_;

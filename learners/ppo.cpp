@@ -19,7 +19,8 @@ constexpr uint32_t kPpoMagic = 0x4F505054;  // "TPPO"
 // 2: demo_likelihood, demo_injected, update_obs_norm; 3: the guide term; 4: the definition as
 // field records (core/fields.h), so later options need no new version
 constexpr uint32_t kPpoVersion = 4;
-constexpr size_t kParamBlock = 16384;  // fixed blocks for the norm and Adam passes
+constexpr size_t kParamBlock = 16384;     // fixed blocks for the norm and Adam passes
+constexpr const char* kRndExtra = "rnd";  // the extra holding RND's state (learners/rnd.h)
 
 }  // namespace
 
@@ -43,9 +44,18 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
   const bool value_clip = c.flag("value_clip", false);
   if (value_clip) d.value_loss = ValueLoss::clipped;
   read_config_fields(c, d);
-  if (c.has("value_clip") && c.has("value_loss") && value_clip != (d.value_loss == ValueLoss::clipped))
+  if (c.has("value_clip") && c.has("value_loss") &&
+      value_clip != (d.value_loss == ValueLoss::clipped))
     throw ConfigError("config keys 'value_clip' and 'value_loss' disagree; give one of them");
   d.net.seed = derive_seed(d.seed, 0x4E4554);  // "NET"
+  // rnd = true takes the defaults; a table rnd = {...} arrives as rnd.KEY entries.
+  bool rnd_keys = false;
+  for (const auto& [k, v] : c.values()) rnd_keys |= k.rfind("rnd.", 0) == 0;
+  d.rnd.on = c.flag("rnd", rnd_keys);
+  if (!d.rnd.on && rnd_keys)
+    throw ConfigError("config key 'rnd' is false but rnd options were given");
+  if (d.rnd.on) read_rnd_def(c, d.rnd);
+  d.net.int_value = d.rnd.on;
   return d;
 }
 
@@ -122,13 +132,39 @@ PpoDef decode_ppo_def_v1_to_v3(ByteReader& r, uint32_t version) {
 }
 // ---- End of frozen legacy code ----
 
+// The definition PPO runs with: RND's sizes and seed filled in, and the network's intrinsic head
+// exactly when RND is on.
+PpoDef complete_def(PpoDef d, int n_envs) {
+  d.net.int_value = d.rnd.on;
+  if (d.rnd.on) {
+    d.rnd.obs_dim = d.net.obs_dim;
+    d.rnd.n_envs = n_envs;
+    d.rnd.seed = derive_seed(d.seed, 0x524E44);  // "RND"
+  }
+  return d;
+}
+
+// Explained variance of the value targets `ret` by the values `v`, over the whole batch.
+double explained_variance(int B, const float* ret, const float* v) {
+  double sr = 0, se = 0;
+  for (int i = 0; i < B; ++i) sr += ret[i], se += double(ret[i]) - double(v[i]);
+  const double mr = sr / B, me = se / B;
+  double vr = 0, ve = 0;
+  for (int i = 0; i < B; ++i) {
+    const double e = double(ret[i]) - double(v[i]) - me;
+    vr += (double(ret[i]) - mr) * (double(ret[i]) - mr);
+    ve += e * e;
+  }
+  return vr > 0 ? 1.0 - ve / vr : 0.0;
+}
+
 }  // namespace
 
 Ppo::Ppo(const PpoDef& def, int n_envs, ThreadPool* pool)
-    : def_(def),
+    : def_(complete_def(def, n_envs)),
       n_envs_(n_envs),
       pool_(pool),
-      policy_(def.net, pool),
+      policy_(def_.net, pool),
       adam_(policy_.params().size()),
       reward_norm_(n_envs, def.gamma, def.normalize_reward, def.reward_clip),
       rng_(Rng::stream(def.seed, 0x50504F, 0)) {
@@ -136,8 +172,9 @@ Ppo::Ppo(const PpoDef& def, int n_envs, ThreadPool* pool)
   const size_t nb = (policy_.params().size() + kParamBlock - 1) / kParamBlock;
   partial_.assign(nb, 0.0);
   for (const auto& b : policy_.layout())
-    if (b.name.rfind("critic.", 0) == 0 || b.name.rfind("value_head.", 0) == 0)
-      critic_ranges_.emplace_back(b.offset, b.offset + b.size);
+    for (const char* critic : {"critic.", "value_head.", "int_critic.", "int_value_head."})
+      if (b.name.rfind(critic, 0) == 0) critic_ranges_.emplace_back(b.offset, b.offset + b.size);
+  if (def_.rnd.on) rnd_ = std::make_unique<Rnd>(def_.rnd);
 }
 
 void Ppo::set_lr(double lr) {
@@ -171,6 +208,22 @@ PpoStats Ppo::update(const Rollout& ro) {
   compute_gae(T, N, rew_.data(), ro.values.data(), ro.terminated.data(), ro.truncated.data(),
               ro.final_values.data(), ro.last_values.data(), def_.gamma, def_.lam, adv_.data(),
               ret_.data());
+  if (rnd_) {
+    for (auto* v : {&int_rew_, &int_val_, &int_adv_, &int_ret_}) v->resize(B);
+    int_last_.resize(N);
+    last_norm_.resize(size_t(N) * od);
+    rnd_->prepare(ro, int_rew_.data());
+    // V_int of the rollout with the parameters and statistics that collected it (the collector
+    // asks for the extrinsic value only).
+    policy_.int_value(obs_.data(), B, int_val_.data());
+    policy_.obs_normalizer().normalize(ro.last_obs.data(), N, last_norm_.data());
+    policy_.int_value(last_norm_.data(), N, int_last_.data());
+    intrinsic_gae(T, N, int_rew_.data(), int_val_.data(), int_last_.data(), def_.rnd.int_gamma,
+                  def_.lam, int_adv_.data(), int_ret_.data());
+    for (int k = 0; k < B; ++k)
+      adv_[k] = static_cast<float>(def_.rnd.ext_coef * double(adv_[k]) +
+                                   def_.rnd.int_coef * double(int_adv_[k]));
+  }
   PpoBatch b;
   b.B = B;
   b.obs = obs_.data();
@@ -191,6 +244,10 @@ PpoStats Ppo::update(const Rollout& ro) {
           "ppo guide_on=all needs the demonstrator's label on every step; the rollout has none");
     b.expert = ro.expert_actions.data();
   }
+  if (rnd_) {
+    b.int_values = int_val_.data();
+    b.int_ret = int_ret_.data();
+  }
   const double prepare =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   PpoStats st = train(b);
@@ -201,6 +258,15 @@ PpoStats Ppo::update(const Rollout& ro) {
   if (def_.update_obs_norm) policy_.obs_normalizer().update(ro.obs.data(), B, N);
   st.reward_scale = 1.0 / std::sqrt(reward_norm_.var() + 1e-8);
   if (!def_.normalize_reward) st.reward_scale = 1.0;
+  if (rnd_) {
+    RndStats r = rnd_->stats();
+    r.int_value_loss = st.rnd.int_value_loss;
+    r.predictor_loss = st.rnd.predictor_loss;
+    r.predictor_share = st.rnd.predictor_share;
+    r.int_explained_variance = explained_variance(B, int_ret_.data(), int_val_.data());
+    st.rnd = r;
+    st.rnd_on = true;
+  }
   return st;
 }
 
@@ -222,10 +288,10 @@ void Ppo::old_policy_logp(const Rollout& ro) {
     const float* m = policy_.mean();
     for (int j = 0; j < n; ++j) {
       const float* a = ro.actions.data() + size_t(rows[s + j]) * A;
-      logp_[rows[s + j]] = static_cast<float>(
-          def_.loss.likelihood == DemoLikelihood::clipped
-              ? clipped_logp(A, a, m + size_t(j) * A, policy_.log_std())
-              : gaussian_logp(A, a, m + size_t(j) * A, policy_.log_std()));
+      logp_[rows[s + j]] =
+          static_cast<float>(def_.loss.likelihood == DemoLikelihood::clipped
+                                 ? clipped_logp(A, a, m + size_t(j) * A, policy_.log_std())
+                                 : gaussian_logp(A, a, m + size_t(j) * A, policy_.log_std()));
     }
   }
 }
@@ -239,6 +305,11 @@ PpoStats Ppo::train(const PpoBatch& b) {
   dmean_.resize(size_t(M) * A);
   for (auto* v : {&mb_logp_, &mb_val_, &mb_adv_, &mb_ret_, &dvalue_}) v->resize(M);
   mb_demo_.resize(M);
+  if (rnd_) {
+    if (!b.int_values || !b.int_ret)
+      throw std::invalid_argument("PPO with RND needs the intrinsic values and targets");
+    for (auto* v : {&mb_ival_, &mb_iret_, &dint_}) v->resize(M);
+  }
   if (guide_weight() > 0) {
     g_mean_.resize(size_t(M) * A);
     g_act_.resize(size_t(M) * A);
@@ -248,19 +319,7 @@ PpoStats Ppo::train(const PpoBatch& b) {
   }
   perm_.resize(B);
   PpoStats acc;
-  // Explained variance of the value targets by V_old, over the whole batch.
-  {
-    double sr = 0, se = 0;
-    for (int i = 0; i < B; ++i) sr += b.ret[i], se += double(b.ret[i]) - double(b.values[i]);
-    const double mr = sr / B, me = se / B;
-    double vr = 0, ve = 0;
-    for (int i = 0; i < B; ++i) {
-      const double e = double(b.ret[i]) - double(b.values[i]) - me;
-      vr += (double(b.ret[i]) - mr) * (double(b.ret[i]) - mr);
-      ve += e * e;
-    }
-    acc.explained_variance = vr > 0 ? 1.0 - ve / vr : 0.0;
-  }
+  acc.explained_variance = explained_variance(B, b.ret, b.values);
   for (int e = 0; e < def_.epochs; ++e) {
     // One permutation per epoch (Fisher-Yates from the learner's stream), cut into disjoint
     // minibatches; a short last minibatch is dropped only if the batch does not divide.
@@ -280,6 +339,8 @@ PpoStats Ppo::train(const PpoBatch& b) {
        {&acc.policy_loss, &acc.value_loss, &acc.entropy, &acc.total_loss, &acc.approx_kl,
         &acc.clip_frac, &acc.grad_norm, &acc.demo_rho_mean, &acc.demo_clipped, &acc.demo_ess,
         &acc.demo_logp, &acc.demo_z, &acc.demo_loss_share, &acc.guide_loss, &acc.guide_share})
+    *v /= n;
+  for (double* v : {&acc.rnd.int_value_loss, &acc.rnd.predictor_loss, &acc.rnd.predictor_share})
     *v /= n;
   acc.lr = def_.lr;
   acc.ent_coef = def_.loss.ent_coef;
@@ -304,6 +365,8 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
     mb_ret_[j] = b.ret[k];
     mb_demo_[j] = b.demo ? b.demo[k] : 0;
   }
+  if (rnd_)
+    for (int j = 0; j < M; ++j) mb_ival_[j] = b.int_values[idx[j]], mb_iret_[j] = b.int_ret[idx[j]];
   // The guide term's rows and labels: the scripted demonstrator steps (their executed action is
   // the script's), or every row with its expert label.
   const double gw = guide_weight();
@@ -335,7 +398,14 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   pb.demo = b.demo ? mb_demo_.data() : nullptr;
   PolicyLossStats ps;
   const double clip_v = def_.value_loss == ValueLoss::clipped_only ? def_.vf_clip : def_.loss.clip;
-  double lp = 0, lv = 0, norm = 0;
+  double lp = 0, lv = 0, lvi = 0, norm = 0;
+  // RND's intrinsic head: the same value loss on its own targets, weighted by vf_coef.
+  auto int_value_loss = [&] {
+    if (!rnd_) return;
+    lvi = value_loss(M, policy_.int_values(), mb_ival_.data(), mb_iret_.data(), def_.value_loss,
+                     clip_v, def_.vf_coef, dint_.data());
+  };
+  float* dint = rnd_ ? dint_.data() : nullptr;
   if (policy_.separate()) {
     // One dispatch: the actor's forward, policy loss, backward and squared-gradient sum on one
     // lane, the critic's on the other; the two partial sums are added in a fixed order.
@@ -354,19 +424,21 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
       } else {
         lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss,
                         clip_v, def_.vf_coef, dvalue_.data());
-        policy_.backward_network(1, mb_obs_.data(), M, dvalue_.data());
+        int_value_loss();
+        policy_.backward_network(1, mb_obs_.data(), M, dvalue_.data(), dint);
         sq[1] = sum_squares(g, policy_.network_begin(1), policy_.network_end(1));
       }
     });
     norm = std::sqrt(sq[0] + sq[1]);
   } else {
-    policy_.forward(mb_obs_.data(), M);
+    policy_.forward(mb_obs_.data(), M, true, true, rnd_ != nullptr);
     pb.mean = policy_.mean();
     lp = policy_loss(pb, def_.loss, work_, dmean_.data(), policy_.log_std_grad(), &ps);
     guide(pb.mean);
     lv = value_loss(M, policy_.values(), mb_val_.data(), mb_ret_.data(), def_.value_loss, clip_v,
                     def_.vf_coef, dvalue_.data());
-    policy_.backward(mb_obs_.data(), M, dmean_.data(), dvalue_.data());
+    int_value_loss();
+    policy_.backward(mb_obs_.data(), M, dmean_.data(), dvalue_.data(), dint);
     norm = global_norm();
   }
   if (iteration_ < def_.critic_warmup) {
@@ -381,11 +453,17 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
     norm = global_norm();
   }
   adam_step(clip_factor(norm, def_.max_grad_norm));
+  if (rnd_) {
+    // The predictor has its own parameters and Adam, outside PPO's norm clip.
+    acc.rnd.predictor_loss += rnd_->train_step(idx, M, &acc.rnd.predictor_share);
+    acc.rnd.int_value_loss += lvi;
+  }
 
   acc.policy_loss += ps.loss;
   acc.value_loss += lv;
   acc.entropy += ps.entropy;
   acc.total_loss += lp + def_.vf_coef * lv;
+  if (rnd_) acc.total_loss += def_.vf_coef * lvi;
   acc.approx_kl += ps.approx_kl;
   acc.clip_frac += ps.clip_frac;
   acc.grad_norm += norm;
@@ -479,8 +557,12 @@ std::vector<uint8_t> Ppo::save(const std::map<std::string, std::vector<uint8_t>>
   reward_norm_.save(w);
   w.put<Rng>(rng_);
   w.put<int64_t>(iteration_);
-  w.put<uint64_t>(extras.size());
-  for (const auto& [k, v] : extras) {
+  // RND's state is one more extra, so the layout (and a checkpoint without RND) is unchanged.
+  std::map<std::string, std::vector<uint8_t>> all = extras;
+  if (rnd_ && !all.emplace(kRndExtra, rnd_->save()).second)
+    throw std::logic_error(std::string("checkpoint extra '") + kRndExtra + "' is PPO's own");
+  w.put<uint64_t>(all.size());
+  for (const auto& [k, v] : all) {
     w.put_string(k);
     w.put_vector(v);
   }
@@ -509,28 +591,49 @@ std::unique_ptr<Ppo> Ppo::load(const std::vector<uint8_t>& bytes, ThreadPool* po
       throw std::runtime_error(
           "PPO checkpoint: its network is larger than the parameters it holds (damaged file?)");
   }
-  auto ppo = std::make_unique<Ppo>(def, n_envs, pool);
+  // Everything is read before the learner is built: whether it has RND (and so an intrinsic
+  // head) is known only from the extras at the end.
   auto params = r.get_vector<float>();
   auto m = r.get_vector<float>();
   auto v = r.get_vector<float>();
-  if (params.size() != ppo->policy_.params().size() || m.size() != params.size() ||
-      v.size() != params.size())
-    throw std::runtime_error("PPO checkpoint: parameter count does not match its network");
-  ppo->policy_.params() = std::move(params);
-  ppo->adam_.m() = std::move(m);
-  ppo->adam_.v() = std::move(v);
-  ppo->adam_.set_steps(r.get<int64_t>());
-  ppo->policy_.obs_normalizer().load(r);
-  ppo->reward_norm_.load(r);
-  ppo->rng_ = r.get<Rng>();
-  ppo->iteration_ = r.get<int64_t>();
+  const int64_t adam_steps = r.get<int64_t>();
+  ObsNormalizer obs_norm(def.net.obs_dim, def.net.normalize_obs, def.net.obs_clip);
+  obs_norm.load(r);
+  RewardNormalizer reward_norm(n_envs, def.gamma, def.normalize_reward, def.reward_clip);
+  reward_norm.load(r);
+  const Rng rng = r.get<Rng>();
+  const int64_t iteration = r.get<int64_t>();
+  std::map<std::string, std::vector<uint8_t>> all;
   const uint64_t ne = r.get<uint64_t>();
   for (uint64_t k = 0; k < ne; ++k) {
     std::string key = r.get_string();
-    auto val = r.get_vector<uint8_t>();
-    if (extras) (*extras)[key] = std::move(val);
+    all[key] = r.get_vector<uint8_t>();
   }
   r.expect_done();
+  std::unique_ptr<Rnd> rnd;
+  PpoDef full = def;
+  if (const auto it = all.find(kRndExtra); it != all.end()) {
+    rnd = Rnd::load(it->second);
+    full.rnd = rnd->def();
+    all.erase(it);
+  }
+  auto ppo = std::make_unique<Ppo>(full, n_envs, pool);
+  if (params.size() != ppo->policy_.params().size() || m.size() != params.size() ||
+      v.size() != params.size())
+    throw std::runtime_error("PPO checkpoint: parameter count does not match its network");
+  if (rnd && (rnd->def().obs_dim != def.net.obs_dim || rnd->def().n_envs != n_envs))
+    throw std::runtime_error("PPO checkpoint: its RND state is for other sizes than its network");
+  ppo->policy_.params() = std::move(params);
+  ppo->adam_.m() = std::move(m);
+  ppo->adam_.v() = std::move(v);
+  ppo->adam_.set_steps(adam_steps);
+  ppo->policy_.obs_normalizer() = obs_norm;
+  ppo->reward_norm_ = reward_norm;
+  ppo->rng_ = rng;
+  ppo->iteration_ = iteration;
+  if (rnd) ppo->rnd_ = std::move(rnd);
+  if (extras)
+    for (auto& [k, val] : all) (*extras)[k] = std::move(val);
   return ppo;
 }
 

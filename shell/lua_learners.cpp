@@ -41,7 +41,7 @@ void push_agent(lua_State* L, std::shared_ptr<Agent> agent, int env_idx) {
   lua_setiuservalue(L, -2, 1);
 }
 
-// ---- taskphase.ppo(env, {hidden=, lr=, ...}) ----
+// ---- taskphase.ppo(env, {hidden=, lr=, ..., rnd = {...} or true}) ----
 int l_ppo(lua_State* L) {
   LuaEnv& e = check_env(L, 1);
   Config c = lua_isnoneornil(L, 2) ? Config{} : config_from_table(L, 2);
@@ -254,6 +254,10 @@ int a_info(lua_State* L) {
   lua_setfield(L, -2, "hidden");
   lua_pushstring(L, d.net.shared ? "shared" : "separate");
   lua_setfield(L, -2, "topology");
+  if (d.rnd.on) {  // only then, so the summaries of runs without RND stay as they were
+    lua_pushboolean(L, true);
+    lua_setfield(L, -2, "rnd");
+  }
   set_number(L, "beta", a.beta());
   lua_pushinteger(L, static_cast<lua_Integer>(a.policy().params().size()));
   lua_setfield(L, -2, "params");
@@ -269,8 +273,8 @@ int a_tostring(lua_State* L) {
   const PpoDef& d = a.ppo().def();
   std::string h;
   for (int x : d.net.hidden) h += (h.empty() ? "" : "x") + std::to_string(x);
-  lua_pushfstring(L, "ppo agent (%s %s, %d params, iteration %d)", h.c_str(),
-                  d.net.shared ? "shared" : "separate",
+  lua_pushfstring(L, "ppo agent (%s %s%s, %d params, iteration %d)", h.c_str(),
+                  d.net.shared ? "shared" : "separate", d.rnd.on ? ", rnd" : "",
                   static_cast<int>(a.policy().params().size()),
                   static_cast<int>(a.ppo().iteration()));
   return 1;

@@ -1,12 +1,13 @@
 -- One experiment run from command-line arguments: build env, learner and curriculum, log to SQLite.
 --
--- Used by scripts/temporal.lua, reward.lua and ppo.lua. Arguments (key=value after the script):
+-- Used by scripts/temporal.lua, reward.lua, ppo.lua and rnd.lua. Arguments (key=value after the script):
 --   domain=tank|pickplace|slide  seed=N  preset=quick|paper  db=PATH
 --   budget=ENV_STEPS  steps=ROLLOUT_STEPS  n=INSTANCES  threads=T  eval_every=I  eval_episodes=K
 --   mixer=random_step|random_block|fixed_step  block=M  name=RUN_NAME  experiment=NAME
 --   checkpoint_every=I  resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)
 --   ppo.KEY=VALUE, env.KEY=VALUE, bc.KEY=VALUE, airl.KEY=VALUE: override one learner, domain,
 --     behaviour-cloning or discriminator option (e.g. ppo.lr=3e-5 bc.loss=nll airl.lr=7e-5)
+--   rnd.KEY=VALUE: one RND option of the rnd method (e.g. rnd.int_coef=0.5; docs/learners.md)
 --   demo_random_prob=P: share of the demonstrator's steps replaced by a random action (tank: 0.2)
 --   final_eval=K: games of the closing evaluation of the agent alone (tank: 32 of 20480 steps; 0: none)
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
@@ -21,7 +22,7 @@ local M = {}
 local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
-  ppo = true, env = true, bc = true, airl = true, fixed_beta = true, demo_random_prob = true,
+  ppo = true, env = true, bc = true, airl = true, rnd = true, fixed_beta = true, demo_random_prob = true,
   final_eval = true }
 
 local function copy(t)
@@ -75,12 +76,24 @@ function M.main(method, args)
   end
 
   -- ppo.KEY=VALUE and env.KEY=VALUE override single learner or domain options of the preset.
-  for k, v in pairs(args.ppo or {}) do p.ppo[k] = v end
+  for k, v in pairs(args.ppo or {}) do
+    -- ppo.rnd.KEY=VALUE changes one RND option, like rnd.KEY=VALUE; it does not replace the table.
+    if k == "rnd" and type(v) == "table" and type(p.ppo.rnd) == "table" then
+      for rk, rv in pairs(v) do p.ppo.rnd[rk] = rv end
+    else
+      p.ppo[k] = v
+    end
+  end
   for k, v in pairs(args.env or {}) do p.env[k] = v end
   if args.bc then
     if not p.pretrain_steps then error("bc.KEY=VALUE: this method and preset have no behaviour-cloning warm start", 2) end
     p.bc = p.bc or {}
     for k, v in pairs(args.bc) do p.bc[k] = v end
+  end
+  if args.rnd then
+    if not (p.ppo.rnd) then error("rnd.KEY=VALUE: only the rnd method has intrinsic rewards", 2) end
+    if type(args.rnd) ~= "table" then error("argument rnd must be given as rnd.KEY=VALUE", 2) end
+    for k, v in pairs(args.rnd) do p.ppo.rnd[k] = v end
   end
   if args.airl then
     if not p.airl then error("airl.KEY=VALUE: only reward phasing has a discriminator", 2) end

@@ -147,16 +147,42 @@ local function arm(domain, method, preset)
   return p
 end
 
+-- RND (Burda et al. 2018) on PPO, without demonstrations: the plain-PPO run of the same domain
+-- and preset (env, instances, rollout, budget, evaluations), with the appendix's table "RND" as
+-- the learner: one shared trunk for the actor and both value heads, (512, 512) tank and
+-- (256, 256, 256) arm, gamma 0.99 / 0.98, lambda 0.95, lr 3e-4, clip 0.2, ent 0.005, and target
+-- and predictor of two tanh layers of 32 with 16 features. The table is silent on epochs,
+-- minibatches and value clipping: the plain-PPO preset's values are kept. The RND constants are
+-- the reference code's: advantages 2 A_ext + 1 A_int, intrinsic gamma 0.99, a quarter of each
+-- minibatch for the predictor, observation statistics from 50 x 128 random steps per instance.
+local function rnd(domain, preset)
+  local p = ARM[domain] and arm(domain, "ppo", preset) or tank("ppo", preset)
+  local paper = preset == "paper"
+  local hidden = ARM[domain] and { 256, 256, 256 } or { 512, 512 }
+  if not paper then hidden = { 128, 128 } end  -- quick: the plain-PPO preset's widths
+  p.ppo = { hidden = hidden, topology = "shared", value_clip = true, gamma = ARM[domain] and 0.98 or 0.99,
+    lam = 0.95, lr = 3e-4, clip = 0.2, ent_coef = 0.005, epochs = 3,
+    minibatch = ARM[domain] and 256 or (paper and 2048 or 1024),
+    rnd = { hidden = { 32, 32 }, features = 16, activation = "tanh", int_coef = 1, ext_coef = 2,
+      int_gamma = 0.99, proportion = 0.25, init_steps = 6400 } }
+  -- quick: one rollout's worth of random steps per instance instead of 50 x 128.
+  if not paper then p.ppo.rnd.init_steps = p.steps // p.n end
+  return p
+end
+
 function M.get(method, domain, preset)
-  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" then
-    error(("unknown method '%s'; choose temporal | reward | ppo"):format(tostring(method)), 2)
+  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" then
+    error(("unknown method '%s'; choose temporal | reward | ppo | rnd"):format(tostring(method)), 2)
   end
   if preset ~= "quick" and preset ~= "paper" then
     error(("preset = '%s' is not allowed; choose quick | paper"):format(tostring(preset)), 2)
   end
+  if domain ~= "tank" and not ARM[domain] then
+    error(("domain = '%s' is not allowed; choose tank | pickplace | slide"):format(tostring(domain)), 2)
+  end
+  if method == "rnd" then return rnd(domain, preset) end
   if domain == "tank" then return tank(method, preset) end
-  if ARM[domain] then return arm(domain, method, preset) end
-  error(("domain = '%s' is not allowed; choose tank | pickplace | slide"):format(tostring(domain)), 2)
+  return arm(domain, method, preset)
 end
 
 return M

@@ -7,3 +7,4 @@ tp_add_gtest(test_learners_ppo test_learners_ppo.cpp LIBS tp_learners tp_batch L
 tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_engine LABELS slow)
 tp_add_gtest(test_learners_lua test_learners_lua.cpp LIBS tp_shell LABELS fast)
 tp_add_gtest(test_guide_term test_guide_term.cpp LIBS tp_learners tp_batch LABELS fast)
+tp_add_gtest(test_rnd test_rnd.cpp LIBS tp_learners tp_batch LABELS fast)

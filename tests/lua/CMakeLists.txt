@@ -37,3 +37,10 @@ add_test(NAME lua.kill_at_random_pickplace
                  eval_every=3 eval_episodes=2 checkpoint_every=3 threads=2)
 set_tests_properties(lua.kill_at_random_tank lua.kill_at_random_pickplace PROPERTIES LABELS slow
                      TIMEOUT 300)
+
+# scripts/rnd.lua: a short RND run's rows in the store, and its resume against an uninterrupted
+# run (three short runs, a few seconds in Release).
+add_test(NAME lua.rnd_script
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_rnd_script.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.rnd_script PROPERTIES LABELS slow TIMEOUT 300)
