@@ -44,8 +44,7 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
   const bool value_clip = c.flag("value_clip", false);
   if (value_clip) d.value_loss = ValueLoss::clipped;
   read_config_fields(c, d);
-  if (c.has("value_clip") && c.has("value_loss") &&
-      value_clip != (d.value_loss == ValueLoss::clipped))
+  if (c.has("value_clip") && c.has("value_loss") && value_clip != (d.value_loss == ValueLoss::clipped))
     throw ConfigError("config keys 'value_clip' and 'value_loss' disagree; give one of them");
   d.net.seed = derive_seed(d.seed, 0x4E4554);  // "NET"
   // rnd = true takes the defaults; a table rnd = {...} arrives as rnd.KEY entries.
@@ -288,10 +287,10 @@ void Ppo::old_policy_logp(const Rollout& ro) {
     const float* m = policy_.mean();
     for (int j = 0; j < n; ++j) {
       const float* a = ro.actions.data() + size_t(rows[s + j]) * A;
-      logp_[rows[s + j]] =
-          static_cast<float>(def_.loss.likelihood == DemoLikelihood::clipped
-                                 ? clipped_logp(A, a, m + size_t(j) * A, policy_.log_std())
-                                 : gaussian_logp(A, a, m + size_t(j) * A, policy_.log_std()));
+      logp_[rows[s + j]] = static_cast<float>(
+          def_.loss.likelihood == DemoLikelihood::clipped
+              ? clipped_logp(A, a, m + size_t(j) * A, policy_.log_std())
+              : gaussian_logp(A, a, m + size_t(j) * A, policy_.log_std()));
     }
   }
 }

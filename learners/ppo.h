@@ -44,27 +44,27 @@ namespace tp {
 //                       Rollout::expert_actions). 0 = off.
 // A field added here is one line; its default must keep the behaviour from before it (older
 // checkpoints load without it).
-#define TP_PPO_FIELDS(X)                                            \
-  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                         \
-  X(double, lam, "lam", 0.95, 0.0, 1.0)                             \
-  X(double, lr, "lr", 3e-4, 0.0, 1.0)                               \
-  X(double, adam_eps, "adam_eps", 1e-5, 1e-12, 1.0)                 \
-  X(double, vf_coef, "vf_coef", 0.5, 0.0, 100.0)                    \
-  X(double, max_grad_norm, "max_grad_norm", 0.5, 0.0, 1e9)          \
-  X(int, epochs, "epochs", 3, 1, 1000)                              \
-  X(int, minibatch, "minibatch", 2048, 1, 1 << 24)                  \
-  X(ValueLoss, value_loss, "value_loss", ValueLoss::half_mse, 0, 0) \
-  X(double, vf_clip, "vf_clip", 0.2, 1e-6, 1e9)                     \
-  X(bool, normalize_reward, "norm_reward", true, 0, 0)              \
-  X(double, reward_clip, "reward_clip", 10.0, 1e-3, 1e9)            \
-  X(double, target_kl, "target_kl", 0.0, 0.0, 1e3)                  \
-  X(bool, update_obs_norm, "norm_obs_update", true, 0, 0)           \
-  X(int, critic_warmup, "critic_warmup", 0, 0, 1 << 30)             \
-  X(DemoLogp, demo_logp, "demo_logp", DemoLogp::behaviour, 0, 0)    \
-  X(double, guide_coef, "guide_coef", 0.0, 0.0, 1e6)                \
-  X(double, guide_decay, "guide_decay", 1.0, 0.0, 1.0)              \
-  X(GuideOn, guide_on, "guide_on", GuideOn::demo, 0, 0)             \
-  X(BcLoss, guide_loss, "guide_loss", BcLoss::nll_clipped, 0, 0)    \
+#define TP_PPO_FIELDS(X)                                                        \
+  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                     \
+  X(double, lam, "lam", 0.95, 0.0, 1.0)                                         \
+  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                           \
+  X(double, adam_eps, "adam_eps", 1e-5, 1e-12, 1.0)                             \
+  X(double, vf_coef, "vf_coef", 0.5, 0.0, 100.0)                                \
+  X(double, max_grad_norm, "max_grad_norm", 0.5, 0.0, 1e9)                      \
+  X(int, epochs, "epochs", 3, 1, 1000)                                          \
+  X(int, minibatch, "minibatch", 2048, 1, 1 << 24)                              \
+  X(ValueLoss, value_loss, "value_loss", ValueLoss::half_mse, 0, 0)             \
+  X(double, vf_clip, "vf_clip", 0.2, 1e-6, 1e9)                                 \
+  X(bool, normalize_reward, "norm_reward", true, 0, 0)                          \
+  X(double, reward_clip, "reward_clip", 10.0, 1e-3, 1e9)                        \
+  X(double, target_kl, "target_kl", 0.0, 0.0, 1e3)                              \
+  X(bool, update_obs_norm, "norm_obs_update", true, 0, 0)                       \
+  X(int, critic_warmup, "critic_warmup", 0, 0, 1 << 30)                         \
+  X(DemoLogp, demo_logp, "demo_logp", DemoLogp::behaviour, 0, 0)                \
+  X(double, guide_coef, "guide_coef", 0.0, 0.0, 1e6)                            \
+  X(double, guide_decay, "guide_decay", 1.0, 0.0, 1.0)                          \
+  X(GuideOn, guide_on, "guide_on", GuideOn::demo, 0, 0)                         \
+  X(BcLoss, guide_loss, "guide_loss", BcLoss::nll_clipped, 0, 0)                \
   X(uint64_t, seed, "seed", 1, 0, INT64_MAX)
 
 struct PpoDef {
@@ -84,31 +84,31 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim);
 
 // Statistics of one update (means over its minibatch steps unless noted), as one field list:
 // X(type, name, initial value). Lua tables and logs are made from it field by field.
-#define TP_PPO_STATS(X)                                                                      \
-  X(double, policy_loss, 0.0)                                                                \
-  X(double, value_loss, 0.0)                                                                 \
-  X(double, entropy, 0.0)                                                                    \
-  X(double, total_loss, 0.0)                                                                 \
-  X(double, approx_kl, 0.0)                                                                  \
-  X(double, clip_frac, 0.0)                                                                  \
-  X(double, explained_variance, 0.0)                                                         \
-  X(double, grad_norm, 0.0) /* pre-clip global norm */                                       \
-  X(double, lr, 0.0)                                                                         \
-  X(double, ent_coef, 0.0)                                                                   \
-  X(double, demo_share, 0.0)                                                                 \
-  X(double, demo_rho_mean, 0.0)                                                              \
-  X(double, demo_rho_max, 0.0)                                                               \
-  X(double, demo_clipped, 0.0)                                                               \
-  X(double, demo_ess, 0.0)                                                                   \
-  X(double, demo_logp, 0.0)                                                                  \
-  X(double, demo_z, 0.0)                                                                     \
-  X(double, demo_loss_share, 0.0)                                                            \
-  X(double, guide_coef, 0.0)   /* weight of the guide term in this update */                 \
-  X(double, guide_loss, 0.0)   /* its BC loss over the labelled steps (before the weight) */ \
-  X(double, guide_share, 0.0)  /* labelled steps / minibatch */                              \
-  X(double, reward_scale, 1.0) /* 1 / sqrt(var + 1e-8) of the reward normaliser after */     \
-  X(int64_t, ratio_limited, 0)                                                               \
-  X(int, minibatch_steps, 0)                                                                 \
+#define TP_PPO_STATS(X)                                                                  \
+  X(double, policy_loss, 0.0)                                                            \
+  X(double, value_loss, 0.0)                                                             \
+  X(double, entropy, 0.0)                                                                \
+  X(double, total_loss, 0.0)                                                             \
+  X(double, approx_kl, 0.0)                                                              \
+  X(double, clip_frac, 0.0)                                                              \
+  X(double, explained_variance, 0.0)                                                     \
+  X(double, grad_norm, 0.0) /* pre-clip global norm */                                   \
+  X(double, lr, 0.0)                                                                     \
+  X(double, ent_coef, 0.0)                                                               \
+  X(double, demo_share, 0.0)                                                             \
+  X(double, demo_rho_mean, 0.0)                                                          \
+  X(double, demo_rho_max, 0.0)                                                           \
+  X(double, demo_clipped, 0.0)                                                           \
+  X(double, demo_ess, 0.0)                                                               \
+  X(double, demo_logp, 0.0)                                                              \
+  X(double, demo_z, 0.0)                                                                 \
+  X(double, demo_loss_share, 0.0)                                                        \
+  X(double, guide_coef, 0.0) /* weight of the guide term in this update */               \
+  X(double, guide_loss, 0.0) /* its BC loss over the labelled steps (before the weight) */ \
+  X(double, guide_share, 0.0) /* labelled steps / minibatch */                           \
+  X(double, reward_scale, 1.0) /* 1 / sqrt(var + 1e-8) of the reward normaliser after */ \
+  X(int64_t, ratio_limited, 0)                                                           \
+  X(int, minibatch_steps, 0)                                                             \
   X(int, epochs, 0)
 
 struct PpoStats {
@@ -116,7 +116,7 @@ struct PpoStats {
   TP_PPO_STATS(TP_PPO_STATS_DECLARE)
 #undef TP_PPO_STATS_DECLARE
   double seconds = 0, samples_per_s = 0;  // update only: epochs * batch / seconds
-  double prepare_seconds = 0;             // normalising the batch and GAE, before the epochs
+  double prepare_seconds = 0;  // normalising the batch and GAE, before the epochs
   std::vector<double> log_std;
   bool rnd_on = false;  // `rnd` holds this update's RND statistics
   RndStats rnd;
