@@ -38,10 +38,10 @@ Config ppo_config(bool rnd, const std::string& topology = "shared") {
   return c;
 }
 
-struct Run {
+struct Trainer {
   std::unique_ptr<VecEnv> env;
   std::unique_ptr<Agent> agent;
-  Run(const Config& c, int threads, int n = 16) {
+  Trainer(const Config& c, int threads, int n = 16) {
     env = std::make_unique<VecEnv>(std::make_unique<TinyTask>(TinyKind::far_reach, n), 11, threads);
     const PpoDef d = read_ppo_def(c, env->obs_dim(), env->act_dim());
     c.reject_unknown("test ppo");
@@ -78,7 +78,7 @@ RndDef small_rnd(int od, int n) {
 }
 
 TEST(Rnd, TargetNeverChangesWhilePredictorAndPolicyTrain) {
-  Run r(ppo_config(true), 2);
+  Trainer r(ppo_config(true), 2);
   const auto target = r.agent->ppo().rnd()->target_params();
   const auto predictor = r.agent->ppo().rnd()->predictor_params();
   for (int it = 0; it < 3; ++it) r.iterate();
@@ -119,14 +119,14 @@ TEST(Rnd, PredictorLossFallsAndNovelObservationsEarnMore) {
     }
     EXPECT_DOUBLE_EQ(share, 4.0);  // proportion 1: every row of the 4 minibatches
   }
-  // Measured with this seed: 0.42 -> 0.0033 (factor ~130).
+  // Measured with these seeds: 0.50 -> 0.0023 (a factor of 215).
   EXPECT_LT(last_loss, first / 20) << first << " -> " << last_loss;
   std::vector<float> e_seen(B), e_novel(B);
   rnd.errors(seen.data(), B, e_seen.data());
   rnd.errors(novel.data(), B, e_novel.data());
   const double ms = std::accumulate(e_seen.begin(), e_seen.end(), 0.0) / B;
   const double mn = std::accumulate(e_novel.begin(), e_novel.end(), 0.0) / B;
-  // Measured: novel ~0.9, seen ~0.003 (factor ~300).
+  // Measured: seen 0.0020, novel 0.28 (a factor of 144).
   EXPECT_GT(mn, 20 * ms) << "seen " << ms << ", novel " << mn;
 }
 
@@ -260,7 +260,7 @@ TEST(Rnd, OffLeavesPpoAsItWas) {
     Ppo::load(b.save(), nullptr, &extras);
     EXPECT_TRUE(extras.empty()) << "RND's state is PPO's own, not the caller's extra";
   }
-  Run r(ppo_config(false), 2);
+  Trainer r(ppo_config(false), 2);
   const IterationStats s = r.iterate();
   EXPECT_FALSE(s.update.rnd_on);
   bool named = false;
@@ -269,7 +269,7 @@ TEST(Rnd, OffLeavesPpoAsItWas) {
 }
 
 TEST(Rnd, StatisticsOfAnIteration) {
-  Run r(ppo_config(true), 2);
+  Trainer r(ppo_config(true), 2);
   const IterationStats s = r.iterate();
   ASSERT_TRUE(s.update.rnd_on);
   EXPECT_EQ(s.update.rnd.rnd_init_steps, 16 * 16);
@@ -289,7 +289,7 @@ TEST(Rnd, StatisticsOfAnIteration) {
 
 TEST(Rnd, CheckpointRoundTripContinuesBitIdentically) {
   for (const char* topo : {"shared", "separate"}) {
-    Run a(ppo_config(true, topo), 2);
+    Trainer a(ppo_config(true, topo), 2);
     a.iterate();
     a.iterate();
     const auto ckpt = a.agent->checkpoint();
@@ -297,7 +297,7 @@ TEST(Rnd, CheckpointRoundTripContinuesBitIdentically) {
     a.iterate();
     const IterationStats sa = a.iterate();
 
-    Run b(ppo_config(true, topo), 2);
+    Trainer b(ppo_config(true, topo), 2);
     b.env->load_state(env_state);
     b.agent = Agent::load(ckpt, *b.env);
     ASSERT_NE(b.agent->ppo().rnd(), nullptr);
@@ -312,7 +312,7 @@ TEST(Rnd, CheckpointRoundTripContinuesBitIdentically) {
     EXPECT_EQ(a.agent->checkpoint(), b.agent->checkpoint()) << topo;
   }
   // A damaged RND state is refused with an error, not misread.
-  Run a(ppo_config(true), 1);
+  Trainer a(ppo_config(true), 1);
   a.iterate();
   std::vector<uint8_t> bad = a.agent->ppo().rnd()->save();
   bad.resize(bad.size() / 2);
@@ -321,7 +321,7 @@ TEST(Rnd, CheckpointRoundTripContinuesBitIdentically) {
 
 TEST(Rnd, SameResultsWithOneAndTwoThreads) {
   for (const char* topo : {"shared", "separate"}) {
-    Run a(ppo_config(true, topo), 1), b(ppo_config(true, topo), 2);
+    Trainer a(ppo_config(true, topo), 1), b(ppo_config(true, topo), 2);
     for (int it = 0; it < 3; ++it) {
       const IterationStats sa = a.iterate(), sb = b.iterate();
       EXPECT_EQ(sa.update.total_loss, sb.update.total_loss) << topo;
