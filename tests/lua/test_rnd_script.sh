@@ -27,7 +27,7 @@ for key in int_reward_mean int_reward_std int_error_mean int_return_std int_valu
   [ "$n" = "6" ] || fail "$key logged $n times, expected once per iteration (6)"
 done
 # The random seeding steps (64 per instance, 4 instances) come before the first update only.
-[ "$(q "$DB" "SELECT group_concat(CAST(value AS INTEGER), ',') FROM (SELECT value FROM metrics WHERE run = 1 AND key = 'rnd_init_steps' ORDER BY iter)")" = "256,0,0,0,0,0" ] ||
+[ "$(q "$DB" "SELECT group_concat(CAST(value AS INTEGER), '/') FROM (SELECT value FROM metrics WHERE run = 1 AND key = 'rnd_init_steps' ORDER BY iter)")" = "256/0/0/0/0/0" ] ||
   fail "rnd_init_steps: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'rnd_init_steps'")"
 [ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'eval_score'")" = "3" ] || fail "eval_score is not logged every 2 iterations"
 [ "$(q "$DB" "SELECT count(*) FROM checkpoints WHERE run = 1")" -ge 1 ] || fail "no checkpoint stored"
