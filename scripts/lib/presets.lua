@@ -11,6 +11,17 @@ local M = {}
 
 local ARM = { pickplace = true, slide = true }
 
+-- The warm start of the quick phasing presets: behaviour cloning of the demonstrator on `steps`
+-- of its steps, fitting sigma with box-edge actions as tail probabilities (nll_clipped); PPO then
+-- keeps the observation statistics the clone was fitted with and trains the critic alone for its
+-- first 20 updates.
+local function warm_start(p, steps)
+  p.pretrain_steps = steps
+  p.bc = { loss = "nll_clipped" }
+  p.ppo.norm_obs_update = false
+  p.ppo.critic_warmup = 20
+end
+
 -- Each preset returns {env = domain options, n = instances, ppo = learner options, steps = rollout
 -- steps per iteration, budget = env steps, schedule = function() -> schedule, eval_every,
 -- eval_episodes, checkpoint_every, anneal, airl = AIRL options}.
@@ -46,15 +57,10 @@ local function tank(method, preset)
     if method == "temporal" and preset ~= "paper" then
       -- Algorithm 1's line 1, train(pi, K_s) at beta = 0, done as behaviour cloning of the
       -- demonstrator (4 episodes per instance); the paper preset starts at 0.1 as the code did.
-      -- The clone fits sigma too, with box-edge actions as tail probabilities (nll_clipped); PPO
-      -- then keeps the observation statistics the clone was fitted with and trains the critic
-      -- alone for its first 20 updates. The demonstrator acts without random injection: with it,
+      -- The demonstrator acts without random injection: with it,
       -- the mixed-control games of beta = 0.1 score -0.33 per game (demonstrator alone 0), below
       -- the threshold of 0 before the agent has done anything.
-      p.pretrain_steps = 16 * 2048 * 4
-      p.bc = { loss = "nll_clipped" }
-      p.ppo.norm_obs_update = false
-      p.ppo.critic_warmup = 20
+      warm_start(p, 16 * 2048 * 4)
       p.demo_random_prob = 0
       -- The guide term (not in the paper; docs/phasing.md): every update also fits the
       -- demonstrator's action on every state of the rollout, the agent's own included (DAgger's
@@ -116,11 +122,8 @@ local function arm(domain, method, preset)
       -- (51,200 of its steps), separate actor and critic, the clone's observation statistics
       -- kept and 20 critic-only updates; the budget lets beta reach 1 at the fastest rate the
       -- schedule allows (60 raises, at least 51 rollouts apart: 3.1 M steps).
-      p.pretrain_steps = 1024 * 50
-      p.bc = { loss = "nll_clipped" }
+      warm_start(p, 1024 * 50)
       p.ppo.topology = "separate"
-      p.ppo.norm_obs_update = false
-      p.ppo.critic_warmup = 20
       p.budget = 3500000
       p.eval_every = 50
     end
@@ -160,10 +163,7 @@ local function arm(domain, method, preset)
       -- well; PPO then keeps the clone's observation statistics and trains the critic alone for
       -- its first 20 updates. The authors' runs resumed from pre-trained policy weights (not
       -- published); from a fresh policy the agent stays at the idle policy's success.
-      p.pretrain_steps = 1024 * 50
-      p.bc = { loss = "nll_clipped" }
-      p.ppo.norm_obs_update = false
-      p.ppo.critic_warmup = 20
+      warm_start(p, 1024 * 50)
       -- The discriminator trains on the first 100 rollouts without its R_d reaching the learner:
       -- from random weights it ranks the clone's transitions above the demonstrator's (AUC
       -- 0.3-0.45) and its reward undid the clone (success 0.19 -> 0.06 in 60 updates).

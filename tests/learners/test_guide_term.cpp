@@ -12,6 +12,7 @@
 #include "batch/rollout.h"
 #include "batch/vec_env.h"
 #include "learners/ppo.h"
+#include "ppo_on_tiny_task.h"
 #include "tiny_tasks.h"
 
 namespace tp {
@@ -20,23 +21,9 @@ namespace {
 using testing::TinyKind;
 using testing::TinyTask;
 
-struct Guided {
-  std::unique_ptr<VecEnv> env;
-  std::unique_ptr<Ppo> ppo;
-  std::unique_ptr<RolloutCollector> collector;
-  std::unique_ptr<ControlMixer> mixer;
-  Rollout ro;
-
-  Guided(TinyKind kind, int n, const Config& c, double beta, int threads = 2) {
-    env = std::make_unique<VecEnv>(std::make_unique<TinyTask>(kind, n), 7, threads);
-    PpoDef d = read_ppo_def(c, env->obs_dim(), env->act_dim());
-    c.reject_unknown("test ppo");
-    ppo = std::make_unique<Ppo>(d, n, &env->pool());
-    collector = std::make_unique<RolloutCollector>(n, env->act_dim(), derive_seed(7, 1));
-    ControlMixerDef md;
-    md.beta = beta;
-    mixer = std::make_unique<ControlMixer>(env->spec(), n, derive_seed(7, 2), md);
-  }
+struct Guided : testing::PpoOnTinyTask {
+  Guided(TinyKind kind, int n, const Config& c, double beta, int threads = 2)
+      : PpoOnTinyTask(kind, n, c, threads, beta, 7) {}
   PpoStats iterate(int T, bool label) {
     collector->collect(*env, ppo->policy(), mixer->always_agent() ? nullptr : mixer.get(), T, ro,
                        false, label);

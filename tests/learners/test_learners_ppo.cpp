@@ -13,6 +13,7 @@
 #include "batch/vec_env.h"
 #include "learners/bc.h"
 #include "learners/ppo.h"
+#include "ppo_on_tiny_task.h"
 #include "tiny_tasks.h"
 
 namespace tp {
@@ -21,23 +22,9 @@ namespace {
 using testing::TinyKind;
 using testing::TinyTask;
 
-struct Agent {
-  std::unique_ptr<VecEnv> env;
-  std::unique_ptr<Ppo> ppo;
-  std::unique_ptr<RolloutCollector> collector;
-  std::unique_ptr<ControlMixer> mixer;
-  Rollout ro;
-
-  Agent(TinyKind kind, int n, const Config& c, int threads, double beta = 1.0, uint64_t seed = 7) {
-    env = std::make_unique<VecEnv>(std::make_unique<TinyTask>(kind, n), seed, threads);
-    PpoDef d = read_ppo_def(c, env->obs_dim(), env->act_dim());
-    c.reject_unknown("test ppo");
-    ppo = std::make_unique<Ppo>(d, n, &env->pool());
-    collector = std::make_unique<RolloutCollector>(n, env->act_dim(), derive_seed(seed, 1));
-    ControlMixerDef md;
-    md.beta = beta;
-    mixer = std::make_unique<ControlMixer>(env->spec(), n, derive_seed(seed, 2), md);
-  }
+struct Agent : testing::PpoOnTinyTask {
+  Agent(TinyKind kind, int n, const Config& c, int threads, double beta = 1.0, uint64_t seed = 7)
+      : PpoOnTinyTask(kind, n, c, threads, beta, seed) {}
   PpoStats iterate(int T) {
     collector->collect(*env, ppo->policy(), mixer.get(), T, ro);
     return ppo->update(ro);

@@ -20,13 +20,16 @@ local function last(run, key)
   return rows[1] and rows[1].value
 end
 
-local function run(args)
-  args.domain, args.preset, args.db, args.threads, args.quiet = "tank", "quick", db_path, 2, true
+-- One quick-preset run into the shared database, two threads, no closing evaluation.
+local function run_quick(method, domain, args)
+  args.domain, args.preset, args.db, args.threads, args.quiet = domain, "quick", db_path, 2, true
   args.final_eval = 0
-  local id = experiment.main("temporal", args)
+  local id = experiment.main(method, args)
   db = db or taskphase.store.open(db_path)
   return id
 end
+
+local function run(args) return run_quick("temporal", "tank", args) end
 
 t.test("temporal phasing held at beta = 0.5 stays near the demonstrator without collapsing", function()
   -- 1 M steps (122 updates). Measured, seed 1: train_score_300 -0.027 (demonstrator 0; without
@@ -52,21 +55,13 @@ t.test("a cloned agent in full control keeps most of its score through its first
   assert(score >= -0.5, ("score %.3f: the first PPO updates destroyed the clone"):format(score))
 end)
 
-local function run_reward(args)
-  args.domain, args.preset, args.db, args.threads, args.quiet = "pickplace", "quick", db_path, 2, true
-  args.final_eval = 0
-  local id = experiment.main("reward", args)
-  db = db or taskphase.store.open(db_path)
-  return id
-end
-
 t.test("reward phasing on pick-and-place keeps the clone while the discriminator warms up", function()
   -- 60 updates (20 of the critic alone) from the quick preset's clone, seed 1. Measured: the
   -- clone's training success (train_score_300) is 0.19 at the first update; after 60 updates
   -- 0.35 with the preset's 100-rollout warm-up of the discriminator and 0.06 without it (the
   -- random discriminator's R_d ranks the clone above the demonstrator, AUC 0.3-0.45).
-  local warm = run_reward { seed = 1, budget = 60 * 1024, eval_every = 1000 }
-  local cold = run_reward { seed = 1, budget = 60 * 1024, eval_every = 1000, airl = { warmup = 0 } }
+  local warm = run_quick("reward", "pickplace", { seed = 1, budget = 60 * 1024, eval_every = 1000 })
+  local cold = run_quick("reward", "pickplace", { seed = 1, budget = 60 * 1024, eval_every = 1000, airl = { warmup = 0 } })
   local w, c = metric(warm, "train_score_300", 60), metric(cold, "train_score_300", 60)
   print(("  pick-and-place, 60 updates: success %.3f with the warm-up, %.3f without"):format(w, c))
   assert(w >= 0.25, ("success %.3f after 60 updates with the warm-up: the clone was lost"):format(w))
