@@ -15,6 +15,7 @@
 #include "learners/adam.h"
 #include "learners/normalizer.h"
 #include "learners/ppo_loss.h"
+#include "learners/rnd.h"
 
 namespace tp {
 
@@ -70,10 +71,14 @@ struct PpoDef {
   ActorCriticDef net;
   PolicyLossDef loss;  // clip, ent_coef, norm_adv and the demonstrator term
   TP_PPO_FIELDS(TP_FIELD_DECLARE)
+  // Intrinsic rewards (taskphase.ppo's `rnd` table; off by default). Its record travels in the
+  // checkpoint's "rnd" extra, so a checkpoint without RND is the same bytes as before RND existed.
+  RndDef rnd;
 };
 TP_FIELD_VISITORS(PpoDef, TP_PPO_FIELDS)
 
-// Reads every PPO option from `c` with its default and range (keys in docs/learners.md). The
+// Reads every PPO option from `c` with its default and range (keys in docs/learners.md), and the
+// RND section: `rnd = true` (the defaults) or `rnd.KEY` keys (a Lua table rnd = {...}). The
 // caller calls c.reject_unknown() once all layers have read their keys.
 PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim);
 
@@ -113,6 +118,8 @@ struct PpoStats {
   double seconds = 0, samples_per_s = 0;  // update only: epochs * batch / seconds
   double prepare_seconds = 0;  // normalising the batch and GAE, before the epochs
   std::vector<double> log_std;
+  bool rnd_on = false;  // `rnd` holds this update's RND statistics
+  RndStats rnd;
 };
 
 // f(name, value) for every field of TP_PPO_STATS (not the timings or log_std).
@@ -135,6 +142,9 @@ struct PpoBatch {
   const float* ret = nullptr;     // B value targets
   const uint8_t* demo = nullptr;  // B flags or null
   const float* expert = nullptr;  // act_dim x B demonstrator labels (guide_on = all) or null
+  // RND: the intrinsic head's V_old and targets (adv then already combines both advantages).
+  const float* int_values = nullptr;
+  const float* int_ret = nullptr;
 };
 
 class Ppo {
@@ -150,6 +160,9 @@ class Ppo {
 
   // Normalises rewards, computes GAE, trains, then merges the rollout's observations into the
   // observation statistics (so collection and training saw identically normalised inputs).
+  // With RND: the intrinsic rewards, their non-episodic GAE with the intrinsic head, the combined
+  // advantage ext_coef * A_ext + int_coef * A_int, the intrinsic value loss and a predictor step
+  // per minibatch.
   PpoStats update(const Rollout& ro);
   // The epochs of shuffled minibatches on a prepared batch.
   PpoStats train(const PpoBatch& batch);
@@ -173,6 +186,9 @@ class Ppo {
   static std::vector<uint8_t> read_file(const std::string& path);
 
   const Adam<float>& optimizer() const { return adam_; }
+  // The RND module, or null without `rnd`.
+  Rnd* rnd() { return rnd_.get(); }
+  const Rnd* rnd() const { return rnd_.get(); }
 
  private:
   void minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc, double& kl_epoch);
@@ -203,6 +219,10 @@ class Ppo {
   std::vector<int> perm_;
   std::vector<double> partial_;
   std::vector<std::pair<size_t, size_t>> critic_ranges_;  // [begin, end) trained in warm-up
+  std::unique_ptr<Rnd> rnd_;
+  // RND's per-update and per-minibatch buffers.
+  std::vector<float> int_rew_, int_val_, int_last_, int_adv_, int_ret_, last_norm_;
+  std::vector<float> mb_ival_, mb_iret_, dint_;
 };
 
 }  // namespace tp

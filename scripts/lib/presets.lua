@@ -11,6 +11,17 @@ local M = {}
 
 local ARM = { pickplace = true, slide = true }
 
+-- The warm start of the quick phasing presets: behaviour cloning of the demonstrator on `steps`
+-- of its steps, fitting sigma with box-edge actions as tail probabilities (nll_clipped); PPO then
+-- keeps the observation statistics the clone was fitted with and trains the critic alone for its
+-- first 20 updates.
+local function warm_start(p, steps)
+  p.pretrain_steps = steps
+  p.bc = { loss = "nll_clipped" }
+  p.ppo.norm_obs_update = false
+  p.ppo.critic_warmup = 20
+end
+
 -- Each preset returns {env = domain options, n = instances, ppo = learner options, steps = rollout
 -- steps per iteration, budget = env steps, schedule = function() -> schedule, eval_every,
 -- eval_episodes, checkpoint_every, anneal, airl = AIRL options}.
@@ -46,15 +57,10 @@ local function tank(method, preset)
     if method == "temporal" and preset ~= "paper" then
       -- Algorithm 1's line 1, train(pi, K_s) at beta = 0, done as behaviour cloning of the
       -- demonstrator (4 episodes per instance); the paper preset starts at 0.1 as the code did.
-      -- The clone fits sigma too, with box-edge actions as tail probabilities (nll_clipped); PPO
-      -- then keeps the observation statistics the clone was fitted with and trains the critic
-      -- alone for its first 20 updates. The demonstrator acts without random injection: with it,
+      -- The demonstrator acts without random injection: with it,
       -- the mixed-control games of beta = 0.1 score -0.33 per game (demonstrator alone 0), below
       -- the threshold of 0 before the agent has done anything.
-      p.pretrain_steps = 16 * 2048 * 4
-      p.bc = { loss = "nll_clipped" }
-      p.ppo.norm_obs_update = false
-      p.ppo.critic_warmup = 20
+      warm_start(p, 16 * 2048 * 4)
       p.demo_random_prob = 0
       -- The guide term (not in the paper; docs/phasing.md): every update also fits the
       -- demonstrator's action on every state of the rollout, the agent's own included (DAgger's
@@ -96,6 +102,8 @@ local function arm(domain, method, preset)
   p.budget = preset == "paper" and 20000000 or 300000
   p.eval_every, p.eval_episodes = preset == "paper" and 50 or 15, 50
   p.checkpoint_every = 25
+  -- Every arm run ends with the agent alone on 100 fresh episodes (success at the last step).
+  p.final_eval = { episodes = 100, label = "episodes" }
   -- Table A.1/A.2: (256,256,256) tanh, gamma 0.98, lambda 0.95, lr 3e-4, clip 0.2, ent 0.005,
   -- 4 minibatches of 256, 3 epochs (code).
   p.ppo = { hidden = { 256, 256, 256 }, topology = "shared", value_clip = true, gamma = 0.98, lam = 0.95, lr = 3e-4, clip = 0.2,
@@ -108,6 +116,16 @@ local function arm(domain, method, preset)
     p.schedule = function()
       return schedules.threshold { alpha = 0.015, beta0 = 0.1, window = 50, threshold = thr,
         unit = "rollouts", metric = "mean_reward" }
+    end
+    if preset ~= "paper" then
+      -- As on the tank: Algorithm 1's train(pi, K_s) as behaviour cloning of the demonstrator
+      -- (51,200 of its steps), separate actor and critic, the clone's observation statistics
+      -- kept and 20 critic-only updates; the budget lets beta reach 1 at the fastest rate the
+      -- schedule allows (60 raises, at least 51 rollouts apart: 3.1 M steps).
+      warm_start(p, 1024 * 50)
+      p.ppo.topology = "separate"
+      p.budget = 3500000
+      p.eval_every = 50
     end
   elseif method == "reward" then
     -- Every 200 updates; alpha 0.015, then 0.001 after 75 % (appendix text; the code used 0.01);
@@ -140,6 +158,16 @@ local function arm(domain, method, preset)
       p.airl.input_noise = 1
       p.airl.skip_above = 0.8
       p.airl.lr = 7e-5
+      -- Warm start (docs/reward_phasing.md, "Warm start"): behaviour cloning of the demonstrator
+      -- on 51,200 of its steps (the paper's number of demonstration transitions), fitting sigma as
+      -- well; PPO then keeps the clone's observation statistics and trains the critic alone for
+      -- its first 20 updates. The authors' runs resumed from pre-trained policy weights (not
+      -- published); from a fresh policy the agent stays at the idle policy's success.
+      warm_start(p, 1024 * 50)
+      -- The discriminator trains on the first 100 rollouts without its R_d reaching the learner:
+      -- from random weights it ranks the clone's transitions above the demonstrator's (AUC
+      -- 0.3-0.45) and its reward undid the clone (success 0.19 -> 0.06 in 60 updates).
+      p.airl.warmup = 100
     end
   else
     p.schedule = function() return schedules.constant(1) end
@@ -147,16 +175,42 @@ local function arm(domain, method, preset)
   return p
 end
 
+-- RND (Burda et al. 2018) on PPO, without demonstrations: the plain-PPO run of the same domain
+-- and preset (env, instances, rollout, budget, evaluations), with the appendix's table "RND" as
+-- the learner: one shared trunk for the actor and both value heads, (512, 512) tank and
+-- (256, 256, 256) arm, gamma 0.99 / 0.98, lambda 0.95, lr 3e-4, clip 0.2, ent 0.005, and target
+-- and predictor of two tanh layers of 32 with 16 features. The table is silent on epochs,
+-- minibatches and value clipping: the plain-PPO preset's values are kept. The RND constants are
+-- the reference code's: advantages 2 A_ext + 1 A_int, intrinsic gamma 0.99, a quarter of each
+-- minibatch for the predictor, observation statistics from 50 x 128 random steps per instance.
+local function rnd(domain, preset)
+  local p = ARM[domain] and arm(domain, "ppo", preset) or tank("ppo", preset)
+  local paper = preset == "paper"
+  local hidden = ARM[domain] and { 256, 256, 256 } or { 512, 512 }
+  if not paper then hidden = { 128, 128 } end  -- quick: the plain-PPO preset's widths
+  p.ppo = { hidden = hidden, topology = "shared", value_clip = true, gamma = ARM[domain] and 0.98 or 0.99,
+    lam = 0.95, lr = 3e-4, clip = 0.2, ent_coef = 0.005, epochs = 3,
+    minibatch = ARM[domain] and 256 or (paper and 2048 or 1024),
+    rnd = { hidden = { 32, 32 }, features = 16, activation = "tanh", int_coef = 1, ext_coef = 2,
+      int_gamma = 0.99, proportion = 0.25, init_steps = 6400 } }
+  -- quick: one rollout's worth of random steps per instance instead of 50 x 128.
+  if not paper then p.ppo.rnd.init_steps = p.steps // p.n end
+  return p
+end
+
 function M.get(method, domain, preset)
-  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" then
-    error(("unknown method '%s'; choose temporal | reward | ppo"):format(tostring(method)), 2)
+  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" then
+    error(("unknown method '%s'; choose temporal | reward | ppo | rnd"):format(tostring(method)), 2)
   end
   if preset ~= "quick" and preset ~= "paper" then
     error(("preset = '%s' is not allowed; choose quick | paper"):format(tostring(preset)), 2)
   end
+  if domain ~= "tank" and not ARM[domain] then
+    error(("domain = '%s' is not allowed; choose tank | pickplace | slide"):format(tostring(domain)), 2)
+  end
+  if method == "rnd" then return rnd(domain, preset) end
   if domain == "tank" then return tank(method, preset) end
-  if ARM[domain] then return arm(domain, method, preset) end
-  error(("domain = '%s' is not allowed; choose tank | pickplace | slide"):format(tostring(domain)), 2)
+  return arm(domain, method, preset)
 end
 
 return M
