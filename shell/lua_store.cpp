@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -122,7 +123,9 @@ std::vector<store::Episode> read_episodes(lua_State* L, int idx) {
     const int e = lua_gettop(L);
     store::Episode ep;
     bool has_ret = false, has_len = false;
-    std::string info = "{";
+    // Sorted by name: Lua's table order changes from one process to the next, and the same
+    // seed must store the same text.
+    std::map<std::string, std::string> info;
     lua_pushnil(L);
     while (lua_next(L, e) != 0) {
       if (lua_type(L, -2) != LUA_TSTRING) {
@@ -150,17 +153,20 @@ std::vector<store::Episode> read_episodes(lua_State* L, int idx) {
         ep.success = lua_type(L, -1) == LUA_TBOOLEAN ? static_cast<bool>(lua_toboolean(L, -1))
                                                      : number() != 0;
       } else {
-        if (info.size() > 1) info += ',';
-        json_string(info, k.data(), k.size());
-        info += ':';
-        json_scalar(L, info, -1, k.c_str());
+        json_scalar(L, info[k], -1, k.c_str());
       }
       lua_pop(L, 1);
     }
     if (!has_ret || !has_len) {
       luaL_error(L, "episode %d needs ret and length", static_cast<int>(i));
     }
-    ep.info_json = info + "}";
+    ep.info_json = "{";
+    for (const auto& [k, v] : info) {
+      if (ep.info_json.size() > 1) ep.info_json += ',';
+      json_string(ep.info_json, k.data(), k.size());
+      ep.info_json += ':' + v;
+    }
+    ep.info_json += '}';
     out.push_back(std::move(ep));
     lua_pop(L, 1);
   }

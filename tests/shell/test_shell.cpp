@@ -334,6 +334,28 @@ TEST(ShellStore, RunRewindDropsWhatFollowsTheIterationAndQueryOnlyReads) {
   EXPECT_TRUE(contains(r.out, "\n2\n")) << r.out;
 }
 
+// Episode fields beyond the known ones go into `info` sorted by name, whatever order Lua's table
+// iteration takes in this process (it changes from one process to the next).
+TEST(ShellStore, EpisodeInfoFieldsAreStoredSortedByName) {
+  TempDir dir;
+  const std::string db = dir.file("r.db");
+  const auto script = dir.write(
+      "info.lua",
+      "local db = taskphase.store.open(arg.db)\n"
+      "local run = db:new_run{name = 'a'}\n"
+      "local ep = {ret = 1, length = 2}\n"
+      "for _, k in ipairs{'zeta', 'alpha', 'mid', 'beta2', 'beta10', 'Upper'} do ep[k] = #k end\n"
+      "ep.flag = true\n"
+      "run:log(0, {x = 0}, {episodes = {ep}})\n"
+      "run:finish()\n"
+      "print(db:query('SELECT info FROM episodes')[1].info)\n");
+  const auto r = run_taskphase(dir, {"run", script, "db=" + db});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(
+      r.out, R"({"Upper":5,"alpha":5,"beta10":6,"beta2":5,"flag":true,"mid":3,"zeta":4})"))
+      << r.out;
+}
+
 // CSV text with the fields of the named columns replaced by "*" (wall-clock values, pids).
 std::string mask_columns(const std::string& csv, const std::vector<std::string>& names) {
   std::vector<bool> masked;

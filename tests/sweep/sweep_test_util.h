@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,20 @@ inline std::vector<std::string> comparable_rows(const std::string& path) {
   }
   std::sort(rows.begin(), rows.end());
   return rows;
+}
+
+// The rows of one list missing from the other, each side at most `limit` of them: what a failed
+// comparison prints.
+inline std::string row_difference(const std::vector<std::string>& a, const std::vector<std::string>& b,
+                                  size_t limit = 12) {
+  std::vector<std::string> only_a, only_b;
+  std::set_difference(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(only_a));
+  std::set_difference(b.begin(), b.end(), a.begin(), a.end(), std::back_inserter(only_b));
+  std::string out = std::to_string(only_a.size()) + " rows only in the first, " +
+                    std::to_string(only_b.size()) + " only in the second\n";
+  for (size_t i = 0; i < only_a.size() && i < limit; ++i) out += "  < " + only_a[i] + "\n";
+  for (size_t i = 0; i < only_b.size() && i < limit; ++i) out += "  > " + only_b[i] + "\n";
+  return out;
 }
 
 inline int64_t count_rows(const std::string& path, const std::string& sql) {

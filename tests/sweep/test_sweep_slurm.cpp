@@ -291,7 +291,7 @@ TEST(SweepSlurm, ArraySweepWithAResubmissionMergesToWhatTheLocalSweepGives) {
   const auto b = comparable_rows(local + "/merged.db");
   EXPECT_EQ(count_rows(on_slurm + "/merged.db", "SELECT count(*) FROM runs"), 4);
   EXPECT_GT(a.size(), 50u);
-  EXPECT_EQ(a, b) << "the merged Slurm sweep differs from the local one";
+  EXPECT_EQ(a, b) << "the merged Slurm sweep differs from the local one: " << row_difference(a, b);
 }
 
 }  // namespace
