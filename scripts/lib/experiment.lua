@@ -14,6 +14,8 @@
 --   pretrain_steps=N: behaviour-clone the demonstrator on N of its steps before the first update
 --     (any method; 0: no warm start); bc.KEY=VALUE then sets the cloning options
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
+--   phase_every=K: reward phasing raises beta every K units of its schedule (iterations on the
+--     arm, episodes on the tank) instead of the preset's; e.g. with larger rollouts
 
 local curriculum = require("lib.curriculum")
 local checkpoint = require("lib.checkpoint")
@@ -26,7 +28,7 @@ local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = t
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
   ppo = true, env = true, bc = true, airl = true, rnd = true, fixed_beta = true, demo_random_prob = true,
-  final_eval = true, pretrain_steps = true }
+  final_eval = true, pretrain_steps = true, phase_every = true }
 
 local function copy(t)
   local out = {}
@@ -130,6 +132,13 @@ function M.main(method, args)
     end
     p.schedule = function() return schedules.constant(b) end
   end
+  if args.phase_every ~= nil then
+    local k = args.phase_every
+    if method ~= "reward" or math.type(k) ~= "integer" or k < 1 then
+      error("argument phase_every must be an integer >= 1, with reward phasing", 2)
+    end
+    p.phase_every = k
+  end
   local env_opts = copy(p.env)
   env_opts.n, env_opts.seed, env_opts.threads = n, seed, threads
   local env = taskphase.make(domain, env_opts)
@@ -138,7 +147,7 @@ function M.main(method, args)
   local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
     steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl),
     mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc), demo_random_prob = demo_random_prob,
-    fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps }
+    fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps, phase_every = p.phase_every }
 
   local db = taskphase.store.open(db_path)
   local run, resume_state, agent, airl

@@ -86,7 +86,8 @@ local function tank(method, preset)
       p.ppo.hidden, p.ppo.minibatch = { 128, 128 }, 1024
       every = 20
     end
-    p.schedule = function() return schedules.fixed { alpha = 0.05, every = every, unit = "episodes" } end
+    p.phase_every = every  -- phase_every= on the command line overrides it
+    p.schedule = function() return schedules.fixed { alpha = 0.05, every = p.phase_every, unit = "episodes" } end
     -- Table A.3: discriminator batch 20480 on the tank at paper scale.
     p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.99, demos = preset == "paper" and 50 or 16,
       batch = preset == "paper" and 20480 or 1024 }
@@ -133,8 +134,9 @@ local function arm(domain, method, preset)
     local every = preset == "paper" and 200 or 50
     local alpha = preset == "paper" and 0.015 or 0.05
     local late = preset == "paper" and 0.001 or 0.05
+    p.phase_every = every  -- phase_every= on the command line overrides it
     p.schedule = function()
-      return schedules.fixed { alpha = alpha, every = every, unit = "iterations", late = { after = 0.75, alpha = late } }
+      return schedules.fixed { alpha = alpha, every = p.phase_every, unit = "iterations", late = { after = 0.75, alpha = late } }
     end
     p.anneal = { after = 0.75, lr = 7e-5, ent_coef = 0.001, disc_lr = 7e-5 }
     p.airl = { hidden = { 128, 128 }, lr = 3e-4, gamma = 0.98, demos = preset == "paper" and 1024 or 256 }  -- paper: 51,200 transitions

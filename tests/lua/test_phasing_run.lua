@@ -77,11 +77,26 @@ t.test("reward phasing on pick-and-place logs AIRL statistics and fixed-clock ph
   end
 end)
 
+t.test("phase_every sets the reward-phasing clock and is stored with the run", function()
+  local id = experiment.main("reward", { domain = "pickplace", preset = "quick", seed = 1, db = db_path,
+    budget = 5 * 1024, phase_every = 2, pretrain_steps = 0, eval_every = 100, eval_episodes = 1,
+    final_eval = 0, threads = 1, quiet = true })
+  local db = taskphase.store.open(db_path)
+  local phases = db:query("SELECT beta, first_iter FROM phases WHERE run = ? ORDER BY idx", id)
+  t.eq(#phases, 3, "5 updates, a raise every 2: phases 0, 0.05, 0.1")
+  t.eq(phases[2].first_iter, 3, "first raise after 2 updates")
+  t.eq(phases[3].first_iter, 5, "second raise after 4 updates")
+  t.eq(one(db, "SELECT json_extract(config, '$.phase_every') AS k FROM runs WHERE id = ?", id).k, 2,
+    "phase_every in the stored config")
+end)
+
 t.test("bad arguments are rejected by name", function()
   t.raises(function() experiment.main("temporal", { domain = "tank", budgett = 5 }) end, "budgett")
   t.raises(function() experiment.main("temporal", { domain = "chess" }) end, "chess")
   t.raises(function() experiment.main("temporal", { domain = "tank", preset = "slow" }) end, "preset")
   t.raises(function() experiment.main("temporal", { domain = "tank", steps = 1000, n = 3, db = db_path }) end, "multiple")
+  t.raises(function() experiment.main("reward", { domain = "tank", phase_every = 0, db = db_path }) end, "phase_every must be an integer >= 1")
+  t.raises(function() experiment.main("temporal", { domain = "tank", phase_every = 4, db = db_path }) end, "with reward phasing")
 end)
 
 os.remove(db_path)
