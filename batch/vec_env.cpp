@@ -7,6 +7,7 @@
 
 #include "core/bytes.h"
 #include "core/rng.h"
+#include "core/sealed.h"
 
 namespace tp {
 
@@ -129,11 +130,12 @@ std::vector<uint8_t> VecEnv::save_state() const {
   w.put_vector(ep_len_);
   w.put_vector(ep_index_);
   for (int i = 0; i < n_; ++i) w.put_vector(domain_->get_state(i));
-  return w.take();
+  return seal(w.bytes());
 }
 
 void VecEnv::load_state(const std::vector<uint8_t>& bytes) {
-  ByteReader r(bytes, "env state");
+  const Unsealed u = unseal(bytes.data(), bytes.size(), "env state");
+  ByteReader r(u.data, u.size, "env state");
   if (r.get<uint32_t>() != 0x56454E31) throw std::runtime_error("env state: bad tag");
   const int n = r.get<int32_t>();
   if (n != n_) {

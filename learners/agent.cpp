@@ -9,6 +9,7 @@
 
 #include "batch/builtin_policies.h"
 #include "core/bytes.h"
+#include "core/sealed.h"
 
 namespace tp {
 namespace {
@@ -264,6 +265,7 @@ std::vector<uint8_t> read_checkpoint_file(const std::string& path) {
 
 bool looks_like_checkpoint(const void* bytes, size_t size) {
   uint32_t magic = 0;
+  if (is_sealed(bytes, size)) return true;
   if (size < 8) return false;
   std::memcpy(&magic, bytes, 4);
   return magic == kCheckpointMagic;

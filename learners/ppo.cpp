@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "core/bytes.h"
+#include "core/sealed.h"
 #include "learners/gae.h"
 
 namespace tp {
@@ -565,12 +566,13 @@ std::vector<uint8_t> Ppo::save(const std::map<std::string, std::vector<uint8_t>>
     w.put_string(k);
     w.put_vector(v);
   }
-  return w.take();
+  return seal(w.bytes());
 }
 
 std::unique_ptr<Ppo> Ppo::load(const std::vector<uint8_t>& bytes, ThreadPool* pool,
                                std::map<std::string, std::vector<uint8_t>>* extras) {
-  ByteReader r(bytes, "PPO checkpoint");
+  const Unsealed u = unseal(bytes.data(), bytes.size(), "PPO checkpoint");
+  ByteReader r(u.data, u.size, "PPO checkpoint");
   if (r.get<uint32_t>() != kPpoMagic) throw std::runtime_error("not a taskphase PPO checkpoint");
   const uint32_t version = r.get<uint32_t>();
   if (version < 1 || version > kPpoVersion)

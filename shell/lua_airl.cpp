@@ -8,6 +8,7 @@
 
 #include "core/bytes.h"
 #include "core/rng.h"
+#include "core/sealed.h"
 #include "engine/registry.h"
 #include "learners/airl.h"
 #include "learners/expert_buffer.h"
@@ -82,7 +83,8 @@ struct SavedAirl {
 SavedAirl parse_state(lua_State* L, int idx) {
   size_t len = 0;
   const char* s = luaL_checklstring(L, idx, &len);
-  ByteReader r(reinterpret_cast<const uint8_t*>(s), len, "AIRL state");
+  const Unsealed u = unseal(s, len, "AIRL state");
+  ByteReader r(u.data, u.size, "AIRL state");
   if (r.get_string() != kStateMagic) throw std::runtime_error("not an AIRL state (wrong header)");
   SavedAirl out;
   out.env_name = r.get_string();
@@ -276,7 +278,7 @@ int a_save(lua_State* L) {
   w.put<int64_t>(a.demo.transitions);
   w.put<uint64_t>(a.demo.seed);
   w.put_vector(a.airl->save());
-  const auto& b = w.bytes();
+  const auto b = seal(w.bytes());
   lua_pushlstring(L, reinterpret_cast<const char*>(b.data()), b.size());
   return 1;
 }

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/sealed.h"
 #include "store/schema_sql.h"
 
 namespace tp::store {
@@ -301,7 +302,9 @@ void ResultsStore::checkpoint(int64_t run, int64_t iter, const std::string& blob
   auto st = db_.prepare(
       "INSERT INTO checkpoints(run, iter, blob) VALUES (?1, ?2, ?3) ON CONFLICT(run, iter) DO "
       "UPDATE SET blob = excluded.blob, created_at = excluded.created_at");
-  st.bind(1, run).bind(2, iter).bind(3, SqlValue{Blob{blob}});
+  // Stored in the checksummed envelope, so a damaged blob is refused before it is decoded.
+  const auto sealed = seal(std::vector<uint8_t>(blob.begin(), blob.end()));
+  st.bind(1, run).bind(2, iter).bind(3, SqlValue{Blob{std::string(sealed.begin(), sealed.end())}});
   st.run();
   t.commit();
 }
@@ -311,9 +314,14 @@ std::optional<Checkpoint> ResultsStore::latest_checkpoint(int64_t run) {
       db_.prepare("SELECT iter, blob FROM checkpoints WHERE run = ?1 ORDER BY iter DESC LIMIT 1");
   q.bind(1, run);
   if (!q.step()) return std::nullopt;
-  Checkpoint c{q.integer(0), std::get<Blob>(q.value(1)).bytes};
+  const int64_t iter = q.integer(0);
+  const std::string stored = std::get<Blob>(q.value(1)).bytes;
   q.reset();
-  return c;
+  // Blobs written before the envelope existed pass through unchanged.
+  const Unsealed u = unseal(
+      stored.data(), stored.size(),
+      "the checkpoint of run " + std::to_string(run) + " at iteration " + std::to_string(iter));
+  return Checkpoint{iter, std::string(reinterpret_cast<const char*>(u.data), u.size)};
 }
 
 void ResultsStore::end_run(int64_t run, const std::string& status, const std::string& error) {

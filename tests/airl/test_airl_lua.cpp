@@ -72,6 +72,18 @@ TEST(AirlLua, RewardSaveAndLoad) {
     local other = taskphase.make("tank", {n = 2, seed = 1, episode_steps = 64})
     local ok, err = pcall(taskphase.load_airl, bytes, other)
     assert(not ok and err:find("n=4"), err)
+    -- A changed byte anywhere in the content is refused before the state is decoded (and before
+    -- any demonstrations are collected for it); both loaders say so.
+    local function flip(s, i)
+      return s:sub(1, i - 1) .. string.char((s:byte(i) + 1) % 256) .. s:sub(i + 1)
+    end
+    for _, at in ipairs{30, #bytes // 2, #bytes} do
+      ok, err = pcall(taskphase.load_airl, flip(bytes, at), env)
+      assert(not ok and err:find("AIRL state is damaged", 1, true), tostring(err))
+      ok, err = pcall(c.load, c, flip(bytes, at))
+      assert(not ok and err:find("AIRL state is damaged", 1, true), tostring(err))
+    end
+    assert(c:save() == bytes, "a refused load leaves the discriminator as it was")
     return "ok")"),
             "ok");
 }

@@ -79,6 +79,36 @@ TEST(LearnersLua, CheckpointResumesBitIdentically) {
             "ok");
 }
 
+// Agent checkpoints and env states carry a checksum: one changed byte anywhere in the content is
+// refused by name before anything is decoded, and nothing of the live agent or env changes.
+TEST(LearnersLua, DamagedCheckpointsAndEnvStatesAreRefusedByName) {
+  LuaState state = new_lua_state();
+  lua_State* L = state.get();
+  ASSERT_EQ(run(L, std::string(kSetup) + "return 'ok'"), "ok");
+  EXPECT_EQ(run(L, R"(
+    agent:iterate{steps = 512, beta = 0.5}
+    local blob, es = agent:checkpoint(), env:save_state()
+    local function flip(s, i)
+      return s:sub(1, i - 1) .. string.char((s:byte(i) + 1) % 256) .. s:sub(i + 1)
+    end
+    local before = agent:checksum()
+    for _, at in ipairs{30, #blob // 2, #blob} do
+      local ok, err = pcall(taskphase.load, flip(blob, at), env)
+      assert(not ok and err:find("PPO checkpoint is damaged", 1, true), tostring(err))
+    end
+    for _, at in ipairs{30, #es // 2, #es} do
+      local ok, err = pcall(env.load_state, env, flip(es, at))
+      assert(not ok and err:find("env state is damaged", 1, true), tostring(err))
+    end
+    local ok, err = pcall(taskphase.load, blob:sub(1, #blob - 1), env)
+    assert(not ok and err:find("PPO checkpoint is damaged", 1, true), tostring(err))
+    assert(agent:checksum() == before, "the agent is unchanged")
+    env:load_state(es)
+    assert(taskphase.load(blob, env):checksum() == before, "the intact checkpoint loads")
+    return "ok")"),
+            "ok");
+}
+
 TEST(LearnersLua, BehaviourCloningAndEvaluation) {
   LuaState state = new_lua_state();
   lua_State* L = state.get();

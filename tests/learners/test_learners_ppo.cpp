@@ -11,6 +11,7 @@
 #include "batch/control_mixer.h"
 #include "batch/rollout.h"
 #include "batch/vec_env.h"
+#include "core/sealed.h"
 #include "learners/bc.h"
 #include "learners/ppo.h"
 #include "ppo_on_tiny_task.h"
@@ -154,14 +155,15 @@ TEST(Ppo, CheckpointKeepsEveryOptionOfTheFieldLists) {
   EXPECT_EQ(e.guide_on, GuideOn::all);
   EXPECT_FALSE(e.net.shared);
   EXPECT_EQ(e.net.seed, d.net.seed);
-  // Renaming a stored field makes it one this build does not know.
-  std::vector<uint8_t> renamed = bytes;
+  // Renaming a stored field makes it one this build does not know (the content is sealed again,
+  // as a build that wrote that field would have: the checksum is not what this checks).
+  std::vector<uint8_t> renamed = unseal_copy(bytes.data(), bytes.size(), "test checkpoint");
   const std::string name = "guide_decay";
   auto at = std::search(renamed.begin(), renamed.end(), name.begin(), name.end());
   ASSERT_NE(at, renamed.end());
   at[6] = 'X';
   try {
-    Ppo::load(renamed, nullptr);
+    Ppo::load(seal(renamed), nullptr);
     ADD_FAILURE() << "a checkpoint with an unknown field loaded";
   } catch (const std::runtime_error& err) {
     EXPECT_NE(std::string(err.what()).find("guide_Xecay"), std::string::npos) << err.what();

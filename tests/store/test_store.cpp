@@ -172,6 +172,33 @@ TEST(StoreRun, FullRoundTrip) {
   EXPECT_EQ(scalar_int(db, "SELECT ended_at IS NOT NULL FROM runs"), 1);
 }
 
+// Checkpoints are stored in the checksummed envelope: a damaged blob is refused with the run and
+// iteration named; a blob stored before the envelope existed is returned as it is.
+TEST(StoreRun, DamagedCheckpointIsRefusedAndAnOldUnsealedOneStillLoads) {
+  TempDir dir;
+  ResultsStore s(dir.file("r.db"));
+  const int64_t run = make_sample_run(s);
+  Database& db = s.db();
+  EXPECT_EQ(scalar_int(db, "SELECT substr(blob, 1, 7) = 'TPSEAL1' FROM checkpoints WHERE iter = 5"),
+            1);
+  // One byte of the content changed in place (the length stays).
+  db.exec(
+      "UPDATE checkpoints SET blob = substr(blob, 1, 25) || X'00' || substr(blob, 27) "
+      "WHERE iter = 5");
+  try {
+    s.latest_checkpoint(run);
+    FAIL() << "a damaged checkpoint must be refused";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("the checkpoint of run 1 at iteration 5 is damaged"),
+              std::string::npos)
+        << e.what();
+  }
+  db.exec("UPDATE checkpoints SET blob = CAST('written before checksums' AS BLOB) WHERE iter = 5");
+  const auto cp = s.latest_checkpoint(run);
+  ASSERT_TRUE(cp.has_value());
+  EXPECT_EQ(cp->blob, "written before checksums");
+}
+
 TEST(StoreRun, RejectsBadInput) {
   TempDir dir;
   ResultsStore s(dir.file("r.db"));
