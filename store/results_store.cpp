@@ -315,12 +315,18 @@ std::optional<Checkpoint> ResultsStore::latest_checkpoint(int64_t run) {
   q.bind(1, run);
   if (!q.step()) return std::nullopt;
   const int64_t iter = q.integer(0);
-  const std::string stored = std::get<Blob>(q.value(1)).bytes;
+  const SqlValue v = q.value(1);
   q.reset();
+  const std::string what =
+      "the checkpoint of run " + std::to_string(run) + " at iteration " + std::to_string(iter);
+  // A blob turned into text (by an UPDATE with || in SQL, say) holds the same bytes.
+  const std::string* b = std::holds_alternative<Blob>(v)          ? &std::get<Blob>(v).bytes
+                         : std::holds_alternative<std::string>(v) ? &std::get<std::string>(v)
+                                                                  : nullptr;
+  if (!b) throw std::runtime_error(what + " is not a blob (damaged database?)");
+  const std::string& stored = *b;
   // Blobs written before the envelope existed pass through unchanged.
-  const Unsealed u = unseal(
-      stored.data(), stored.size(),
-      "the checkpoint of run " + std::to_string(run) + " at iteration " + std::to_string(iter));
+  const Unsealed u = unseal(stored.data(), stored.size(), what);
   return Checkpoint{iter, std::string(reinterpret_cast<const char*>(u.data), u.size)};
 }
 

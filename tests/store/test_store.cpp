@@ -179,11 +179,14 @@ TEST(StoreRun, DamagedCheckpointIsRefusedAndAnOldUnsealedOneStillLoads) {
   ResultsStore s(dir.file("r.db"));
   const int64_t run = make_sample_run(s);
   Database& db = s.db();
-  EXPECT_EQ(scalar_int(db, "SELECT substr(blob, 1, 7) = 'TPSEAL1' FROM checkpoints WHERE iter = 5"),
-            1);
+  EXPECT_EQ(
+      scalar_int(db,
+                 "SELECT hex(substr(blob, 1, 7)) = hex('TPSEAL1') FROM checkpoints WHERE iter = 5"),
+      1);
   // One byte of the content changed in place (the length stays).
   db.exec(
-      "UPDATE checkpoints SET blob = substr(blob, 1, 25) || X'00' || substr(blob, 27) "
+      "UPDATE checkpoints SET blob = CAST(substr(blob, 1, 25) || X'00' || substr(blob, 27) AS "
+      "BLOB) "
       "WHERE iter = 5");
   try {
     s.latest_checkpoint(run);
@@ -192,6 +195,16 @@ TEST(StoreRun, DamagedCheckpointIsRefusedAndAnOldUnsealedOneStillLoads) {
     EXPECT_NE(std::string(e.what()).find("the checkpoint of run 1 at iteration 5 is damaged"),
               std::string::npos)
         << e.what();
+  }
+  // Stored as text instead of a blob: the same bytes, the same check.
+  db.exec("UPDATE checkpoints SET blob = CAST(blob AS TEXT) WHERE iter = 5");
+  EXPECT_THROW(s.latest_checkpoint(run), std::runtime_error);
+  db.exec("UPDATE checkpoints SET blob = 42 WHERE iter = 5");
+  try {
+    s.latest_checkpoint(run);
+    FAIL() << "a number where the blob should be must be refused";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("is not a blob"), std::string::npos) << e.what();
   }
   db.exec("UPDATE checkpoints SET blob = CAST('written before checksums' AS BLOB) WHERE iter = 5");
   const auto cp = s.latest_checkpoint(run);
