@@ -170,6 +170,24 @@ local function arm(domain, method, preset)
       -- from random weights it ranks the clone's transitions above the demonstrator's (AUC
       -- 0.3-0.45) and its reward undid the clone (success 0.19 -> 0.06 in 60 updates).
       p.airl.warmup = 100
+      if domain == "slide" then
+        -- Slide (docs/results.md, "Slide: larger updates"): the push script succeeds in a fifth of
+        -- its episodes and a (128, 128) clone in 6-8 %, so an update of 1024 samples holds about
+        -- one success and PPO followed noise away from the clone (0.00-0.04 at 1.5 M steps). A clone
+        -- of the paper's (256, 256, 256) network on 204,800 demonstrator steps, 16 x 1024 steps per
+        -- update in minibatches of 4096 at lr 1e-4; the clock scaled to updates of that size
+        -- (a raise every 8: beta = 1 after 160 updates, 2.6 M steps), the discriminator at 16
+        -- steps per rollout (pick-and-place's ratio of discriminator samples to rollout samples)
+        -- with a 20-rollout warm-up, and R_d at a tenth (at full scale it ranks the agent above
+        -- the demonstrator and took seed 1 to 0.07).
+        p.ppo.hidden = { 256, 256, 256 }
+        warm_start(p, 204800)
+        p.steps, p.ppo.minibatch, p.ppo.lr = 16384, 4096, 1e-4
+        p.phase_every = 8
+        p.airl.warmup, p.airl.steps_per_update, p.airl.dense_scale = 20, 16, 0.1
+        p.budget = 4000000
+        p.eval_every = 10
+      end
     end
   else
     p.schedule = function() return schedules.constant(1) end
