@@ -11,6 +11,21 @@ namespace {
   throw SqlError(what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));
 }
 
+// SQLite's message, with the database's file named where the error is the file's (full disk,
+// I/O error, read-only file): a run's error must say which database to free space for.
+std::string error_text(sqlite3* db, int rc) {
+  std::string msg = sqlite3_errmsg(db);
+  const int primary = rc & 0xFF;
+  if (primary == SQLITE_FULL || primary == SQLITE_IOERR || primary == SQLITE_READONLY ||
+      primary == SQLITE_CORRUPT || primary == SQLITE_NOTADB || primary == SQLITE_CANTOPEN) {
+    const char* file = sqlite3_db_filename(db, "main");
+    msg = "database '" + std::string(file && *file ? file : "(in memory)") + "': " + msg;
+    if (primary == SQLITE_FULL)
+      msg += " (the transaction was rolled back; everything committed before it is kept)";
+  }
+  return msg;
+}
+
 }  // namespace
 
 Database::Database(const std::string& path, bool readonly) : path_(path) {
@@ -24,6 +39,45 @@ Database::Database(const std::string& path, bool readonly) : path_(path) {
   }
   sqlite3_extended_result_codes(db_, 1);
   sqlite3_busy_timeout(db_, 10000);
+  if (readonly &&
+      (sqlite3_exec(db_, "SELECT count(*) FROM sqlite_schema", nullptr, nullptr, nullptr) & 0xFF) ==
+          SQLITE_CANTOPEN) {
+    // A WAL database on a read-only file system (an archive, a read-only share): its -shm file
+    // cannot be made, so SQLite cannot read it as usual. Nothing can be writing it there, so it
+    // is opened as immutable.
+    sqlite3_close(db_);
+    db_ = nullptr;
+    std::string uri = "file:";
+    for (const char c : path) {
+      if (c == '?' || c == '#' || c == '%') {
+        char hex[4];
+        std::snprintf(hex, sizeof hex, "%%%02X", static_cast<unsigned char>(c));
+        uri += hex;
+      } else {
+        uri += c;
+      }
+    }
+    uri += "?immutable=1";
+    if (sqlite3_open_v2(uri.c_str(), &db_,
+                        SQLITE_OPEN_READONLY | SQLITE_OPEN_URI | SQLITE_OPEN_FULLMUTEX,
+                        nullptr) != SQLITE_OK) {
+      const std::string msg =
+          "cannot open database '" + path + "': " + (db_ ? sqlite3_errmsg(db_) : "out of memory");
+      sqlite3_close(db_);
+      db_ = nullptr;
+      throw SqlError(msg);
+    }
+    sqlite3_extended_result_codes(db_, 1);
+  }
+  // SQLite opens a file it may not write read-only without saying so; a writer must know now,
+  // not at its first commit.
+  if (!readonly && sqlite3_db_readonly(db_, "main") == 1) {
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw SqlError("cannot write database '" + path +
+                   "': the file or its file system is read-only (it can still be read, e.g. with "
+                   "taskphase sql)");
+  }
   if (!readonly) {
     exec("PRAGMA journal_mode=WAL");
     // In WAL mode NORMAL keeps the database consistent and every committed transaction survives
@@ -40,9 +94,14 @@ Database::~Database() {
 
 void Database::exec(const std::string& sql) {
   char* err = nullptr;
-  if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+  const int rc = sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
     std::string msg = err ? err : sqlite3_errmsg(db_);
     sqlite3_free(err);
+    const int primary = rc & 0xFF;
+    if (primary == SQLITE_FULL || primary == SQLITE_IOERR || primary == SQLITE_READONLY ||
+        primary == SQLITE_CANTOPEN)
+      msg = error_text(db_, rc);
     throw SqlError(msg);
   }
 }
@@ -123,7 +182,7 @@ bool Statement::step() {
   const int rc = sqlite3_step(st_);
   if (rc == SQLITE_ROW) return true;
   if (rc == SQLITE_DONE) return false;
-  const std::string msg = sqlite3_errmsg(db_);
+  const std::string msg = error_text(db_, sqlite3_extended_errcode(db_));
   sqlite3_reset(st_);
   throw SqlError(msg);
 }

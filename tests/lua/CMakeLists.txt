@@ -44,3 +44,10 @@ add_test(NAME lua.rnd_script
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_rnd_script.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.rnd_script PROPERTIES LABELS slow TIMEOUT 300)
+
+# A full disk (a 1 MB tmpfs the test mounts) during a run, the resume once there is room, and a
+# database on a read-only file system (docs/testing.md). Needs root for mount; skipped without.
+add_test(NAME lua.disk_full
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_disk_full.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.disk_full PROPERTIES LABELS slow TIMEOUT 300 SKIP_RETURN_CODE 77)
