@@ -16,6 +16,8 @@
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
 --   phase_every=K: reward phasing raises beta every K units of its schedule (iterations on the
 --     arm, episodes on the tank) instead of the preset's; e.g. with larger rollouts
+--   phase_window=K: temporal phasing checks its threshold over (and raises beta at most once
+--     per) K units of its schedule (episodes on the tank, rollouts on the arm)
 
 local curriculum = require("lib.curriculum")
 local checkpoint = require("lib.checkpoint")
@@ -28,7 +30,7 @@ local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = t
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
   ppo = true, env = true, bc = true, airl = true, rnd = true, fixed_beta = true, demo_random_prob = true,
-  final_eval = true, pretrain_steps = true, phase_every = true }
+  final_eval = true, pretrain_steps = true, phase_every = true, phase_window = true }
 
 local function copy(t)
   local out = {}
@@ -139,6 +141,13 @@ function M.main(method, args)
     end
     p.phase_every = k
   end
+  if args.phase_window ~= nil then
+    local k = args.phase_window
+    if method ~= "temporal" or math.type(k) ~= "integer" or k < 1 or args.fixed_beta ~= nil then
+      error("argument phase_window must be an integer >= 1, with temporal phasing (and no fixed_beta)", 2)
+    end
+    p.phase_window = k
+  end
   local env_opts = copy(p.env)
   env_opts.n, env_opts.seed, env_opts.threads = n, seed, threads
   local env = taskphase.make(domain, env_opts)
@@ -147,7 +156,8 @@ function M.main(method, args)
   local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
     steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl),
     mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc), demo_random_prob = demo_random_prob,
-    fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps, phase_every = p.phase_every }
+    fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps, phase_every = p.phase_every,
+    phase_window = p.phase_window }
 
   local db = taskphase.store.open(db_path)
   local run, resume_state, agent, airl

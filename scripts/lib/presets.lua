@@ -71,9 +71,9 @@ local function tank(method, preset)
       p.ppo.ent_coef = 0
     end
     if method == "temporal" then
-      local window = preset == "paper" and 50 or 10
+      p.phase_window = preset == "paper" and 50 or 10  -- phase_window= on the command line overrides it
       p.schedule = function()
-        return schedules.threshold { alpha = 0.1, window = window, threshold = 0, unit = "episodes", metric = "score" }
+        return schedules.threshold { alpha = 0.1, window = p.phase_window, threshold = 0, unit = "episodes", metric = "score" }
       end
     else
       p.schedule = function() return schedules.constant(1) end
@@ -114,8 +114,9 @@ local function arm(domain, method, preset)
     -- alpha 0.015 for both tasks (appendix; the slide code used 0.05); thresholds 0.2 / 0.1 on the
     -- mean per-step reward of the last 50 rollouts, first raise unconditional, beta0 = 0.1.
     local thr = domain == "pickplace" and 0.2 or 0.1
+    p.phase_window = 50  -- phase_window= on the command line overrides it
     p.schedule = function()
-      return schedules.threshold { alpha = 0.015, beta0 = 0.1, window = 50, threshold = thr,
+      return schedules.threshold { alpha = 0.015, beta0 = 0.1, window = p.phase_window, threshold = thr,
         unit = "rollouts", metric = "mean_reward" }
     end
     if preset ~= "paper" then

@@ -90,6 +90,15 @@ t.test("phase_every sets the reward-phasing clock and is stored with the run", f
     "phase_every in the stored config")
 end)
 
+t.test("phase_window sets the temporal-phasing window and is stored with the run", function()
+  local id = experiment.main("temporal", { domain = "tank", preset = "quick", seed = 2, db = db_path,
+    budget = 4 * 2048, n = 4, steps = 2048, pretrain_steps = 0, phase_window = 3, eval_every = 100,
+    eval_episodes = 1, final_eval = 0, threads = 1, quiet = true })
+  local db = taskphase.store.open(db_path)
+  t.eq(one(db, "SELECT json_extract(config, '$.phase_window') AS k FROM runs WHERE id = ?", id).k, 3,
+    "phase_window in the stored config")
+end)
+
 t.test("bad arguments are rejected by name", function()
   t.raises(function() experiment.main("temporal", { domain = "tank", budgett = 5 }) end, "budgett")
   t.raises(function() experiment.main("temporal", { domain = "chess" }) end, "chess")
@@ -97,6 +106,8 @@ t.test("bad arguments are rejected by name", function()
   t.raises(function() experiment.main("temporal", { domain = "tank", steps = 1000, n = 3, db = db_path }) end, "multiple")
   t.raises(function() experiment.main("reward", { domain = "tank", phase_every = 0, db = db_path }) end, "phase_every must be an integer >= 1")
   t.raises(function() experiment.main("temporal", { domain = "tank", phase_every = 4, db = db_path }) end, "with reward phasing")
+  t.raises(function() experiment.main("reward", { domain = "tank", phase_window = 4, db = db_path }) end, "with temporal phasing")
+  t.raises(function() experiment.main("temporal", { domain = "tank", phase_window = 0.5, db = db_path }) end, "phase_window must be an integer >= 1")
 end)
 
 os.remove(db_path)
