@@ -7,5 +7,6 @@ UPDATE runs SET algorithm = (SELECT CASE e.name
     WHEN 'sl-rp-bc-16k-ds01' THEN 'reward phasing (quick preset)'
     WHEN 'sl-rp-bc-16k' THEN 'reward phasing, R_d at full scale'
     WHEN 'sl-ppo-bc-16k' THEN 'PPO on R_f from the clone'
+    WHEN 'sl-tp-bc-16k' THEN 'temporal phasing, 16 x 1024 steps per update'
     ELSE e.name END
   FROM experiments e WHERE e.id = runs.experiment);
