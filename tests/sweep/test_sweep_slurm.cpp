@@ -210,11 +210,13 @@ class MiniSlurm {
   bool ready_ = false;
 };
 
-// A tank temporal-phasing run of 8 iterations with a checkpoint every other one (about 5 s of CPU,
-// the behaviour-cloning warm start included): element 0 has 5 iterations left when it is cancelled.
+// A tank temporal-phasing run of 32 iterations with a checkpoint every other one (about 8 s of CPU
+// on an idle core, the behaviour-cloning warm start included): element 0 has about 29 iterations
+// (several seconds) left when it is cancelled. With 8 iterations an idle machine finished it
+// before scancel took effect.
 const std::vector<std::string> kTinyRun = {
-    "domain=tank",  "preset=quick",    "budget=16384",       "n=4",       "steps=2048",
-    "eval_every=4", "eval_episodes=2", "checkpoint_every=2", "threads=1", "final_eval=0"};
+    "domain=tank",  "preset=quick",    "budget=65536",       "n=4",       "steps=2048",
+    "eval_every=8", "eval_episodes=2", "checkpoint_every=2", "threads=1", "final_eval=0"};
 
 std::vector<std::string> sweep_args(const std::string& dir, std::vector<std::string> extra) {
   std::vector<std::string> a{taskphase_bin(), "sweep",
