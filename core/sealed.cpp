@@ -30,16 +30,16 @@ uint32_t crc32(const uint8_t* data, size_t size) {
   return c ^ 0xFFFFFFFFu;
 }
 
-std::vector<uint8_t> seal(const std::vector<uint8_t>& payload) {
-  std::vector<uint8_t> out(kHeader + payload.size());
-  const uint64_t size = payload.size();
-  const uint32_t crc = crc32(payload.data(), payload.size());
+std::vector<uint8_t> seal(const void* payload, size_t size) {
+  std::vector<uint8_t> out(kHeader + size);
+  const uint64_t n = size;
+  const uint32_t crc = crc32(static_cast<const uint8_t*>(payload), size);
   const uint32_t zero = 0;
   std::memcpy(out.data(), kTag, 8);
-  std::memcpy(out.data() + 8, &size, 8);
+  std::memcpy(out.data() + 8, &n, 8);
   std::memcpy(out.data() + 16, &crc, 4);
   std::memcpy(out.data() + 20, &zero, 4);
-  if (!payload.empty()) std::memcpy(out.data() + kHeader, payload.data(), payload.size());
+  if (size) std::memcpy(out.data() + kHeader, payload, size);
   return out;
 }
 

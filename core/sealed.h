@@ -16,7 +16,10 @@ namespace tp {
 uint32_t crc32(const uint8_t* data, size_t size);
 
 // The payload wrapped in the envelope.
-std::vector<uint8_t> seal(const std::vector<uint8_t>& payload);
+std::vector<uint8_t> seal(const void* payload, size_t size);
+inline std::vector<uint8_t> seal(const std::vector<uint8_t>& payload) {
+  return seal(payload.data(), payload.size());
+}
 
 // True when the bytes start with the envelope's tag.
 bool is_sealed(const void* data, size_t size);

@@ -303,7 +303,7 @@ void ResultsStore::checkpoint(int64_t run, int64_t iter, const std::string& blob
       "INSERT INTO checkpoints(run, iter, blob) VALUES (?1, ?2, ?3) ON CONFLICT(run, iter) DO "
       "UPDATE SET blob = excluded.blob, created_at = excluded.created_at");
   // Stored in the checksummed envelope, so a damaged blob is refused before it is decoded.
-  const auto sealed = seal(std::vector<uint8_t>(blob.begin(), blob.end()));
+  const auto sealed = seal(blob.data(), blob.size());
   st.bind(1, run).bind(2, iter).bind(3, SqlValue{Blob{std::string(sealed.begin(), sealed.end())}});
   st.run();
   t.commit();

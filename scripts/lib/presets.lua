@@ -182,7 +182,7 @@ local function arm(domain, method, preset)
         -- with a 20-rollout warm-up, and R_d at a tenth (at full scale it ranks the agent above
         -- the demonstrator and took seed 1 to 0.07).
         p.ppo.hidden = { 256, 256, 256 }
-        warm_start(p, 204800)
+        p.pretrain_steps = 204800  -- the warm start above, on 4 times as many steps
         p.steps, p.ppo.minibatch, p.ppo.lr = 16384, 4096, 1e-4
         p.phase_every = 8
         p.airl.warmup, p.airl.steps_per_update, p.airl.dense_scale = 20, 16, 0.1

@@ -14,7 +14,7 @@ mkdir -p "$MNT"
 cleanup() { umount "$MNT" 2>/dev/null || true; [ -n "${TP_KEEP:-}" ] || rm -rf "$DIR"; }
 trap cleanup EXIT
 fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
-q() { "$TP" sql --csv "$1" "$2" | tail -n +2; }
+. "$REPO/tests/lua/run_rows.sh"
 
 if ! mount -t tmpfs -o size=1m tmpfs "$MNT" 2>/dev/null; then
   echo "SKIPPED: mounting a tmpfs needs root"
@@ -23,8 +23,6 @@ fi
 
 # A checkpoint after every iteration fills 1 MB within a few iterations.
 ARGS="domain=tank preset=quick budget=40960 n=4 steps=2048 eval_every=3 eval_episodes=2 checkpoint_every=1 threads=1 final_eval=0 seed=5"
-VALUES="SELECT iter, key, printf('%.17g', value) FROM metrics WHERE run = 1 AND key NOT LIKE '%seconds%' AND key NOT LIKE '%per_s%' ORDER BY iter, key"
-EPISODES="SELECT iter, instance, printf('%.17g', ret), length, printf('%.17g', score), success, info FROM episodes WHERE run = 1 ORDER BY iter, instance, id"
 
 "$TP" run "$REPO/scripts/temporal.lua" $ARGS db="$DIR/ref.db" > "$DIR/ref.log" 2>&1 || fail "uninterrupted run failed: $(tail -n 5 "$DIR/ref.log")"
 
@@ -48,14 +46,7 @@ echo "disk full after $1 iterations: $(grep -o "database '[^']*': database or di
 mount -o remount,size=64m "$MNT" || fail "cannot grow the tmpfs"
 "$TP" run "$REPO/scripts/temporal.lua" $ARGS db="$DB" resume=1 > "$DIR/resume.log" 2>&1 || fail "the resume failed: $(tail -n 5 "$DIR/resume.log")"
 [ "$(q "$DB" "SELECT status FROM runs WHERE id = 1")" = "finished" ] || fail "the resumed run did not finish"
-for what in VALUES EPISODES; do
-  eval "sql=\$$what"
-  q "$DIR/ref.db" "$sql" > "$DIR/ref.$what"
-  q "$DB" "$sql" > "$DIR/run.$what"
-  [ -s "$DIR/ref.$what" ] || fail "the uninterrupted run logged no $what"
-  cmp -s "$DIR/ref.$what" "$DIR/run.$what" ||
-    fail "$what differ from the uninterrupted run: $(diff "$DIR/ref.$what" "$DIR/run.$what" | head -n 4)"
-done
+same_rows "$DIR/ref.db" "$DB"
 echo "resumed once space was back: every metric and episode row as in the uninterrupted run"
 
 # A database on a read-only file system is refused at open, naming it.

@@ -18,13 +18,7 @@ DIR=$(mktemp -d)
 [ -n "${TP_KEEP:-}" ] || trap 'rm -rf "$DIR"' EXIT
 
 fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
-q() { "$TP" sql --csv "$1" "$2" | tail -n +2; }
-
-# Timing keys differ between runs; everything else must be replayed exactly.
-VALUES="SELECT iter, key, printf('%.17g', value) FROM metrics WHERE run = 1 AND key NOT LIKE '%seconds%' AND key NOT LIKE '%per_s%' ORDER BY iter, key"
-# info is JSON written from a Lua table, whose key order differs between processes: compared
-# key by key.
-EPISODES="SELECT iter, instance, printf('%.17g', ret), length, printf('%.17g', score), success, (SELECT group_concat(key || '=' || value, ';') FROM (SELECT key, value FROM json_each(e.info) ORDER BY key)) FROM episodes e WHERE run = 1 ORDER BY iter, instance, id"
+. "$REPO/tests/lua/run_rows.sh"
 
 "$TP" run "$REPO/scripts/$SCRIPT" $ARGS db="$DIR/ref.db" > "$DIR/ref.log" 2>&1 || fail "uninterrupted run failed: $(tail -n 5 "$DIR/ref.log")"
 
@@ -75,14 +69,7 @@ fi
 [ "$(q "$DB" "SELECT status || ' ' || count(*) FROM runs")" = "finished 1" ] || fail "runs: $(q "$DB" "SELECT id, status FROM runs")"
 [ "$(q "$DB" "PRAGMA integrity_check")" = "ok" ] || fail "integrity_check at the end"
 
-for what in VALUES EPISODES; do
-  eval "sql=\$$what"
-  q "$DIR/ref.db" "$sql" > "$DIR/ref.$what"
-  q "$DB" "$sql" > "$DIR/run.$what"
-  [ -s "$DIR/ref.$what" ] || fail "the uninterrupted run logged no $what"
-  cmp -s "$DIR/ref.$what" "$DIR/run.$what" ||
-    fail "$what differ from the uninterrupted run: $(diff "$DIR/ref.$what" "$DIR/run.$what" | head -n 4)"
-done
+same_rows "$DIR/ref.db" "$DB"
 iters=$(q "$DB" "SELECT count(DISTINCT iter) || ' ' || (max(iter) - min(iter) + 1) FROM metrics WHERE run = 1")
 set -- $iters
 [ "$1" = "$2" ] || fail "iterations missing: $1 distinct over a span of $2"
