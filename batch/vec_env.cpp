@@ -16,11 +16,13 @@ VecEnv::VecEnv(std::unique_ptr<Domain> domain, uint64_t seed, int threads)
       n_(domain_->size()),
       obs_dim_(domain_->spec().observation.dim()),
       act_dim_(domain_->spec().action.dim()),
+      goal_dim_(domain_->spec().goal_dim),
       seed_(seed),
       pool_(threads),
       obs_(static_cast<size_t>(n_) * obs_dim_, 0.0f),
       final_obs_(static_cast<size_t>(n_) * obs_dim_, 0.0f),
       reward_(n_, 0.0f),
+      achieved_goal_(static_cast<size_t>(n_) * goal_dim_, 0.0f),
       terminated_(n_, 0),
       truncated_(n_, 0),
       ep_return_(n_, 0.0),
@@ -81,6 +83,7 @@ void VecEnv::step(const float* actions) {
     for (int i = begin; i < end; ++i) {
       ep_return_[i] += reward_[i];
       ++ep_len_[i];
+      if (goal_dim_ > 0) domain_->achieved_goal(i, &achieved_goal_[size_t(i) * goal_dim_]);
       if (!(terminated_[i] | truncated_[i])) continue;
       float* row = &obs_[size_t(i) * obs_dim_];
       std::memcpy(&final_obs_[size_t(i) * obs_dim_], row, sizeof(float) * obs_dim_);

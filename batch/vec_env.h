@@ -26,7 +26,10 @@ struct EpisodeRecord {
 //                ended, the first observation of its new episode);
 //   final_obs()  for rows with terminated|truncated set, the last observation of the episode that
 //                ended (so no action is ever dropped and bootstrapping stays possible);
-//   reward(), terminated(), truncated()  of the step just taken.
+//   reward(), terminated(), truncated()  of the step just taken;
+//   achieved_goal()  goal-conditioned domains only ([N x goal_dim]): the goal each instance
+//                achieved by the step just taken, read before an auto-reset (hindsight
+//                relabelling needs the final state's, which the reset would replace).
 // Instance i's episode k is seeded with derive_seed(seed, i, k): streams depend only on (seed, i).
 class VecEnv {
  public:
@@ -57,6 +60,8 @@ class VecEnv {
   const float* reward() const { return reward_.data(); }
   const uint8_t* terminated() const { return terminated_.data(); }
   const uint8_t* truncated() const { return truncated_.data(); }
+  int goal_dim() const { return goal_dim_; }
+  const float* achieved_goal() const { return achieved_goal_.data(); }
   int64_t episode_step(int i) const { return ep_len_[i]; }
   int64_t episode_index(int i) const { return ep_index_[i]; }
 
@@ -77,10 +82,10 @@ class VecEnv {
   void step_range(int begin, int end, const float* actions);
 
   std::unique_ptr<Domain> domain_;
-  int n_, obs_dim_, act_dim_;
+  int n_, obs_dim_, act_dim_, goal_dim_;
   uint64_t seed_;
   ThreadPool pool_;
-  std::vector<float> obs_, final_obs_, reward_;
+  std::vector<float> obs_, final_obs_, reward_, achieved_goal_;
   std::vector<uint8_t> terminated_, truncated_;
   std::vector<double> ep_return_;
   std::vector<int64_t> ep_len_, ep_index_;

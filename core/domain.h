@@ -40,6 +40,8 @@ struct DomainSpec {
   // zero turn, no fire = (-1, 0, -1); arm: no motion, fingers still = 0). Empty means all zeros.
   std::vector<float> idle_action;
   // Goal-conditioned domains: dimension of achieved/desired goal (0 = not goal-conditioned).
+  // Their observation ends with the desired goal (its last goal_dim entries), so hindsight
+  // relabelling rewrites those entries.
   int goal_dim = 0;
 };
 

@@ -1,5 +1,6 @@
 # learners/: Eigen networks, Adam, PPO with the demonstrator term and RND, behaviour cloning,
-# AIRL and the training Agent. Drives domains only through batch/ (VecEnv), never the engine.
+# AIRL and the training Agent; the off-policy core (replay, hindsight relabelling, DDPG/TD3) and
+# its agent. Drives domains only through batch/ (VecEnv), never the engine.
 add_library(tp_learners STATIC
   memory.cpp
   gemm.cpp
@@ -12,7 +13,11 @@ add_library(tp_learners STATIC
   ppo_bench.cpp
   airl.cpp
   rnd.cpp
-  expert_buffer.cpp)
+  expert_buffer.cpp
+  replay_buffer.cpp
+  hindsight.cpp
+  ddpg.cpp
+  off_policy_agent.cpp)
 target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_batch tp_core Threads::Threads
                       ${CMAKE_DL_LIBS})
 # sqrt/exp without errno let the element-wise passes (Adam above all) vectorise; this changes no

@@ -8,3 +8,4 @@ tp_add_gtest(test_learners_tank test_learners_tank.cpp LIBS tp_learners tp_engin
 tp_add_gtest(test_learners_lua test_learners_lua.cpp LIBS tp_shell LABELS fast)
 tp_add_gtest(test_guide_term test_guide_term.cpp LIBS tp_learners tp_batch LABELS fast)
 tp_add_gtest(test_rnd test_rnd.cpp LIBS tp_learners tp_batch LABELS fast)
+tp_add_gtest(test_off_policy test_off_policy.cpp LIBS tp_learners tp_batch LABELS fast)

@@ -20,16 +20,20 @@ namespace tp::testing {
 //           truncated after 20 steps. The demonstrator pushes towards g at full speed.
 // far_reach: reach with steps of 0.05 a and 40 steps: the goal needs 14 or more full-speed steps
 //           towards it, so undirected exploration (sigma = 1) practically never finds the reward.
-enum class TinyKind { bandit, constant, reach, far_reach };
+// goal_walk: the arm tasks' goal convention in 1-D: obs (x, g), g ~ U[-1, 1], x += 0.05 a from 0,
+//           reward 0 within 0.1 of g and -1 elsewhere, never terminal, truncated after 40 steps;
+//           success = within 0.1 at the last step. Goal-conditioned (goal_dim 1: achieved x,
+//           desired g, the observation's last entry).
+enum class TinyKind { bandit, constant, reach, far_reach, goal_walk };
 
 class TinyTask : public Domain {
  public:
   TinyTask(TinyKind kind, int n) : kind_(kind), s_(n) {
-    spec_.name =
-        kind == TinyKind::bandit
-            ? "bandit"
-            : (kind == TinyKind::constant ? "constant"
-                                          : (kind == TinyKind::reach ? "reach" : "far_reach"));
+    spec_.name = kind == TinyKind::bandit      ? "bandit"
+                 : kind == TinyKind::constant  ? "constant"
+                 : kind == TinyKind::reach     ? "reach"
+                 : kind == TinyKind::far_reach ? "far_reach"
+                                               : "goal_walk";
     const int od = kind == TinyKind::constant ? 1 : 2;
     const int ad = kind == TinyKind::bandit ? 2 : 1;
     spec_.observation = BoxSpace{{od}, std::vector<float>(od, -2.f), std::vector<float>(od, 2.f)};
@@ -38,11 +42,13 @@ class TinyTask : public Domain {
         kind == TinyKind::bandit
             ? 1
             : (kind == TinyKind::constant ? 10 : (kind == TinyKind::reach ? 20 : 40));
+    if (kind == TinyKind::goal_walk) spec_.max_episode_steps = 40;
     // The paper's stochastic-demonstrator convention: 20 % uniform injection, nominal densities.
     spec_.demo_random_prob = 0.2;
     spec_.demo_density = 0.8;
     spec_.random_density = 0.1;
     spec_.episode_keys = {"success"};
+    if (kind == TinyKind::goal_walk) spec_.goal_dim = 1;
   }
 
   static constexpr float kW[2][2] = {{0.5f, -0.3f}, {0.2f, 0.4f}};
@@ -59,6 +65,8 @@ class TinyTask : public Domain {
       s.g = float(s.rng.uniform(-1, 1));
     } else if (kind_ == TinyKind::reach || kind_ == TinyKind::far_reach) {
       s.g = s.rng.uniform() < 0.5 ? -0.8f : 0.8f;
+    } else if (kind_ == TinyKind::goal_walk) {
+      s.g = float(s.rng.uniform(-1, 1));
     }
     write_obs(i, obs);
   }
@@ -78,6 +86,12 @@ class TinyTask : public Domain {
       } else if (kind_ == TinyKind::constant) {
         reward[i] = 1.0f;
         truncated[i] = s.t >= 10;
+      } else if (kind_ == TinyKind::goal_walk) {
+        s.x = std::clamp(s.x + 0.05f * a[0], -1.2f, 1.2f);
+        const bool at = std::abs(s.x - s.g) < 0.1f;
+        reward[i] = at ? 0.0f : -1.0f;
+        s.success = at;
+        truncated[i] = s.t >= 40;
       } else {
         const bool far = kind_ == TinyKind::far_reach;
         s.x = std::clamp(s.x + (far ? 0.05f : 0.15f) * a[0], -1.2f, 1.2f);
@@ -94,12 +108,22 @@ class TinyTask : public Domain {
   void demonstrate(int begin, int end, float* act) override {
     for (int i = begin; i < end; ++i) {
       const State& s = s_[i];
-      if (kind_ == TinyKind::reach || kind_ == TinyKind::far_reach) {
+      if (kind_ == TinyKind::goal_walk) {
+        act[i] = std::clamp((s.g - s.x) / 0.05f, -1.0f, 1.0f);
+      } else if (kind_ == TinyKind::reach || kind_ == TinyKind::far_reach) {
         act[i] = s.g > s.x ? 1.0f : -1.0f;
       } else {
         for (int k = 0; k < spec_.action.dim(); ++k) act[size_t(i) * spec_.action.dim() + k] = 0;
       }
     }
+  }
+
+  void achieved_goal(int i, float* out) const override { out[0] = s_[i].x; }
+  void desired_goal(int i, float* out) const override { out[0] = s_[i].g; }
+  void goal_reward(int n, const float* achieved, const float* desired,
+                   float* reward) const override {
+    for (int j = 0; j < n; ++j)
+      reward[j] = std::abs(achieved[j] - desired[j]) < 0.1f ? 0.0f : -1.0f;
   }
 
   void episode_info(int i, double* out) const override { out[0] = s_[i].success ? 1.0 : 0.0; }
