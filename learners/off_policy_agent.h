@@ -119,6 +119,7 @@ class OffPolicyAgent : public BatchPolicy {
   const ReplayBuffer* demo_buffer() const { return demo_.get(); }
   int64_t total_env_steps() const { return total_env_steps_; }
   int64_t iteration() const { return iteration_; }
+  const DomainSpec& env_spec() const { return env_->spec(); }
 
   // Collects `steps` env steps (a multiple of the instances; 0 = one per instance), then
   // round(steps * updates_per_step) updates once start_steps have been taken.

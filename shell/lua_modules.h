@@ -15,6 +15,8 @@ void open_progress_module(lua_State* L);  // taskphase.progress (shell/lua_progr
 void open_env_module(lua_State* L);       // taskphase.make/evaluate/array (shell/lua_env.cpp)
 void open_learners_module(lua_State* L);  // taskphase.ppo/load, agents (shell/lua_learners.cpp)
 void open_airl_module(lua_State* L);      // taskphase.airl/load_airl (shell/lua_airl.cpp)
+// taskphase.ddpg/td3/her/load_off_policy (shell/lua_off_policy.cpp)
+void open_off_policy_module(lua_State* L);
 
 // Called by the shell when a Lua state ends, so runs opened by its script are closed with the
 // right status: "finished" after a clean end, "failed" (with `error`) after an error,

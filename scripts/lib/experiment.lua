@@ -8,6 +8,8 @@
 --   ppo.KEY=VALUE, env.KEY=VALUE, bc.KEY=VALUE, airl.KEY=VALUE: override one learner, domain,
 --     behaviour-cloning or discriminator option (e.g. ppo.lr=3e-5 bc.loss=nll airl.lr=7e-5)
 --   rnd.KEY=VALUE: one RND option of the rnd method (e.g. rnd.int_coef=0.5; docs/learners.md)
+--   her.KEY=VALUE: one option of the her method's off-policy learner (e.g. her.batch=256,
+--     her.demo_episodes=0 for HER without demonstrations; docs/learners.md)
 --   demo_random_prob=P: share of the demonstrator's steps replaced by a random action (tank: 0.2)
 --   final_eval=K: episodes of the closing evaluation of the agent alone (tank: 32 games of 20480
 --     steps; arm: 100 episodes; 0: none)
@@ -29,7 +31,7 @@ local M = {}
 local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
-  ppo = true, env = true, bc = true, airl = true, rnd = true, fixed_beta = true, demo_random_prob = true,
+  ppo = true, env = true, bc = true, airl = true, rnd = true, her = true, fixed_beta = true, demo_random_prob = true,
   final_eval = true, pretrain_steps = true, phase_every = true, phase_window = true }
 
 local function copy(t)
@@ -63,6 +65,9 @@ function M.main(method, args)
   local seed = args.seed or 1
   if math.type(seed) ~= "integer" or seed < 0 then error("argument seed must be an integer >= 0", 2) end
   local p = presets.get(method, domain, preset)
+  if method == "her" and (args.ppo or args.pretrain_steps or args.bc or args.rnd or args.airl) then
+    error("ppo.KEY, rnd.KEY, airl.KEY, pretrain_steps and bc.KEY are PPO's; the her method takes her.KEY=VALUE", 2)
+  end
   local n = positive_int(args, "n", p.n)
   local steps = positive_int(args, "steps", p.steps)
   if steps % n ~= 0 then
@@ -84,7 +89,7 @@ function M.main(method, args)
 
   -- ppo.KEY=VALUE and env.KEY=VALUE override single learner or domain options of the preset.
   -- A list is written with commas: ppo.hidden=256,256,256.
-  for _, group in ipairs({ "ppo", "airl" }) do
+  for _, group in ipairs({ "ppo", "airl", "her" }) do
     local t = args[group]
     if type(t) == "table" and type(t.hidden) == "string" then
       local list = {}
@@ -123,6 +128,11 @@ function M.main(method, args)
     if type(args.rnd) ~= "table" then error("argument rnd must be given as rnd.KEY=VALUE", 2) end
     for k, v in pairs(args.rnd) do p.ppo.rnd[k] = v end
   end
+  if args.her then
+    if not p.her then error("her.KEY=VALUE: only the her method has an off-policy learner", 2) end
+    if type(args.her) ~= "table" then error("argument her must be given as her.KEY=VALUE", 2) end
+    for k, v in pairs(args.her) do p.her[k] = v end
+  end
   if args.airl then
     if not p.airl then error("airl.KEY=VALUE: only reward phasing has a discriminator", 2) end
     for k, v in pairs(args.airl) do p.airl[k] = v end
@@ -154,7 +164,7 @@ function M.main(method, args)
   local ppo_opts = copy(p.ppo)
   ppo_opts.seed = seed
   local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
-    steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl),
+    steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl), her = copy(p.her),
     mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc), demo_random_prob = demo_random_prob,
     fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps, phase_every = p.phase_every,
     phase_window = p.phase_window }
@@ -169,7 +179,11 @@ function M.main(method, args)
     -- Iterations logged after the checkpoint are replayed from it (bit-identically: every random
     -- stream is in the checkpoint), so their rows are removed first and written again.
     run:rewind(iter)
-    agent = taskphase.load(resume_state.agent, env)
+    if method == "her" then
+      agent = taskphase.load_off_policy(resume_state.agent, env)
+    else
+      agent = taskphase.load(resume_state.agent, env)
+    end
     env:load_state(resume_state.env)
     if method == "reward" then
       -- The saved state holds the demonstrations, so nothing is collected again.
@@ -181,7 +195,13 @@ function M.main(method, args)
       name = args.name or ("%s-%s-%s-s%d"):format(method, domain, preset, seed),
       domain = domain, algorithm = method, seed = seed, experiment = args.experiment, config = config,
     }
-    agent = taskphase.ppo(env, ppo_opts)
+    if method == "her" then
+      local her_opts = copy(p.her)
+      her_opts.seed = seed
+      agent = taskphase.her(env, her_opts)
+    else
+      agent = taskphase.ppo(env, ppo_opts)
+    end
     if method == "reward" then
       local airl_opts = copy(p.airl)
       airl_opts.seed = seed

@@ -219,9 +219,30 @@ local function rnd(domain, preset)
   return p
 end
 
+-- HER with demonstrations (Nair et al. 2018) as OpenAI baselines' HER package runs it: the
+-- learner's options are taskphase.her's defaults (DDPG, (256, 256, 256) ReLU, batch 1024 with 128
+-- demonstration rows, 100 demonstrator episodes, relabel_k 4, the cloning loss with the Q-filter;
+-- docs/learners.md "Off-policy learners"); the preset gives the collection: 2 instances x 50 steps
+-- per iteration (the reference's rollout_batch_size 2 of T = 50), 40 updates each
+-- (updates_per_step 0.4) and a target step after them. `paper` is the reference's recommended
+-- 2.5 M steps for pick-and-place; `quick` stops at 500 k. The off-policy state holds the replay
+-- buffer (up to 1 M transitions, ~260 MB), so checkpoints are rare.
+local function her(domain, preset)
+  if not ARM[domain] then
+    error(("her: domain '%s' has no goal access yet; choose pickplace | slide"):format(domain), 3)
+  end
+  local p = { env = {}, n = 2, steps = 100, her = {} }
+  p.budget = preset == "paper" and 2500000 or 500000
+  p.eval_every, p.eval_episodes = 100, 20
+  p.checkpoint_every = 1000
+  p.final_eval = { episodes = 100, label = "episodes" }
+  p.schedule = function() return schedules.constant(1) end
+  return p
+end
+
 function M.get(method, domain, preset)
-  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" then
-    error(("unknown method '%s'; choose temporal | reward | ppo | rnd"):format(tostring(method)), 2)
+  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" and method ~= "her" then
+    error(("unknown method '%s'; choose temporal | reward | ppo | rnd | her"):format(tostring(method)), 2)
   end
   if preset ~= "quick" and preset ~= "paper" then
     error(("preset = '%s' is not allowed; choose quick | paper"):format(tostring(preset)), 2)
@@ -230,6 +251,7 @@ function M.get(method, domain, preset)
     error(("domain = '%s' is not allowed; choose tank | pickplace | slide"):format(tostring(domain)), 2)
   end
   if method == "rnd" then return rnd(domain, preset) end
+  if method == "her" then return her(domain, preset) end
   if domain == "tank" then return tank(method, preset) end
   return arm(domain, method, preset)
 end

@@ -52,3 +52,10 @@ add_test(NAME lua.disk_full
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_disk_full.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.disk_full PROPERTIES LABELS slow TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# scripts/her.lua: a short HER-with-demonstrations run's rows, its resume against an uninterrupted
+# run, and its bad options (a few seconds in Release).
+add_test(NAME lua.her_script
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_her_script.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.her_script PROPERTIES LABELS slow TIMEOUT 300)
