@@ -17,7 +17,8 @@ add_library(tp_learners STATIC
   replay_buffer.cpp
   hindsight.cpp
   ddpg.cpp
-  off_policy_agent.cpp)
+  off_policy_agent.cpp
+  off_policy_bench.cpp)
 target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_batch tp_core Threads::Threads
                       ${CMAKE_DL_LIBS})
 # sqrt/exp without errno let the element-wise passes (Adam above all) vectorise; this changes no

@@ -18,6 +18,7 @@
 
 #include "batch/thread_pool.h"
 #include "core/rng.h"
+#include "learners/bench_timing.h"
 #include "learners/gemm.h"
 #include "learners/ppo.h"
 
@@ -39,79 +40,11 @@ const char* build_isa() {
 
 namespace {
 
-// CPU (in cores) used by other processes while a section runs: total busy time from /proc/stat
-// minus this process's own user+system time (the peer script's method).
-class LoadMeter {
- public:
-  void start() {
-    t0_ = now();
-    read_stat(busy0_);
-    own0_ = own();
-  }
-  double stop() const {
-    const double dt = now() - t0_;
-    double busy1;
-    read_stat(busy1);
-    const double other = (busy1 - busy0_) - (own() - own0_);
-    return dt > 0 ? std::max(0.0, other / dt) : 0.0;
-  }
-
- private:
-  static double now() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
-        .count();
-  }
-  static void read_stat(double& busy) {
-    std::ifstream f("/proc/stat");
-    std::string cpu;
-    long long v[8] = {0};
-    f >> cpu;
-    for (auto& x : v) f >> x;
-    long long total = 0;
-    for (auto x : v) total += x;
-    busy = double(total - v[3] - v[4]) / double(sysconf(_SC_CLK_TCK));
-  }
-  static double own() {
-    rusage ru{};
-    getrusage(RUSAGE_SELF, &ru);
-    return ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
-           ru.ru_stime.tv_usec * 1e-6;
-  }
-  double t0_ = 0, busy0_ = 0, own0_ = 0;
-};
-
-// Waits up to max_s seconds for other load below 0.15 cores; warns if it never came.
-void wait_idle(double max_s, std::FILE* out) {
-  if (max_s <= 0) return;
-  const auto t0 = std::chrono::steady_clock::now();
-  double load = 0;
-  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < max_s) {
-    LoadMeter m;
-    m.start();
-    std::this_thread::sleep_for(std::chrono::seconds(1));
-    load = m.stop();
-    if (load < 0.15) return;
-  }
-  std::fprintf(out, "# warning: machine still busy before section (other_load_cores=%.2f)\n", load);
-}
-
-// CPU seconds (user + system) used by this process so far.
-double process_cpu_seconds() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
-         ru.ru_stime.tv_usec * 1e-6;
-}
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
+using bench::LoadMeter;
+using bench::median;
+using bench::process_cpu_seconds;
+using bench::seconds_since;
+using bench::wait_idle;
 
 struct Workload {
   std::string tag;

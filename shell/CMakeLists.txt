@@ -25,6 +25,7 @@ add_library(tp_shell STATIC
   cmd_plot.cpp       # learning curves
   lua_learners.cpp   # PPO, BC, bench ppo
   cmd_bench_ppo.cpp
+  cmd_bench_off_policy.cpp
   cmd_render.cpp     # pictures of one episode
   trained_policy.cpp
   lua_airl.cpp       # AIRL for reward phasing

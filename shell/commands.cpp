@@ -23,6 +23,7 @@
   X(bench_pickplace)       \
   X(bench_slide)           \
   X(bench_ppo)             \
+  X(bench_offpolicy)       \
   X(plot)                  \
   X(render)
 

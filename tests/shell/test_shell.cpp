@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <map>
 #include <sstream>
 #include <string>
@@ -166,6 +167,28 @@ TEST(ShellHelp, EveryCommandDocumentsItself) {
   const auto v = run_taskphase(dir, {"--version"});
   EXPECT_EQ(v.exit_code, 0);
   EXPECT_TRUE(contains(v.out, "taskphase ")) << v.out;
+}
+
+// The numbers vary; what must hold is that both workloads ran and reported a positive rate, and
+// that bad options are refused before anything runs.
+TEST(ShellBench, OffPolicyTimesBothWorkloadsAndRefusesBadOptions) {
+  TempDir dir;
+  const auto r = run_taskphase(dir, {"bench", "offpolicy", "--reps", "1", "--seconds", "0.01"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* name : {"taskphase_td3_update_256x256x256_b256 ",
+                           "taskphase_ddpg_her_update_256x256x256_b1024_d128 "}) {
+    const size_t at = r.out.find(name);
+    ASSERT_NE(at, std::string::npos) << r.out;
+    const size_t k = r.out.find("updates_per_s=", at);
+    ASSERT_NE(k, std::string::npos) << r.out;
+    EXPECT_GT(std::atof(r.out.c_str() + k + 14), 0.0) << r.out;
+  }
+  const auto bad = run_taskphase(dir, {"bench", "offpolicy", "--reps", "0"});
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_TRUE(contains(bad.err, "--reps 0 is out of range; allowed [1, 1000]")) << bad.err;
+  const auto unknown = run_taskphase(dir, {"bench", "offpolicy", "--fast"});
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_TRUE(contains(unknown.err, "unknown option --fast")) << unknown.err;
 }
 
 TEST(ShellRuns, ScriptErrorMarksItsRunsFailed) {
@@ -351,8 +374,8 @@ TEST(ShellStore, EpisodeInfoFieldsAreStoredSortedByName) {
       "print(db:query('SELECT info FROM episodes')[1].info)\n");
   const auto r = run_taskphase(dir, {"run", script, "db=" + db});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(contains(
-      r.out, R"({"Upper":5,"alpha":5,"beta10":6,"beta2":5,"flag":true,"mid":3,"zeta":4})"))
+  EXPECT_TRUE(
+      contains(r.out, R"({"Upper":5,"alpha":5,"beta10":6,"beta2":5,"flag":true,"mid":3,"zeta":4})"))
       << r.out;
 }
 
