@@ -2,6 +2,7 @@
 # core/; knows nothing of batching, learners, Lua or the store.
 add_subdirectory(tank)
 add_subdirectory(arm)
+add_subdirectory(pendulum)
 
 add_library(tp_engine STATIC registry.cpp)
-target_link_libraries(tp_engine PUBLIC tp_core tp_tank tp_arm)
+target_link_libraries(tp_engine PUBLIC tp_core tp_tank tp_arm tp_pendulum)

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "engine/arm/arm_domain.h"
+#include "engine/pendulum/pendulum_domain.h"
 #include "engine/tank/tank_domain.h"
 
 namespace tp {
@@ -21,6 +22,7 @@ const std::map<std::string, Factory>& factories() {
       {"tank", tank::make_tank_domain},
       {"pickplace", arm::make_pickplace_domain},
       {"slide", arm::make_slide_domain},
+      {"pendulum", pendulum::make_pendulum_domain},
   };
   return table;
 }

@@ -10,7 +10,7 @@
 
 namespace tp {
 
-// Creates a domain by registered name ("tank", "pickplace", "slide") with n instances.
+// Creates a domain by registered name ("tank", "pickplace", "slide", "pendulum") with n instances.
 // Throws ConfigError for an unknown name or invalid config (config.reject_unknown is called).
 std::unique_ptr<Domain> make_domain(const std::string& name, int n, const Config& config);
 std::vector<std::string> domain_names();

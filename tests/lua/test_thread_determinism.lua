@@ -7,9 +7,13 @@ local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/?.lua;" .. package.path
 local t = require("harness")
 
+local ARM = { pickplace = true, slide = true }
+
 local function train(domain, threads, per_world, with_airl, seed)
   local opts = { n = 6, seed = seed or 3, threads = threads }
-  if domain == "tank" then opts.episode_steps = 64 else opts.instances_per_world = per_world end
+  if domain == "tank" then opts.episode_steps = 64 end
+  if domain == "pendulum" then opts.max_steps = 64 end  -- episodes end within an iteration
+  if ARM[domain] then opts.instances_per_world = per_world end
   local env = taskphase.make(domain, opts)
   local agent = taskphase.ppo(env, { hidden = { 32, 32 }, seed = 4, minibatch = 96, epochs = 2 })
   local airl = with_airl and taskphase.airl(env, { demos = 2, demo_transitions = 192, batch = 96, seed = 5 }) or nil
@@ -26,14 +30,14 @@ local function train(domain, threads, per_world, with_airl, seed)
   return table.concat(out, "\n")
 end
 
-for _, domain in ipairs { "tank", "pickplace", "slide" } do
+for _, domain in ipairs { "tank", "pickplace", "slide", "pendulum" } do
   for _, with_airl in ipairs { false, true } do
     local what = domain .. (with_airl and ", PPO on an AIRL reward" or ", PPO with the demonstrator mixed in")
-    t.test(what .. ": 1, 2 and 4 threads" .. (domain == "tank" and "" or ", 1 and 4 instances per world"), function()
+    t.test(what .. ": 1, 2 and 4 threads" .. (ARM[domain] and ", 1 and 4 instances per world" or ""), function()
       local want = train(domain, 1, 1, with_airl)
       -- What is compared moves with the seed, so equality below is not trivial.
       if train(domain, 1, 1, with_airl, 4) == want then error("another env seed gave the same results") end
-      local worlds = domain == "tank" and { 1 } or { 1, 4 }
+      local worlds = ARM[domain] and { 1, 4 } or { 1 }
       for _, threads in ipairs { 1, 2, 4 } do
         for _, k in ipairs(worlds) do
           if threads ~= 1 or k ~= 1 then
