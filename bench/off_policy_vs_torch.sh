@@ -4,8 +4,8 @@
 #
 # usage: bench/off_policy_vs_torch.sh [--taskphase PATH] [--torch-threads N] [--wait-idle S]
 # The taskphase update runs on one thread; the peer gets --torch-threads (default 1; 2 is the
-# whole machine here). Without torch (apt-get install -y python3-torch python3-numpy
-# libopenblas0-openmp) only the taskphase lines are printed.
+# whole machine here). Without torch (tools/install-deps.sh --bench installs it) only the
+# taskphase lines are printed.
 set -u -o pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"

@@ -1,5 +1,7 @@
 #!/bin/sh
 # Installs every Debian package the project needs; does nothing when all are present.
+# usage: tools/install-deps.sh [--bench]   (--bench adds the PyTorch peers of bench/: torch,
+# numpy and the OpenMP OpenBLAS they run fastest with; the tests never need them)
 set -eu
 
 # Keep this list complete: a fresh Debian 12 machine needs nothing else to build and test.
@@ -12,6 +14,12 @@ libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 li
 libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread
 clang libclang-rt-14-dev
 slurmctld slurmd slurm-client munge"
+if [ "${1:-}" = "--bench" ]; then
+  PACKAGES="$PACKAGES python3-torch python3-numpy libopenblas0-openmp"
+elif [ $# -gt 0 ]; then
+  echo "install-deps: unknown option $1 (known: --bench)" >&2
+  exit 2
+fi
 
 missing=""
 for p in $PACKAGES; do
