@@ -59,3 +59,14 @@ add_test(NAME lua.her_script
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_her_script.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.her_script PROPERTIES LABELS slow TIMEOUT 300)
+
+# Reference checks against rl-baselines3-zoo's table (docs/results.md, "Reference checks"): TD3
+# and PPO on the pendulum at the zoo's settings and budgets, seed 1, above a bound below what 3
+# seeds measured (TD3 -157.9 +- 1.7, PPO -190.8 +- 13.9). TD3 takes about 2.5 min in Release.
+add_test(NAME lua.reference_td3
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_reference_pendulum.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR} td3 -200)
+add_test(NAME lua.reference_ppo
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_reference_pendulum.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR} ppo -250)
+set_tests_properties(lua.reference_td3 lua.reference_ppo PROPERTIES LABELS slow TIMEOUT 600)
