@@ -420,7 +420,13 @@ int run_checkpoint(lua_State* L) {
   const int64_t iter = luaL_checkinteger(L, 2);
   size_t n = 0;
   const char* blob = luaL_checklstring(L, 3, &n);
-  r.store->checkpoint(r.id, iter, std::string(blob, n));
+  bool replace_older = false;
+  if (!lua_isnoneornil(L, 4)) {
+    Config c = tp::lua::config_from_table(L, 4);
+    replace_older = c.flag("replace_older", false);
+    c.reject_unknown("run:checkpoint");
+  }
+  r.store->checkpoint(r.id, iter, std::string(blob, n), replace_older);
   return 0;
 }
 

@@ -296,7 +296,8 @@ void ResultsStore::rewind(int64_t run, int64_t iter) {
   t.commit();
 }
 
-void ResultsStore::checkpoint(int64_t run, int64_t iter, const std::string& blob) {
+void ResultsStore::checkpoint(int64_t run, int64_t iter, const std::string& blob,
+                              bool replace_older) {
   Transaction t(db_);
   require_run(run);
   auto st = db_.prepare(
@@ -306,6 +307,11 @@ void ResultsStore::checkpoint(int64_t run, int64_t iter, const std::string& blob
   const auto sealed = seal(blob.data(), blob.size());
   st.bind(1, run).bind(2, iter).bind(3, SqlValue{Blob{std::string(sealed.begin(), sealed.end())}});
   st.run();
+  if (replace_older) {
+    auto del = db_.prepare("DELETE FROM checkpoints WHERE run = ?1 AND iter < ?2");
+    del.bind(1, run).bind(2, iter);
+    del.run();
+  }
   t.commit();
 }
 

@@ -88,7 +88,10 @@ class ResultsStore {
   // iterations, and their rows must not survive beside the replayed ones.
   void rewind(int64_t run, int64_t iter);
 
-  void checkpoint(int64_t run, int64_t iter, const std::string& blob);
+  // Stores the run's checkpoint at `iter`; with replace_older, the run's checkpoints at earlier
+  // iterations are deleted in the same transaction (an off-policy learner's checkpoint holds its
+  // replay buffer, hundreds of MB: only the latest is kept, the one a resume uses).
+  void checkpoint(int64_t run, int64_t iter, const std::string& blob, bool replace_older = false);
   std::optional<Checkpoint> latest_checkpoint(int64_t run);
 
   // Ends a run: status is one of 'finished', 'failed', 'interrupted'.

@@ -84,7 +84,8 @@ end
 --   demo_random_prob = share of demonstrator steps replaced by a random action (nil: domain's),
 --   airl = (reward phasing), anneal = {after = 0.75, lr =, ent_coef =},
 --   eval_every = iterations, eval_episodes = K, eval_seed = S,
---   checkpoint_every = iterations, label = progress label, resume = checkpoint table or nil,
+--   checkpoint_every = iterations, replace_checkpoints = true (keep only the latest checkpoint),
+--   label = progress label, resume = checkpoint table or nil,
 --   log = function(iter, metrics) (optional console line)
 -- }
 function M.run(o)
@@ -183,7 +184,7 @@ function M.run(o)
         run:checkpoint(loop.iter, checkpoint.pack {
           loop = loop, schedule = schedule:state(), agent = agent:checkpoint(),
           env = env:save_state(), airl = o.airl and o.airl:save() or nil,
-        })
+        }, { replace_older = o.replace_checkpoints == true })
       end
     end
     loop.store_s = taskphase.clock() - store_t0

@@ -232,6 +232,7 @@ function M.main(method, args)
     demo_random_prob = demo_random_prob, anneal = p.anneal, eval_every = positive_int(args, "eval_every", p.eval_every),
     eval_episodes = positive_int(args, "eval_episodes", p.eval_episodes), eval_seed = 1000003,
     checkpoint_every = positive_int(args, "checkpoint_every", p.checkpoint_every), resume = resume_state,
+    replace_checkpoints = p.replace_checkpoints,
     label = ("%s %s s%d"):format(method, domain, seed),
   }
   if p.final_eval then

@@ -226,7 +226,7 @@ end
 -- per iteration (the reference's rollout_batch_size 2 of T = 50), 40 updates each
 -- (updates_per_step 0.4) and a target step after them. `paper` is the reference's recommended
 -- 2.5 M steps for pick-and-place; `quick` stops at 500 k. The off-policy state holds the replay
--- buffer (up to 1 M transitions, ~260 MB), so checkpoints are rare.
+-- buffer (up to 1 M transitions, ~260 MB), so checkpoints are rare and each replaces the last.
 local function her(domain, preset)
   if not ARM[domain] then
     error(("her: domain '%s' has no goal access yet; choose pickplace | slide"):format(domain), 3)
@@ -235,6 +235,7 @@ local function her(domain, preset)
   p.budget = preset == "paper" and 2500000 or 500000
   p.eval_every, p.eval_episodes = 100, 20
   p.checkpoint_every = 1000
+  p.replace_checkpoints = true
   p.final_eval = { episodes = 100, label = "episodes" }
   p.schedule = function() return schedules.constant(1) end
   return p

@@ -35,7 +35,7 @@ done
   fail "demo_buffer_size: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'demo_buffer_size'")"
 [ "$(q "$DB" "SELECT sum(value) FROM metrics WHERE run = 1 AND key = 'updates'")" = "240" ] || fail "not 40 updates per iteration"
 [ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'eval_score'")" = "3" ] || fail "eval_score is not logged every 2 iterations"
-[ "$(q "$DB" "SELECT count(*) FROM checkpoints WHERE run = 1")" -ge 1 ] || fail "no checkpoint stored"
+[ "$(q "$DB" "SELECT group_concat(iter) FROM checkpoints WHERE run = 1")" = "6" ] || fail "checkpoints at iterations $(q "$DB" "SELECT group_concat(iter) FROM checkpoints WHERE run = 1"), expected only the latest (6)"
 
 # The same run stopped after 4 iterations (its last checkpoint), then resumed to 6.
 "$TP" run "$REPO/scripts/her.lua" $ARGS budget=400 db="$DIR/part.db" > "$DIR/part.log" 2>&1 ||

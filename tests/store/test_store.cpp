@@ -174,6 +174,22 @@ TEST(StoreRun, FullRoundTrip) {
 
 // Checkpoints are stored in the checksummed envelope: a damaged blob is refused with the run and
 // iteration named; a blob stored before the envelope existed is returned as it is.
+TEST(StoreRun, ACheckpointThatReplacesOlderOnesLeavesOnlyItself) {
+  TempDir dir;
+  ResultsStore s(dir.file("r.db"));
+  const int64_t run = make_sample_run(s);  // has a checkpoint at iteration 5
+  const int64_t other = make_sample_run(s, "other", 2);
+  s.checkpoint(other, 6, "other run");
+  s.checkpoint(run, 7, "seven");  // kept alongside: older ones stay unless asked
+  s.checkpoint(run, 9, "nine", true);
+  Database& db = s.db();
+  EXPECT_EQ(scalar_int(db, "SELECT count(*) FROM checkpoints WHERE run = 1"), 1);
+  EXPECT_EQ(scalar_int(db, "SELECT iter FROM checkpoints WHERE run = 1"), 9);
+  EXPECT_EQ(s.latest_checkpoint(run)->blob, "nine");
+  // Another run's checkpoints are not touched.
+  EXPECT_EQ(s.latest_checkpoint(other)->blob, "other run");
+}
+
 TEST(StoreRun, DamagedCheckpointIsRefusedAndAnOldUnsealedOneStillLoads) {
   TempDir dir;
   ResultsStore s(dir.file("r.db"));
