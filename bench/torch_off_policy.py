@@ -7,7 +7,7 @@ Workloads (networks, batches and losses as learners/off_policy_bench.cpp):
   torch_td3_update_256x256x256_b256            TD3: twin critics, target smoothing 0.2 (clip 0.5),
                                                actor and targets every 2nd update, gamma 0.98
   torch_ddpg_her_update_256x256x256_b1024_d128 DDPG as the HER reference with demonstrations:
-                                               targets clipped to [-50, 0], action penalty 1.0,
+                                               targets clipped to [0, 50], action penalty 1.0,
                                                q_coef 0.001, cloning loss 0.0078 on the last 128
                                                rows kept by the Q-filter, Polyak 0.95 every update
 Both: ReLU MLPs, observation 28, action 4 (tanh), Adam lr 1e-3 (eps 1e-8), float32, the critic
@@ -51,7 +51,7 @@ class Learner:
         self.obs = torch.rand(batch, OBS, generator=g) * 2 - 1
         self.next_obs = torch.rand(batch, OBS, generator=g) * 2 - 1
         self.act = torch.rand(batch, ACT, generator=g) * 2 - 1
-        self.rew = torch.where(torch.rand(batch, 1, generator=g) < 0.1, 0.0, -1.0)
+        self.rew = torch.where(torch.rand(batch, 1, generator=g) < 0.1, 1.0, 0.0)
         self.term = torch.zeros(batch, 1)
 
     def update(self):
@@ -66,7 +66,7 @@ class Learner:
                 q2 = torch.min(q2, c(x2))
             y = self.rew + gamma * (1 - self.term) * q2
             if self.her:
-                y = y.clamp(-50.0, 0.0)
+                y = y.clamp(0.0, 50.0)
         x = torch.cat([self.obs, self.act], 1)
         for c, opt in zip(self.critics, self.c_opts):
             loss = ((c(x) - y) ** 2).mean()

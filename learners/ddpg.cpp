@@ -60,6 +60,10 @@ void read_ddpg_def(const Config& c, DdpgDef& d) {
     d.hidden.push_back(int(h));
   }
   read_config_fields(c, d);
+  if (!(d.target_low < d.target_high))
+    throw ConfigError("config keys 'target_low' = " + std::to_string(d.target_low) +
+                      " and 'target_high' = " + std::to_string(d.target_high) +
+                      ": the low bound must be below the high one");
 }
 
 Ddpg::Ddpg(const DdpgDef& def) : def_(def) {
@@ -150,7 +154,7 @@ void Ddpg::prepare(const DdpgBatch& b) {
   for (int j = 0; j < B; ++j) {
     double y = double(b.reward[size_t(j)]) +
                (b.terminal[size_t(j)] ? 0.0 : def_.gamma * double(q_next_[size_t(j)]));
-    if (def_.clip_return > 0) y = std::clamp(y, -def_.clip_return, 0.0);
+    y = std::clamp(y, def_.target_low, def_.target_high);
     y_[size_t(j)] = float(y);
   }
 }

@@ -25,8 +25,10 @@ namespace tp {
 //                     updates, and target policy smoothing (0.2, clipped at 0.5)
 //   polyak            target <- polyak * target + (1 - polyak) * online (SB3 tau = 0.005)
 //   action_l2         the HER reference's penalty on the squared mean action (1.0 there)
-//   clip_return       > 0: TD targets clipped to [-clip_return, 0] (the HER reference, whose
-//                     rewards are never positive, uses 1 / (1 - gamma))
+//   target_low/high   TD targets clipped to [target_low, target_high]: the returns a reward range
+//                     allows. The HER reference clips to [-1/(1 - gamma), 0] for its rewards
+//                     {-1, 0}; with the arm's {0, 1} (the paper's scaling) that is
+//                     [0, 1/(1 - gamma)], and a clip of the wrong sign pins every Q at 0
 //   q_coef / bc_coef  actor loss = q_coef * (-mean Q + action_l2 * mean a^2) + bc_coef * the sum
 //                     over demonstration rows of |pi(s) - a_demo|^2 (Nair et al.'s lambda_1 and
 //                     lambda_2: 0.001 and 0.0078 in the reference), each row kept only where
@@ -48,7 +50,8 @@ namespace tp {
   X(double, critic_lr, "critic_lr", 1e-3, 0.0, 1.0)                           \
   X(double, adam_eps, "adam_eps", 1e-8, 1e-12, 1.0)                           \
   X(double, action_l2, "action_l2", 0.0, 0.0, 1e3)                            \
-  X(double, clip_return, "clip_return", 0.0, 0.0, 1e9)                        \
+  X(double, target_low, "target_low", -1e30, -1e30, 1e30)                     \
+  X(double, target_high, "target_high", 1e30, -1e30, 1e30)                    \
   X(double, q_coef, "q_coef", 1.0, 0.0, 1e6)                                  \
   X(double, bc_coef, "bc_coef", 0.0, 0.0, 1e6)                                \
   X(bool, q_filter, "q_filter", true, 0, 0)                                   \

@@ -40,7 +40,9 @@ OffPolicyDef off_policy_defaults(const std::string& algo) {
     d.ddpg.polyak = 0.95;
     d.ddpg.actor_lr = d.ddpg.critic_lr = 1e-3;
     d.ddpg.action_l2 = 1.0;
-    d.ddpg.clip_return = 1.0 / (1.0 - d.ddpg.gamma);
+    // The reference's clip of the returns, for the arm's rewards {0, 1} instead of its {-1, 0}.
+    d.ddpg.target_low = 0.0;
+    d.ddpg.target_high = 1.0 / (1.0 - d.ddpg.gamma);
     d.ddpg.normalize_obs = true;
     d.ddpg.obs_clip = 5.0;
     d.ddpg.q_coef = 0.001;

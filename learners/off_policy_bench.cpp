@@ -46,7 +46,7 @@ void run_workload(const Workload& w, const OffPolicyBenchOptions& opt, std::FILE
   for (float& v : b.obs) v = float(r.uniform(-1, 1));
   for (float& v : b.next_obs) v = float(r.uniform(-1, 1));
   for (float& v : b.act) v = float(r.uniform(-1, 1));
-  for (float& v : b.reward) v = r.uniform() < 0.1 ? 0.0f : -1.0f;
+  for (float& v : b.reward) v = r.uniform() < 0.1 ? 1.0f : 0.0f;
   for (auto& t : b.terminal) t = 0;
   bench::wait_idle(opt.wait_idle, out);
   for (int k = 0; k < 3; ++k) ddpg.update(b);  // warm-up: buffers sized, caches warm
@@ -90,7 +90,8 @@ void run_off_policy_bench(const OffPolicyBenchOptions& opt, std::FILE* out) {
   her.def.gamma = 0.98;
   her.def.polyak = 0.95;
   her.def.action_l2 = 1.0;
-  her.def.clip_return = 50;
+  her.def.target_low = 0;
+  her.def.target_high = 50;
   her.def.q_coef = 0.001;
   her.def.bc_coef = 0.0078;
   her.def.q_filter = true;

@@ -377,7 +377,8 @@ OffPolicyDef her_on_goal_walk(int relabel_k) {
   OffPolicyDef def = off_policy_defaults("ddpg");
   def.ddpg.hidden = {64, 64};
   def.ddpg.gamma = 0.95;
-  def.ddpg.clip_return = 20;
+  def.ddpg.target_low = -20;  // rewards -1 / 0
+  def.ddpg.target_high = 0;
   def.batch = 128;
   def.buffer_size = 50000;
   def.relabel_k = relabel_k;
