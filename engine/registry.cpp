@@ -21,6 +21,7 @@ const std::map<std::string, Factory>& factories() {
       {"tank", tank::make_tank_domain},
       {"pickplace", arm::make_pickplace_domain},
       {"slide", arm::make_slide_domain},
+      {"reach", arm::make_reach_domain},
   };
   return table;
 }

@@ -179,7 +179,7 @@ int render_tank(const RenderArgs& a) {
   return 0;
 }
 
-// pickplace / slide: one 50-step episode, top view and side view with the trails.
+// pickplace / slide / reach: one 50-step episode, top view and side view with the trails.
 int render_arm(const RenderArgs& a) {
   auto domain = make_domain(a.domain, 1, domain_config(a));
   auto& d = dynamic_cast<arm::ArmDomain&>(*domain);
@@ -224,6 +224,7 @@ const std::map<std::string, Renderer>& renderers() {
       {"tank", render_tank},
       {"pickplace", render_arm},
       {"slide", render_arm},
+      {"reach", render_arm},
   };
   return table;
 }
@@ -279,7 +280,8 @@ extern const Command command_render{
     "with a streak, and each tank's trail over the last 150 steps.\n"
     "pickplace, slide: top view and side view of the table, object, goal (success ball),\n"
     "gripper with its fingers, the reach limit, and the gripper's and object's trails over the\n"
-    "50-step episode.\n",
+    "50-step episode.\n"
+    "reach: the same without the object (the gripper itself must reach the goal).\n",
     render_main};
 
 }  // namespace tp::shell

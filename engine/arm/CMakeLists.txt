@@ -1,9 +1,11 @@
-# engine/arm/: pick-and-place and slide on Bullet (tp_arm).
+# engine/arm/: pick-and-place, slide and reach on Bullet (tp_arm).
 set(TP_ARM_DATA ${TP_SOURCE_DIR}/data/arm)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
-             ${TP_ARM_DATA}/pickplace.model ${TP_ARM_DATA}/slide.model)
+             ${TP_ARM_DATA}/pickplace.model ${TP_ARM_DATA}/slide.model
+             ${TP_ARM_DATA}/reach.model)
 file(READ ${TP_ARM_DATA}/pickplace.model TP_PICKPLACE_MODEL)
 file(READ ${TP_ARM_DATA}/slide.model TP_SLIDE_MODEL)
+file(READ ${TP_ARM_DATA}/reach.model TP_REACH_MODEL)
 configure_file(arm_model_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/arm_model_data.cpp @ONLY)
 
 add_library(tp_arm STATIC

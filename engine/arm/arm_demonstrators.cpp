@@ -1,4 +1,4 @@
-// Scripted pick-and-place and slide demonstrators, stepped once per env step per instance.
+// Scripted pick-and-place, slide and reach demonstrators, stepped once per env step per instance.
 #include "engine/arm/arm_demonstrators.h"
 
 #include <algorithm>
@@ -90,6 +90,17 @@ void slide_push(bool reward_variant, const double* grip, const double* obj, cons
   write(act, a[0], a[1], a[2], 0);
 }
 
+// Gain 1 / action_scale: within 5 cm of the goal in an axis the drive's target is the goal itself,
+// which the overdamped drive approaches without overshoot; farther away the action saturates (about
+// 0.031 m per step). Gain 10 spends 0.65 more steps per episode outside the threshold, 30 saves
+// 0.03 (measured over 500 episodes).
+constexpr double kReachGain = 20.0;
+
+void reach_straight(const double* grip, const double* goal, float* act) {
+  write(act, kReachGain * (goal[0] - grip[0]), kReachGain * (goal[1] - grip[1]),
+        kReachGain * (goal[2] - grip[2]), 0);
+}
+
 }  // namespace
 
 void demonstrator_action(Demonstrator d, const float* obs, DemoMemory& mem, float* act) {
@@ -109,6 +120,8 @@ void demonstrator_action(Demonstrator d, const float* obs, DemoMemory& mem, floa
       return slide_push(false, grip, obj, goal, mem, act);
     case Demonstrator::kSlidePushReward:
       return slide_push(true, grip, obj, goal, mem, act);
+    case Demonstrator::kReachStraight:
+      return reach_straight(grip, goal, act);
   }
 }
 

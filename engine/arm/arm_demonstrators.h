@@ -1,5 +1,5 @@
-// The scripted arm demonstrators (spec arm.md §8) as functions of the policy input and a small
-// memory.
+// The scripted arm demonstrators (spec arm.md §8, and reach's) as functions of the policy input and
+// a small memory.
 #pragma once
 
 #include <cstdint>
@@ -11,6 +11,7 @@ enum class Demonstrator {
   kFourPhase,        // the classic hover / descend-and-grasp / carry / hold script (§8.1)
   kSlidePush,        // the authors' slide script (§8.3)
   kSlidePushReward,  // its variant that produced the reward-phasing demonstrations (§8.3)
+  kReachStraight,    // reach: proportional control straight at the goal (docs/arm.md)
 };
 
 // Per-instance script memory; cleared at every reset and saved in snapshots.

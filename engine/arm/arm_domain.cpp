@@ -65,6 +65,8 @@ constexpr int kInstancesPerSharedWorld = 8;
 
 ArmDomain::ArmDomain(const std::string& name, int n, ArmModel model, const ArmOptions& options)
     : n_(n), model_(std::move(model)), options_(options) {
+  // Reach's object rests on the floor by design: the fall rule would end every episode.
+  if (reach()) options_.end_on_fall = false;
   const float inf = std::numeric_limits<float>::infinity();
   spec_.name = name;
   spec_.observation = {
@@ -88,6 +90,12 @@ ArmDomain::ArmDomain(const std::string& name, int n, ArmModel model, const ArmOp
   // One-time setup (spec §7.1): settle the scene, then measure where episodes start.
   ArmWorld& first = *worlds_[0];
   first.place_gripper(0, model_.gripper_start);
+  // Reach parks the object on the floor for good (the world always holds one); put there rather
+  // than dropped from the table's height, it is at rest in the settled state.
+  if (reach()) {
+    first.place_object(0, model_.object_settle_xy[0], model_.object_settle_xy[1],
+                       model_.floor_z + model_.object_half[2]);
+  }
   first.hold(0);
   first.run(200);
   first.save(0, settled_);
@@ -137,18 +145,22 @@ void ArmDomain::reset(int i, uint64_t seed, float* obs) {
   ArmWorld& w = world_of(i);
   const int slot = slot_of(i);
   w.load(slot, settled_);
-  // Object xy: uniform in the square around the gripper, outside the exclusion disc (spec §7.2).
-  double ox = 0.0, oy = 0.0;
-  do {
-    ox = rng.uniform(-m.object_range, m.object_range);
-    oy = rng.uniform(-m.object_range, m.object_range);
-  } while (std::sqrt(ox * ox + oy * oy) < m.min_object_distance);
-  w.place_object(slot, initial_grip_[0] + ox, initial_grip_[1] + oy, height_offset_);
+  if (!reach()) {
+    // Object xy: uniform in the square around the gripper, outside the exclusion disc (spec §7.2).
+    double ox = 0.0, oy = 0.0;
+    do {
+      ox = rng.uniform(-m.object_range, m.object_range);
+      oy = rng.uniform(-m.object_range, m.object_range);
+    } while (std::sqrt(ox * ox + oy * oy) < m.min_object_distance);
+    w.place_object(slot, initial_grip_[0] + ox, initial_grip_[1] + oy, height_offset_);
+  }
   double g[3];
   for (int k = 0; k < 3; ++k) {
     g[k] = initial_grip_[k] + rng.uniform(-m.target_range, m.target_range) + m.target_offset[k];
   }
-  g[2] = height_offset_;
+  // The object tasks' goals start on the table; reach's keeps its sampled height (FetchReach's
+  // goal is anywhere in the box around the initial grip).
+  if (!reach()) g[2] = height_offset_;
   if (m.task == Task::kPickAndPlace && rng.uniform() < m.goal_air_prob) {
     g[2] += rng.uniform(0.0, m.goal_air_max);
   }
@@ -196,11 +208,18 @@ void ArmDomain::refresh(int i) {
   o[10] = r.finger_q[1];
   o[23] = r.finger_qd[0] * dt;
   o[24] = r.finger_qd[1] * dt;
+  if (reach()) {
+    // The parked object is not part of the task: its entries are exact zeros, so reach keeps the
+    // object tasks' layout and everything that reads it (learners, AIRL, scripts) works unchanged.
+    for (int k = 3; k < 9; ++k) o[k] = 0.0;
+    for (int k = 11; k < 20; ++k) o[k] = 0.0;
+  }
   float* row = &inst_.policy_obs[static_cast<size_t>(i) * kPolicyDim];
   for (int k = 0; k < kPolicyDim; ++k) row[k] = static_cast<float>(o[k]);
+  const int achieved = reach() ? 0 : 3;  // grip point or object, in the row
   double d2 = 0.0;
   for (int k = 0; k < 3; ++k) {
-    const double e = static_cast<double>(row[3 + k]) - row[25 + k];
+    const double e = static_cast<double>(row[achieved + k]) - row[25 + k];
     d2 += e * e;
   }
   inst_.distance[i] = std::sqrt(d2);
@@ -378,7 +397,8 @@ void ArmDomain::set_state(int i, const std::vector<uint8_t>& state) {
 }
 
 void ArmDomain::achieved_goal(int i, float* out) const {
-  for (int k = 0; k < 3; ++k) out[k] = inst_.obj[3 * i + k];
+  const std::vector<float>& source = reach() ? inst_.grip : inst_.obj;
+  for (int k = 0; k < 3; ++k) out[k] = source[3 * i + k];
 }
 
 void ArmDomain::desired_goal(int i, float* out) const {
@@ -429,11 +449,14 @@ std::unique_ptr<Domain> make_arm(const std::string& name, Task task, int n, cons
   const std::string file = config.text("model_file", "");
   ArmModel model = file.empty() ? default_arm_model(task) : load_arm_model(file);
   if (model.task != task) {
-    throw ConfigError("config key 'model_file': '" + file + "' describes the other arm task");
+    throw ConfigError("config key 'model_file': '" + file + "' describes another arm task");
   }
   ArmOptions o;
+  // Reach is the reference check against gym's FetchReach, whose returns are of the -1/0 reward;
+  // the object tasks keep the paper's +1/0.
   const std::string mode =
-      config.choice("reward_mode", "plus_one", {"plus_one", "original", "dense"});
+      config.choice("reward_mode", task == Task::kReach ? "original" : "plus_one",
+                    {"plus_one", "original", "dense"});
   o.reward_mode = mode == "original" ? RewardMode::kOriginal
                   : mode == "dense"  ? RewardMode::kDense
                                      : RewardMode::kPlusOne;
@@ -443,14 +466,18 @@ std::unique_ptr<Domain> make_arm(const std::string& name, Task task, int n, cons
     const std::string d =
         config.choice("demonstrator", "three_branch", {"three_branch", "four_phase"});
     o.demonstrator = d == "four_phase" ? Demonstrator::kFourPhase : Demonstrator::kThreeBranch;
-  } else {
+  } else if (task == Task::kSlide) {
     const std::string d = config.choice("demonstrator", "push", {"push", "push_reward"});
     o.demonstrator = d == "push_reward" ? Demonstrator::kSlidePushReward : Demonstrator::kSlidePush;
+  } else {
+    config.choice("demonstrator", "straight", {"straight"});
+    o.demonstrator = Demonstrator::kReachStraight;
   }
   o.friction = config.choice("friction_combine", "max", {"max", "product"}) == "product"
                    ? FrictionCombine::kProduct
                    : FrictionCombine::kMax;
-  o.end_on_fall = config.flag("end_on_fall", true);
+  // Keys about the object are not offered by reach (an unknown key is an error).
+  if (task != Task::kReach) o.end_on_fall = config.flag("end_on_fall", true);
   model.workspace_max[0] =
       config.number("reach_x_max", model.workspace_max[0], model.workspace_min[0], 10.0);
   if (!config.flag("gripper_sag", true)) model.gripper_sag_accel = 0.0;
@@ -464,8 +491,10 @@ std::unique_ptr<Domain> make_arm(const std::string& name, Task task, int n, cons
   }
   model.solver_iterations =
       static_cast<int>(config.integer("solver_iterations", model.solver_iterations, 1, 1000));
-  model.gripper_object_restitution =
-      config.number("gripper_object_restitution", model.gripper_object_restitution, 0.0, 1.0);
+  if (task != Task::kReach) {
+    model.gripper_object_restitution =
+        config.number("gripper_object_restitution", model.gripper_object_restitution, 0.0, 1.0);
+  }
   // Several instances per world are about 4% faster and bit-identical (docs/arm.md); small
   // batches keep one world per instance so they still split into many chunks across threads.
   const int64_t per_world = n >= kSharedWorldsFrom ? kInstancesPerSharedWorld : 1;
@@ -482,6 +511,10 @@ std::unique_ptr<Domain> make_pickplace_domain(int n, const Config& config) {
 
 std::unique_ptr<Domain> make_slide_domain(int n, const Config& config) {
   return make_arm("slide", Task::kSlide, n, config);
+}
+
+std::unique_ptr<Domain> make_reach_domain(int n, const Config& config) {
+  return make_arm("reach", Task::kReach, n, config);
 }
 
 }  // namespace tp::arm

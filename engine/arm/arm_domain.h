@@ -1,4 +1,4 @@
-// The pick-and-place and slide domains: N instances in Bullet worlds behind the tp::Domain
+// The pick-and-place, slide and reach domains: N instances in Bullet worlds behind the tp::Domain
 // interface.
 #pragma once
 
@@ -13,6 +13,7 @@
 
 namespace tp::arm {
 
+// Every task has this layout; reach leaves the object's entries at zero (docs/arm.md).
 constexpr int kObsDim = 25;     // the original observation (spec §4.1)
 constexpr int kPolicyDim = 28;  // observation followed by the desired goal (spec §4.2)
 constexpr int kActDim = 4;
@@ -70,7 +71,8 @@ class ArmDomain final : public Domain {
   const ArmModel& model() const { return model_; }
   const ArmOptions& options() const { return options_; }
   const ArmInstances& instances() const { return inst_; }
-  // Measured after settling the scene (spec §7.1): where episodes start and the object rest height.
+  // Measured after settling the scene (spec §7.1): where episodes start and the object rest height
+  // (reach: the parked object's, on the floor).
   const Vec3& initial_grip() const { return initial_grip_; }
   double height_offset() const { return height_offset_; }
   // Overwrites instance i's state directly (tests, constructed scenes); refreshes its readout.
@@ -83,6 +85,8 @@ class ArmDomain final : public Domain {
   ArmWorld& world_of(int i) const { return *worlds_[i / options_.instances_per_world]; }
   int slot_of(int i) const { return i % options_.instances_per_world; }
   float reward_of(double d) const;
+  // Reach's achieved goal is the grip point, the object tasks' the object.
+  bool reach() const { return model_.task == Task::kReach; }
 
   DomainSpec spec_;
   int n_;
@@ -100,5 +104,6 @@ class ArmDomain final : public Domain {
 // Registry factories: read and validate the domain options from config.
 std::unique_ptr<Domain> make_pickplace_domain(int n, const Config& config);
 std::unique_ptr<Domain> make_slide_domain(int n, const Config& config);
+std::unique_ptr<Domain> make_reach_domain(int n, const Config& config);
 
 }  // namespace tp::arm

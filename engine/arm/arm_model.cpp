@@ -16,6 +16,7 @@ namespace tp::arm {
 // Defined in the generated arm_model_data.cpp (the contents of data/arm/*.model).
 extern const char* const kPickPlaceModelText;
 extern const char* const kSlideModelText;
+extern const char* const kReachModelText;
 
 namespace {
 
@@ -118,8 +119,8 @@ class Reader {
 ArmModel parse_arm_model(const std::string& text, const std::string& origin) {
   Reader r(text, origin);
   ArmModel m;
-  m.task =
-      r.word("task", {"pick_and_place", "slide"}) == "slide" ? Task::kSlide : Task::kPickAndPlace;
+  const std::string task = r.word("task", {"pick_and_place", "slide", "reach"});
+  m.task = task == "slide" ? Task::kSlide : task == "reach" ? Task::kReach : Task::kPickAndPlace;
   m.physics_dt = r.number("physics_dt", 1e-4, 0.05);
   m.substeps = static_cast<int>(r.number("substeps", 1, 1000));
   m.max_steps = static_cast<int>(r.number("max_steps", 1, 100000));
@@ -188,8 +189,15 @@ ArmModel load_arm_model(const std::string& path) {
 }
 
 ArmModel default_arm_model(Task task) {
-  return task == Task::kSlide ? parse_arm_model(kSlideModelText, "data/arm/slide.model")
-                              : parse_arm_model(kPickPlaceModelText, "data/arm/pickplace.model");
+  switch (task) {
+    case Task::kSlide:
+      return parse_arm_model(kSlideModelText, "data/arm/slide.model");
+    case Task::kReach:
+      return parse_arm_model(kReachModelText, "data/arm/reach.model");
+    case Task::kPickAndPlace:
+      break;
+  }
+  return parse_arm_model(kPickPlaceModelText, "data/arm/pickplace.model");
 }
 
 }  // namespace tp::arm

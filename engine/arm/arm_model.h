@@ -8,7 +8,8 @@ namespace tp::arm {
 
 using Vec3 = std::array<double, 3>;
 
-enum class Task { kPickAndPlace, kSlide };
+// kReach: the gripper itself must reach the goal; its object is parked out of reach (docs/arm.md).
+enum class Task { kPickAndPlace, kSlide, kReach };
 enum class ObjectShape { kBox, kCylinder };
 
 // Values of a task model file (data/arm/*.model); see data/arm/README.md for the format.
@@ -71,7 +72,8 @@ struct ArmModel {
 ArmModel parse_arm_model(const std::string& text, const std::string& origin);
 // Reads and parses a model file.
 ArmModel load_arm_model(const std::string& path);
-// The built-in model of a task ("pickplace" or "slide"), embedded from data/arm/ at build time.
+// The built-in model of a task ("pickplace", "slide" or "reach"), embedded from data/arm/ at build
+// time.
 ArmModel default_arm_model(Task task);
 
 }  // namespace tp::arm

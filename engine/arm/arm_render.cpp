@@ -128,6 +128,7 @@ void draw_view(cairo_t* cr, const View& v, const ArmModel& m, double threshold,
                const std::vector<ArmFrame>& frames, int upto, int ax_b) {
   const ArmFrame& f = frames[upto];
   const bool top = ax_b == 1;
+  const bool object = m.task != Task::kReach;  // reach's parked object is not part of the scene
   cairo_save(cr);
   cairo_rectangle(cr, v.x0, v.y0, v.w, v.h);
   cairo_clip(cr);
@@ -171,17 +172,20 @@ void draw_view(cairo_t* cr, const View& v, const ArmModel& m, double threshold,
   cairo_line_to(cr, v.px(f.goal[0]), v.py(f.goal[ax_b]) + 6);
   cairo_stroke(cr);
   // Trails.
-  rgb(cr, 0xE67E22, 0.8);
-  trail(cr, v, frames, upto, true, ax_b);
+  if (object) {
+    rgb(cr, 0xE67E22, 0.8);
+    trail(cr, v, frames, upto, true, ax_b);
+  }
   rgb(cr, 0x2E86C1, 0.8);
   trail(cr, v, frames, upto, false, ax_b);
-  // Object.
-  rgb(cr, 0xD35400);
-  fill_polygon(cr, v, object_outline(m, f, 0, ax_b));
-  cairo_fill_preserve(cr);
-  rgb(cr, 0x6E2C00);
-  cairo_set_line_width(cr, 1.2);
-  cairo_stroke(cr);
+  if (object) {
+    rgb(cr, 0xD35400);
+    fill_polygon(cr, v, object_outline(m, f, 0, ax_b));
+    cairo_fill_preserve(cr);
+    rgb(cr, 0x6E2C00);
+    cairo_set_line_width(cr, 1.2);
+    cairo_stroke(cr);
+  }
   // Gripper: palm outline and the two fingers.
   const Vec3& g = f.grip;
   const Vec3& ph = m.palm_half;
@@ -217,6 +221,7 @@ void draw_view(cairo_t* cr, const View& v, const ArmModel& m, double threshold,
   rgb(cr, 0x111111);
   cairo_set_line_width(cr, 1.2);
   for (const Vec3* p : {&frames[0].grip, &frames[0].obj}) {
+    if (p == &frames[0].obj && !object) continue;
     cairo_arc(cr, v.px((*p)[0]), v.py((*p)[ax_b]), 5, 0, 2 * M_PI);
     cairo_stroke(cr);
   }
@@ -269,10 +274,15 @@ void draw_arm_png(const ArmModel& m, double threshold, const std::vector<ArmFram
     lo[k] = m.table_center[k] - m.table_half[k];
     hi[k] = m.table_center[k] + m.table_half[k];
   }
+  const bool object = m.task != Task::kReach;
   for (const ArmFrame& f : frames) {
     for (int k = 0; k < 3; ++k) {
-      lo[k] = std::min({lo[k], f.grip[k] - 0.07, f.obj[k] - 0.05, f.goal[k] - threshold});
-      hi[k] = std::max({hi[k], f.grip[k] + 0.07, f.obj[k] + 0.05, f.goal[k] + threshold});
+      lo[k] = std::min({lo[k], f.grip[k] - 0.07, f.goal[k] - threshold});
+      hi[k] = std::max({hi[k], f.grip[k] + 0.07, f.goal[k] + threshold});
+      if (object) {
+        lo[k] = std::min(lo[k], f.obj[k] - 0.05);
+        hi[k] = std::max(hi[k], f.obj[k] + 0.05);
+      }
     }
   }
   hi[2] = std::max(hi[2], frames[upto].grip[2] + m.palm_offset_z + m.palm_half[2]);
@@ -289,12 +299,13 @@ void draw_arm_png(const ArmModel& m, double threshold, const std::vector<ArmFram
   const ArmFrame& f = frames[upto];
   rgb(cr, 0x111111);
   text(cr, 20, 28, title, 18);
+  char object_z[32] = "";
+  if (object) std::snprintf(object_z, sizeof object_z, "   object z %.3f", f.obj[2]);
   char line[256];
   std::snprintf(line, sizeof line,
-                "step %d / %d   distance %.3f m   reward %.2f   %s   object z %.3f   fingers q "
-                "%.3f %.3f",
-                upto, static_cast<int>(frames.size()) - 1, f.distance, f.reward,
-                f.distance < threshold ? "SUCCESS (d < threshold)" : "not at goal", f.obj[2],
+                "step %d / %d   distance %.3f m   reward %.2f   %s%s   fingers q %.3f %.3f", upto,
+                static_cast<int>(frames.size()) - 1, f.distance, f.reward,
+                f.distance < threshold ? "SUCCESS (d < threshold)" : "not at goal", object_z,
                 f.finger_q[0], f.finger_q[1]);
   text(cr, 20, 52, line, 14);
   // Legend.
@@ -303,12 +314,14 @@ void draw_arm_png(const ArmModel& m, double threshold, const std::vector<ArmFram
                                                     {0xE67E22, "object trail"},
                                                     {0x27AE60, "goal (success ball)"},
                                                     {0xC0392B, "reach limit"}};
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0, slot = 0; k < 4; ++k) {
+    if (k == 1 && !object) continue;
     rgb(cr, items[k].first);
-    cairo_rectangle(cr, lx + 130 * k, ly - 10, 14, 10);
+    cairo_rectangle(cr, lx + 130 * slot, ly - 10, 14, 10);
     cairo_fill(cr);
     rgb(cr, 0x222222);
-    text(cr, lx + 130 * k + 18, ly, items[k].second, 12);
+    text(cr, lx + 130 * slot + 18, ly, items[k].second, 12);
+    ++slot;
   }
   cairo_destroy(cr);
   const cairo_status_t st = cairo_surface_write_to_png(surface, path.c_str());

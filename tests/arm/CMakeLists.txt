@@ -1,6 +1,6 @@
-# tests/arm/: the pick-and-place and slide domains (fast), plus the arm measuring tools of bench/.
-tp_add_gtest(test_arm_domain test_arm_domain.cpp test_arm_world_layout.cpp LIBS tp_engine tp_batch
-             LABELS fast)
+# tests/arm/: the pick-and-place, slide and reach domains (fast), plus the arm measuring tools of bench/.
+tp_add_gtest(test_arm_domain test_arm_domain.cpp test_arm_world_layout.cpp test_arm_reach.cpp
+             LIBS tp_engine tp_batch LABELS fast)
 # Own binary: it replaces the global operator new to count allocations.
 tp_add_gtest(test_arm_allocation test_arm_allocation.cpp LIBS tp_arm LABELS fast)
 

@@ -76,7 +76,9 @@ void run_without_allocating(const std::string& task, const std::string& physics,
   cfg.set("physics", physics);
   cfg.set("instances_per_world", static_cast<double>(per_world));
   const int n = 8;
-  auto domain = task == "slide" ? make_slide_domain(n, cfg) : make_pickplace_domain(n, cfg);
+  auto domain = task == "slide"   ? make_slide_domain(n, cfg)
+                : task == "reach" ? make_reach_domain(n, cfg)
+                                  : make_pickplace_domain(n, cfg);
   Domain& d = *domain;
   std::vector<float> act(n * 4), obs(n * 28), rew(n);
   std::vector<uint8_t> term(n), trunc(n);
@@ -101,7 +103,7 @@ void run_without_allocating(const std::string& task, const std::string& physics,
 }
 
 TEST(ArmAllocation, StepsAndResetsAllocateNothingAfterConstruction) {
-  for (const std::string task : {"pickplace", "slide"}) {
+  for (const std::string task : {"pickplace", "slide", "reach"}) {
     for (const std::string physics : {"faithful", "fast"}) {
       for (int per_world : {1, 4}) run_without_allocating(task, physics, per_world);
     }

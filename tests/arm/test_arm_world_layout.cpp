@@ -19,7 +19,9 @@ namespace {
 std::unique_ptr<ArmDomain> make(const std::string& task, int n, int per_world) {
   Config cfg;
   cfg.set("instances_per_world", static_cast<double>(per_world));
-  auto d = task == "slide" ? make_slide_domain(n, cfg) : make_pickplace_domain(n, cfg);
+  auto d = task == "slide"   ? make_slide_domain(n, cfg)
+           : task == "reach" ? make_reach_domain(n, cfg)
+                             : make_pickplace_domain(n, cfg);
   cfg.reject_unknown(task);
   return std::unique_ptr<ArmDomain>(static_cast<ArmDomain*>(d.release()));
 }
@@ -132,7 +134,7 @@ bool same_instance(const Record& a, const Record& b, int n, int i) {
 
 TEST(ArmWorldLayout, SeveralInstancesPerWorldAreBitIdenticalToOnePerWorld) {
   const int n = 13, steps = 70;  // 13: the last world is short for K = 4 and K = 8
-  for (const std::string task : {"pickplace", "slide"}) {
+  for (const std::string task : {"pickplace", "slide", "reach"}) {
     const Record ref = run(task, n, 1, steps, {}, false);
     for (int k : {4, 8}) {
       struct Variant {
@@ -157,7 +159,7 @@ TEST(ArmWorldLayout, SeveralInstancesPerWorldAreBitIdenticalToOnePerWorld) {
 
 TEST(ArmWorldLayout, NeighbourResetsDivergenceAndSnapshotsDoNotLeak) {
   const int n = 10, steps = 45, k = 4;
-  for (const std::string task : {"pickplace", "slide"}) {
+  for (const std::string task : {"pickplace", "slide", "reach"}) {
     const Record ref = run(task, n, 1, steps, {}, false, {}, 30);
     // Instances 1-3 share world 0 with instance 0; 5 shares world 1 with 4, 6 and 7.
     const std::vector<Disturbance> disturb = {{8, Disturbance::kLoadSnapshot, 1},

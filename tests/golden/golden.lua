@@ -128,7 +128,8 @@ elseif case == "rp_pickplace" then
     threads = 2, deterministic = true }))
 elseif case == "evaluate" then
   -- Every built-in policy on every domain.
-  local domains = { { "tank", { episode_steps = 160 } }, { "pickplace", {} }, { "slide", {} } }
+  local domains = { { "tank", { episode_steps = 160 } }, { "pickplace", {} }, { "slide", {} },
+    { "reach", {} } }
   for _, d in ipairs(domains) do
     for _, p in ipairs({ "demonstrator", "random", "idle" }) do
       emit(d[1] .. "." .. p, taskphase.evaluate(d[1], { policy = p, episodes = 3, seed = 7,

@@ -20,7 +20,7 @@ TEST(GoldenOutputs, EvaluateBuiltinPolicies) {
 TEST(GoldenOutputs, Render) {
   TempDir dir;
   std::string text;
-  for (const std::string domain : {"tank", "pickplace", "slide"}) {
+  for (const std::string domain : {"tank", "pickplace", "slide", "reach"}) {
     for (const std::string policy : {"demonstrator", "random", "idle"}) {
       std::vector<std::string> args{"render", domain, "--policy", policy,
                                     "--seed", "2",    "-o",       dir.file("x.png")};

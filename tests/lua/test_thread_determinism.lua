@@ -26,7 +26,7 @@ local function train(domain, threads, per_world, with_airl, seed)
   return table.concat(out, "\n")
 end
 
-for _, domain in ipairs { "tank", "pickplace", "slide" } do
+for _, domain in ipairs { "tank", "pickplace", "slide", "reach" } do
   for _, with_airl in ipairs { false, true } do
     local what = domain .. (with_airl and ", PPO on an AIRL reward" or ", PPO with the demonstrator mixed in")
     t.test(what .. ": 1, 2 and 4 threads" .. (domain == "tank" and "" or ", 1 and 4 instances per world"), function()
