@@ -23,6 +23,7 @@ const std::map<std::string, Factory>& factories() {
       {"pickplace", arm::make_pickplace_domain},
       {"slide", arm::make_slide_domain},
       {"pendulum", pendulum::make_pendulum_domain},
+      {"reach", arm::make_reach_domain},
   };
   return table;
 }

@@ -7,7 +7,7 @@ local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/?.lua;" .. package.path
 local t = require("harness")
 
-local ARM = { pickplace = true, slide = true }
+local ARM = { pickplace = true, slide = true, reach = true }
 
 local function train(domain, threads, per_world, with_airl, seed)
   local opts = { n = 6, seed = seed or 3, threads = threads }
@@ -30,7 +30,7 @@ local function train(domain, threads, per_world, with_airl, seed)
   return table.concat(out, "\n")
 end
 
-for _, domain in ipairs { "tank", "pickplace", "slide", "pendulum" } do
+for _, domain in ipairs { "tank", "pickplace", "slide", "reach", "pendulum" } do
   for _, with_airl in ipairs { false, true } do
     local what = domain .. (with_airl and ", PPO on an AIRL reward" or ", PPO with the demonstrator mixed in")
     t.test(what .. ": 1, 2 and 4 threads" .. (ARM[domain] and ", 1 and 4 instances per world" or ""), function()
