@@ -245,6 +245,7 @@ function M.main(method, args)
     final.final_eval_score, final.final_eval_se = ev.eval_score, ev.eval_score_se
     final.final_eval_sampled_score, final.final_eval_sampled_se = es.eval_score, es.eval_score_se
     run:log(loop.iter, { final_eval_score = ev.eval_score, final_eval_se = ev.eval_score_se,
+      final_eval_return = ev.eval_return,
       final_eval_sampled_score = es.eval_score, final_eval_sampled_se = es.eval_score_se },
       { env_steps = loop.env_steps })
     if not args.quiet then

@@ -228,10 +228,13 @@ end
 -- 2.5 M steps for pick-and-place; `quick` stops at 500 k. The off-policy state holds the replay
 -- buffer (up to 1 M transitions, ~260 MB), so checkpoints are rare and each replaces the last.
 local function her(domain, preset)
-  if not ARM[domain] then
-    error(("her: domain '%s' has no goal access yet; choose pickplace | slide"):format(domain), 3)
+  if not ARM[domain] and domain ~= "reach" then
+    error(("her: domain '%s' has no goal access yet; choose pickplace | slide | reach"):format(domain), 3)
   end
   local p = { env = {}, n = 2, steps = 100, her = {} }
+  -- reach's rewards are gym's -1/0 (pick-and-place and slide: the paper's 0/1), so its returns
+  -- lie in [-1/(1 - gamma), 0], the reference's own clip.
+  if domain == "reach" then p.her.target_low, p.her.target_high = -50, 0 end
   p.budget = preset == "paper" and 2500000 or 500000
   p.eval_every, p.eval_episodes = 100, 20
   p.checkpoint_every = 1000
@@ -248,8 +251,9 @@ function M.get(method, domain, preset)
   if preset ~= "quick" and preset ~= "paper" then
     error(("preset = '%s' is not allowed; choose quick | paper"):format(tostring(preset)), 2)
   end
+  if domain == "reach" and method == "her" then return her(domain, preset) end
   if domain ~= "tank" and not ARM[domain] then
-    error(("domain = '%s' is not allowed; choose tank | pickplace | slide"):format(tostring(domain)), 2)
+    error(("domain = '%s' is not allowed; choose tank | pickplace | slide (reach: the her method only)"):format(tostring(domain)), 2)
   end
   if method == "rnd" then return rnd(domain, preset) end
   if method == "her" then return her(domain, preset) end
