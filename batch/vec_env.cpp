@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 
 #include "core/bytes.h"
 #include "core/rng.h"
@@ -166,6 +167,17 @@ void VecEnv::load_state(const std::vector<uint8_t>& bytes) {
   ep_len_ = std::move(len);
   ep_index_ = std::move(idx);
   pending_.clear();
+}
+
+void VecEnv::restore(int i, const std::vector<uint8_t>& domain_state, const float* obs,
+                     int64_t episode_step) {
+  if (i < 0 || i >= n_)
+    throw std::out_of_range("restore: instance " + std::to_string(i) + " of " + std::to_string(n_));
+  if (episode_step < 0) throw std::invalid_argument("restore: negative episode step");
+  domain_->set_state(i, domain_state);
+  std::copy(obs, obs + obs_dim_, obs_.begin() + size_t(i) * obs_dim_);
+  ep_len_[i] = episode_step;
+  ep_return_[i] = 0.0;
 }
 
 }  // namespace tp

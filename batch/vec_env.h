@@ -73,6 +73,11 @@ class VecEnv {
   // counters, so a checkpointed run resumes bit-identically.
   std::vector<uint8_t> save_state() const;
   void load_state(const std::vector<uint8_t>& bytes);
+  // Puts instance i into a state saved earlier (Domain::get_state) `episode_step` steps into an
+  // episode whose observation there was `obs`: the episode goes on from it, its return counted
+  // from here. For starting episodes from demonstration states.
+  void restore(int i, const std::vector<uint8_t>& domain_state, const float* obs,
+               int64_t episode_step);
 
   Domain& domain() { return *domain_; }
   const Domain& domain() const { return *domain_; }

@@ -16,7 +16,7 @@ namespace tp {
 namespace {
 
 constexpr uint32_t kOffMagic = 0x46464F54;  // "TOFF"
-constexpr uint32_t kOffVersion = 1;
+constexpr uint32_t kOffVersion = 2;         // 2: demonstration states (1 is read too)
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -69,6 +69,8 @@ void read_off_policy_def(const Config& c, OffPolicyDef& d) {
                       " must be smaller than 'batch' = " + std::to_string(d.batch));
   if (d.demo_batch > 0 && d.demo_episodes == 0)
     throw ConfigError("config key 'demo_batch' needs 'demo_episodes' > 0 to draw from");
+  if (d.demo_resets > 0 && d.demo_episodes == 0)
+    throw ConfigError("config key 'demo_resets' needs 'demo_episodes' > 0 to start from");
   d.ddpg.seed = derive_seed(d.seed, 0x44445047);
 }
 
@@ -125,20 +127,32 @@ void OffPolicyAgent::collect_demonstrations(OffPolicyStats& st) {
   demo_ = std::make_unique<ReplayBuffer>(
       ReplayShape{od, ad, gd, n, int64_t(def_.demo_episodes) * T + int64_t(n) * T});
   std::vector<float> obs(size_t(n) * od), act(size_t(n) * ad), scaled(size_t(n) * ad);
+  // Each instance's running demonstration episode's states, kept once the episode is.
+  std::vector<std::vector<DemoState>> staged(def_.demo_resets > 0 ? size_t(n) : 0);
   // Steps that began under the agent are not demonstrations: the agent's staged steps are kept
   // in its own buffer, and every instance's demonstration starts where the instance stands.
   while (demo_->episodes() < def_.demo_episodes) {
     std::copy(env_->obs(), env_->obs() + size_t(n) * od, obs.begin());
+    for (size_t i = 0; i < staged.size(); ++i)
+      staged[i].push_back({env_->domain().get_state(int(i)),
+                           std::vector<float>(obs.begin() + i * od, obs.begin() + (i + 1) * od),
+                           env_->episode_step(int(i))});
     env_->demonstrate(act.data());
     to_scaled(act.data(), n, scaled.data());
     env_->step(act.data());
     for (int i = 0; i < n; ++i) {
       const bool end = env_->terminated()[i] || env_->truncated()[i];
       const float* next = end ? env_->final_obs() + size_t(i) * od : env_->obs() + size_t(i) * od;
-      if (demo_->episodes() < def_.demo_episodes)
+      const bool keep = demo_->episodes() < def_.demo_episodes;
+      if (keep)
         demo_->add(i, &obs[size_t(i) * od], &scaled[size_t(i) * ad], env_->reward()[i], next,
                    env_->terminated()[i] != 0,
                    gd ? env_->achieved_goal() + size_t(i) * gd : nullptr, end);
+      if (!staged.empty() && end) {
+        if (keep)
+          for (DemoState& d : staged[size_t(i)]) demo_states_.push_back(std::move(d));
+        staged[size_t(i)].clear();
+      }
       // The agent's buffer never sees a demonstrator step: its running episodes restart here.
       buffer_.discard_staged(i);
     }
@@ -149,6 +163,15 @@ void OffPolicyAgent::collect_demonstrations(OffPolicyStats& st) {
   for (int i = 0; i < n; ++i) demo_->discard_staged(i);
   env_->take_episodes();  // the demonstrator's episodes are not the agent's
   st.demo_steps = demo_steps_;
+}
+
+bool OffPolicyAgent::maybe_reset_to_demonstration(int i) {
+  if (def_.demo_resets <= 0 || demo_states_.empty()) return false;
+  if (!(explore_rng_.uniform() < def_.demo_resets)) return false;
+  const auto k = size_t(explore_rng_.uniform() * double(demo_states_.size()));
+  const DemoState& d = demo_states_[std::min(k, demo_states_.size() - 1)];
+  env_->restore(i, d.state, d.obs.data(), d.step);
+  return true;
 }
 
 OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
@@ -196,6 +219,7 @@ OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
                   env_->terminated()[i] != 0, gd ? env_->achieved_goal() + size_t(i) * gd : nullptr,
                   end);
       reward_sum += env_->reward()[i];
+      if (end && maybe_reset_to_demonstration(i)) ++st.demo_starts;
     }
     total_env_steps_ += n;
   }
@@ -321,6 +345,12 @@ std::vector<uint8_t> OffPolicyAgent::checkpoint() const {
   w.put<int64_t>(total_env_steps_);
   w.put<int64_t>(iteration_);
   w.put<int64_t>(demo_steps_);
+  w.put<uint64_t>(demo_states_.size());
+  for (const DemoState& d : demo_states_) {
+    w.put_vector(d.state);
+    w.put_vector(d.obs);
+    w.put<int64_t>(d.step);
+  }
   return seal(w.bytes());
 }
 
@@ -331,7 +361,7 @@ std::unique_ptr<OffPolicyAgent> OffPolicyAgent::load(const std::vector<uint8_t>&
   if (r.get<uint32_t>() != kOffMagic)
     throw std::runtime_error("not a taskphase off-policy (DDPG/TD3/HER) checkpoint");
   const uint32_t version = r.get<uint32_t>();
-  if (version != kOffVersion)
+  if (version != kOffVersion && version != 1)
     throw std::runtime_error("off-policy checkpoint version " + std::to_string(version) +
                              " is not supported (expected " + std::to_string(kOffVersion) + ")");
   OffPolicyDef def;
@@ -361,6 +391,19 @@ std::unique_ptr<OffPolicyAgent> OffPolicyAgent::load(const std::vector<uint8_t>&
   a->total_env_steps_ = r.get<int64_t>();
   a->iteration_ = r.get<int64_t>();
   a->demo_steps_ = r.get<int64_t>();
+  if (version >= 2) {
+    const uint64_t count = r.get<uint64_t>();
+    if (count > (uint64_t(1) << 31))
+      throw std::runtime_error("off-policy checkpoint: demonstration state count out of range");
+    a->demo_states_.resize(count);
+    for (DemoState& d : a->demo_states_) {
+      d.state = r.get_vector<uint8_t>();
+      d.obs = r.get_vector<float>();
+      d.step = r.get<int64_t>();
+      if (d.obs.size() != size_t(env.obs_dim()) || d.step < 0)
+        throw std::runtime_error("off-policy checkpoint: a demonstration state does not fit");
+    }
+  }
   r.expect_done();
   return a;
 }

@@ -36,6 +36,10 @@ namespace tp {
 //   demo_episodes       demonstrator episodes collected into a demonstration buffer before the
 //                       first update (Nair et al.: 100); each batch then draws demo_batch rows
 //                       from it, relabelled like the rest, for the cloning loss and Q-filter
+//   demo_resets         probability that an agent episode starts from a state of a demonstration
+//                       episode (uniform over their steps, with that episode's goal) instead of a
+//                       fresh reset: Nair et al.'s resets to demonstration states, which the
+//                       released code never did (so 0 by default); needs demo_episodes
 enum class TargetSync { every_actor_step, per_iteration };
 inline std::span<const char* const> field_names(TargetSync) {
   static constexpr const char* names[] = {"every_actor_step", "per_iteration"};
@@ -53,6 +57,7 @@ inline std::span<const char* const> field_names(TargetSync) {
   X(int, relabel_k, "relabel_k", 0, 0, 64)                                      \
   X(int, demo_episodes, "demo_episodes", 0, 0, 1 << 20)                         \
   X(int, demo_batch, "demo_batch", 0, 0, 1 << 20)                               \
+  X(double, demo_resets, "demo_resets", 0.0, 0.0, 1.0)                          \
   X(uint64_t, seed, "seed", 1, 0, INT64_MAX)
 
 struct OffPolicyDef {
@@ -80,6 +85,7 @@ void read_off_policy_def(const Config& c, OffPolicyDef& d);
   X(int64_t, total_updates, 0)    \
   X(int64_t, buffer_size, 0)      \
   X(int64_t, demo_buffer_size, 0) \
+  X(int64_t, demo_starts, 0)      \
   X(double, mean_reward, 0.0)     \
   X(double, collect_seconds, 0.0) \
   X(double, update_seconds, 0.0)  \
@@ -141,6 +147,9 @@ class OffPolicyAgent : public BatchPolicy {
  private:
   OffPolicyAgent() = default;
   void collect_demonstrations(OffPolicyStats& st);
+  // Instance i's episode just ended: with probability demo_resets, continue it from a
+  // demonstration state instead of the fresh reset. Returns whether it did.
+  bool maybe_reset_to_demonstration(int i);
   void to_env(const float* scaled, int n, float* out) const;
   void to_scaled(const float* env_act, int n, float* out) const;
   GoalRewardFn goal_reward() const;
@@ -150,6 +159,13 @@ class OffPolicyAgent : public BatchPolicy {
   std::unique_ptr<Ddpg> ddpg_;
   ReplayBuffer buffer_;
   std::unique_ptr<ReplayBuffer> demo_;
+  // A state of a demonstration episode to start agent episodes from (demo_resets > 0 only).
+  struct DemoState {
+    std::vector<uint8_t> state;  // Domain::get_state
+    std::vector<float> obs;
+    int64_t step = 0;  // steps into its episode
+  };
+  std::vector<DemoState> demo_states_;
   std::vector<float> scale_, offset_;  // env action = offset + scale * a
   Rng explore_rng_, sample_rng_;
   int64_t total_env_steps_ = 0, iteration_ = 0, demo_steps_ = 0;

@@ -400,5 +400,60 @@ TEST(OffPolicyAgent, HindsightRelabellingLearnsASparseGoalTask) {
   EXPECT_GE(goal_walk_success(agent), 0.9);
 }
 
+TEST(OffPolicyAgent, DemonstrationResetsStartEpisodesFromDemonstrationStates) {
+  OffPolicyDef def = td3_on_tiny();
+  def.relabel_k = 4;
+  def.demo_episodes = 6;
+  def.demo_batch = 16;
+  def.demo_resets = 1.0;
+  auto env = tiny_env(TinyKind::goal_walk, 4, 1);
+  OffPolicyAgent agent(def, *env);
+  int64_t starts = 0, ended = 0, matched = 0;
+  for (int k = 0; k < 6 * 40; ++k) {
+    const OffPolicyStats st = agent.iterate(4);
+    starts += st.demo_starts;
+    ended += int64_t(st.episodes.size());
+    for (const auto& e : st.episodes) {
+      // With probability 1 the instance goes on from a state of a stored demonstration: its
+      // observation is one of theirs, and its step count is that state's (39 - left).
+      const ReplayBuffer& demo = *agent.demo_buffer();
+      const float* o = env->obs() + 2 * e.instance;
+      bool found = false;
+      for (int64_t j = 0; j < demo.size() && !found; ++j) {
+        const int64_t r = demo.index(j);
+        found = demo.obs(r)[0] == o[0] && demo.obs(r)[1] == o[1] &&
+                39 - demo.left(r) == env->episode_step(e.instance);
+      }
+      matched += found;
+    }
+  }
+  EXPECT_EQ(starts, ended);
+  EXPECT_EQ(matched, ended);
+  // Going on from a uniform step of a 40-step demonstration, an episode leaves the agent fewer
+  // than 40 steps (its length, counted from the demonstration's start, stays 40): more episodes
+  // end in 240 steps per instance than the 4 x 6 of fresh resets.
+  EXPECT_GT(ended, 4 * 6 + 8);
+  // The demonstration states are part of the checkpoint: a resumed agent goes on identically.
+  const auto ck = agent.checkpoint();
+  const auto es = env->save_state();
+  agent.iterate(4 * 40);
+  const auto after = agent.checkpoint();
+  auto env2 = tiny_env(TinyKind::goal_walk, 4, 1);
+  env2->load_state(es);
+  auto resumed = OffPolicyAgent::load(ck, *env2);
+  resumed->iterate(4 * 40);
+  EXPECT_EQ(after, resumed->checkpoint());
+  // Bad input: resets need demonstrations to start from.
+  Config c;
+  c.set("demo_resets", 0.5);
+  OffPolicyDef none = td3_on_tiny();
+  try {
+    read_off_policy_def(c, none);
+    ADD_FAILURE() << "demo_resets without demo_episodes was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("demo_resets"), std::string::npos);
+  }
+}
+
 }  // namespace
 }  // namespace tp

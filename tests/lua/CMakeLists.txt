@@ -70,3 +70,8 @@ add_test(NAME lua.reference_ppo
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_reference_pendulum.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR} ppo -250)
 set_tests_properties(lua.reference_td3 lua.reference_ppo PROPERTIES LABELS slow TIMEOUT 600)
+# HER without demonstrations on the arm's reach task, seed 1, 6,000 steps (about 1.5 min).
+add_test(NAME lua.reference_her_reach
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_reference_reach.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.reference_her_reach PROPERTIES LABELS slow TIMEOUT 600)
