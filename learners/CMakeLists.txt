@@ -1,6 +1,6 @@
 # learners/: Eigen networks, Adam, PPO with the demonstrator term and RND, behaviour cloning,
-# AIRL and the training Agent; the off-policy core (replay, hindsight relabelling, DDPG/TD3) and
-# its agent. Drives domains only through batch/ (VecEnv), never the engine.
+# AIRL and the training Agent; the off-policy core (replay, hindsight relabelling, DDPG/TD3), its
+# agent and SAIL on it. Drives domains only through batch/ (VecEnv), never the engine.
 add_library(tp_learners STATIC
   memory.cpp
   gemm.cpp
@@ -18,7 +18,10 @@ add_library(tp_learners STATIC
   hindsight.cpp
   ddpg.cpp
   off_policy_agent.cpp
-  off_policy_bench.cpp)
+  off_policy_bench.cpp
+  teacher_buffer.cpp
+  sail_discriminator.cpp
+  sail.cpp)
 target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_batch tp_core Threads::Threads
                       ${CMAKE_DL_LIBS})
 # sqrt/exp without errno let the element-wise passes (Adam above all) vectorise; this changes no

@@ -160,7 +160,13 @@ OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
                       " must be a positive multiple of the env's " + std::to_string(n) +
                       " instances");
   OffPolicyStats st;
-  if (def_.demo_episodes > 0 && !demo_) collect_demonstrations(st);
+  if (def_.demo_episodes > 0 && !demo_) {
+    if (!ext_) {
+      collect_demonstrations(st);
+    } else if (!ext_->has_demonstrations()) {
+      demo_steps_ += ext_->demonstrate(*this, *env_);
+    }
+  }
   obs_.resize(size_t(n) * od);
   act_.resize(size_t(n) * ad);
   act_env_.resize(size_t(n) * ad);
@@ -192,9 +198,11 @@ OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
     for (int i = 0; i < n; ++i) {
       const bool end = env_->terminated()[i] || env_->truncated()[i];
       const float* next = end ? env_->final_obs() + size_t(i) * od : env_->obs() + size_t(i) * od;
+      const int64_t length = buffer_.staged(i) + 1;
       buffer_.add(i, &obs_[size_t(i) * od], &act_[size_t(i) * ad], env_->reward()[i], next,
                   env_->terminated()[i] != 0, gd ? env_->achieved_goal() + size_t(i) * gd : nullptr,
                   end);
+      if (ext_ && end) ext_->episode_stored(buffer_, i, length);
       reward_sum += env_->reward()[i];
     }
     total_env_steps_ += n;
@@ -205,9 +213,10 @@ OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
 
   const auto t1 = std::chrono::steady_clock::now();
   int64_t updates = 0;
-  if (total_env_steps_ >= def_.start_steps && buffer_.size() > 0)
-    updates = std::llround(double(steps) * def_.updates_per_step);
-  const int demo_rows = demo_ ? def_.demo_batch : 0;
+  const bool learning = total_env_steps_ >= def_.start_steps && buffer_.size() > 0;
+  if (learning) updates = std::llround(double(steps) * def_.updates_per_step);
+  if (ext_) ext_->before_updates(buffer_, steps, learning);
+  const int demo_rows = demo_ ? def_.demo_batch : ext_ ? ext_->batch_rows(def_.demo_batch) : 0;
   resize_batch(batch_, def_.batch, od, ad);
   batch_.demo = demo_rows;
   const GoalRewardFn reward = goal_reward();
@@ -216,9 +225,13 @@ OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
   for (int64_t u = 0; u < updates; ++u) {
     sample_transitions(buffer_, 0, def_.batch - demo_rows, def_.relabel_k, reward, sample_rng_,
                        batch_);
-    if (demo_rows > 0)
+    if (demo_rows > 0 && ext_) {
+      ext_->sample(def_.batch - demo_rows, demo_rows, sample_rng_, batch_);
+    } else if (demo_rows > 0) {
       sample_transitions(*demo_, def_.batch - demo_rows, demo_rows, def_.relabel_k, reward,
                          sample_rng_, batch_);
+    }
+    if (ext_) ext_->rewrite_rewards(batch_);
     const DdpgStats s = ddpg_->update(batch_, def_.target_sync == TargetSync::every_actor_step);
     sum.critic_loss += s.critic_loss;
     sum.q_mean += s.q_mean;
@@ -285,6 +298,7 @@ OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
       if (keys[k] == "score") st.score = info[k] / m;
     }
   }
+  if (ext_) ext_->report(st.extension);
   return st;
 }
 

@@ -16,6 +16,7 @@
 #include "core/fields.h"
 #include "learners/ddpg.h"
 #include "learners/hindsight.h"
+#include "learners/off_policy_extension.h"
 #include "learners/replay_buffer.h"
 
 namespace tp {
@@ -94,7 +95,8 @@ struct OffPolicyStats {
   DdpgStats update;
   std::vector<EpisodeRecord> episodes;
   std::optional<double> mean_return, score;
-  std::vector<std::pair<std::string, double>> info;  // episode_keys means
+  std::vector<std::pair<std::string, double>> info;       // episode_keys means
+  std::vector<std::pair<std::string, double>> extension;  // an extension's statistics (SAIL)
 };
 
 template <class F>
@@ -105,6 +107,7 @@ void for_each_scalar(const OffPolicyStats& s, F&& f) {
   for_each_field(s.update, f);
   if (s.mean_return) f("mean_return", *s.mean_return);
   if (s.score) f("score", *s.score);
+  for (const auto& [name, value] : s.extension) f(name.c_str(), value);
 }
 
 class OffPolicyAgent : public BatchPolicy {
@@ -120,6 +123,11 @@ class OffPolicyAgent : public BatchPolicy {
   int64_t total_env_steps() const { return total_env_steps_; }
   int64_t iteration() const { return iteration_; }
   const DomainSpec& env_spec() const { return env_->spec(); }
+
+  // Attaches an extension (learners/off_policy_extension.h; SAIL), which must outlive the agent's
+  // iterate() calls; null detaches. Its state is not part of checkpoint().
+  void set_extension(OffPolicyExtension* ext) { ext_ = ext; }
+  OffPolicyExtension* extension() const { return ext_; }
 
   // Collects `steps` env steps (a multiple of the instances; 0 = one per instance), then
   // round(steps * updates_per_step) updates once start_steps have been taken.
@@ -138,11 +146,13 @@ class OffPolicyAgent : public BatchPolicy {
   // the env: VecEnv::save_state). A "TPOFF1"-tagged, sealed checkpoint.
   std::vector<uint8_t> checkpoint() const;
 
+  // n actions between the learner's space [-1, 1] and the env's box (to_scaled clamps).
+  void to_env(const float* scaled, int n, float* out) const;
+  void to_scaled(const float* env_act, int n, float* out) const;
+
  private:
   OffPolicyAgent() = default;
   void collect_demonstrations(OffPolicyStats& st);
-  void to_env(const float* scaled, int n, float* out) const;
-  void to_scaled(const float* env_act, int n, float* out) const;
   GoalRewardFn goal_reward() const;
 
   OffPolicyDef def_;
@@ -155,6 +165,7 @@ class OffPolicyAgent : public BatchPolicy {
   int64_t total_env_steps_ = 0, iteration_ = 0, demo_steps_ = 0;
   DdpgBatch batch_;
   std::vector<float> obs_, act_, act_env_, next_;
+  OffPolicyExtension* ext_ = nullptr;
 };
 
 // True when `bytes` start like an off-policy agent checkpoint.

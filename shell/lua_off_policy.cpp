@@ -1,5 +1,5 @@
-// Lua bindings of the off-policy learners: taskphase.ddpg / td3 / her / load_off_policy and the
-// agent's methods.
+// Lua bindings of the off-policy learners: taskphase.ddpg / td3 / her / sail / load_off_policy
+// and the agent's methods.
 #include <lua.hpp>
 
 #include <memory>
@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "learners/off_policy_agent.h"
+#include "learners/sail.h"
 #include "shell/lua_env.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
@@ -18,9 +19,12 @@ namespace {
 
 constexpr const char* kOffPolicyMeta = "taskphase.OffPolicyAgent";
 
+// `agent` is the agent the methods and evaluation use; for SAIL it is `sail`'s own agent (sharing
+// its ownership), and the checkpoint is `sail`'s.
 struct LuaOffPolicy {
   std::shared_ptr<OffPolicyAgent> agent;
   std::string algo;
+  std::shared_ptr<SailAgent> sail;
 };
 
 LuaOffPolicy& check_off_policy(lua_State* L, int idx) {
@@ -29,10 +33,10 @@ LuaOffPolicy& check_off_policy(lua_State* L, int idx) {
 
 // The env is kept alive by the agent userdata's user value.
 void push_off_policy(lua_State* L, std::shared_ptr<OffPolicyAgent> agent, std::string algo,
-                     int env_idx) {
+                     int env_idx, std::shared_ptr<SailAgent> sail = nullptr) {
   env_idx = lua_absindex(L, env_idx);
   void* mem = lua_newuserdatauv(L, sizeof(LuaOffPolicy), 1);
-  new (mem) LuaOffPolicy{std::move(agent), std::move(algo)};
+  new (mem) LuaOffPolicy{std::move(agent), std::move(algo), std::move(sail)};
   luaL_setmetatable(L, kOffPolicyMeta);
   lua_pushvalue(L, env_idx);
   lua_setiuservalue(L, -2, 1);
@@ -61,6 +65,22 @@ int l_td3(lua_State* L) {
 }
 int l_her(lua_State* L) {
   return make_agent(L, "her");
+}
+
+void push_sail(lua_State* L, std::shared_ptr<SailAgent> sail, int env_idx) {
+  std::shared_ptr<OffPolicyAgent> agent(sail, &sail->agent());
+  push_off_policy(L, std::move(agent), "sail", env_idx, std::move(sail));
+}
+
+int l_sail(lua_State* L) {
+  LuaEnv& e = check_env(L, 1);
+  Config c = lua_isnoneornil(L, 2) ? Config{} : config_from_table(L, 2);
+  OffPolicyDef d = sail_off_policy_defaults();
+  SailDef s;
+  read_sail_def(c, d, s);
+  c.reject_unknown("taskphase.sail");
+  push_sail(L, std::make_shared<SailAgent>(d, s, *e.env), 1);
+  return 1;
 }
 
 struct SetField {
@@ -106,7 +126,8 @@ int a_iterate(lua_State* L) {
 }
 
 int a_checkpoint(lua_State* L) {
-  const auto bytes = check_off_policy(L, 1).agent->checkpoint();
+  LuaOffPolicy& a = check_off_policy(L, 1);
+  const auto bytes = a.sail ? a.sail->checkpoint() : a.agent->checkpoint();
   lua_pushlstring(L, reinterpret_cast<const char*>(bytes.data()), bytes.size());
   return 1;
 }
@@ -120,6 +141,7 @@ int a_info(lua_State* L) {
   Config c;
   config_fields(d.ddpg, c);
   config_fields(d, c);
+  if (a.sail) config_fields(a.sail->sail().def(), c);
   for (const auto& [k, v] : c.values()) {
     if (const double* x = std::get_if<double>(&v)) {
       lua_pushnumber(L, *x);
@@ -138,6 +160,15 @@ int a_info(lua_State* L) {
     lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
   }
   lua_setfield(L, -2, "hidden");
+  if (a.sail) {
+    const std::vector<int>& h = a.sail->sail().def().disc_hidden;
+    lua_createtable(L, static_cast<int>(h.size()), 0);
+    for (size_t k = 0; k < h.size(); ++k) {
+      lua_pushinteger(L, h[k]);
+      lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
+    }
+    lua_setfield(L, -2, "disc_hidden");
+  }
   lua_pushinteger(L, a.agent->iteration());
   lua_setfield(L, -2, "iteration");
   lua_pushinteger(L, a.agent->total_env_steps());
@@ -162,16 +193,20 @@ int a_gc(lua_State* L) {
   return 0;
 }
 
-// ---- taskphase.load_off_policy(blob, env) ----
+// ---- taskphase.load_off_policy(blob, env): DDPG, TD3, HER and SAIL checkpoints ----
 int l_load(lua_State* L) {
   size_t n = 0;
   const char* s = luaL_checklstring(L, 1, &n);
   LuaEnv& e = check_env(L, 2);
+  const std::vector<uint8_t> bytes(reinterpret_cast<const uint8_t*>(s),
+                                   reinterpret_cast<const uint8_t*>(s) + n);
   std::shared_ptr<OffPolicyAgent> agent;
   try {
-    agent = OffPolicyAgent::load(std::vector<uint8_t>(reinterpret_cast<const uint8_t*>(s),
-                                                      reinterpret_cast<const uint8_t*>(s) + n),
-                                 *e.env);
+    if (looks_like_sail_checkpoint(bytes.data(), bytes.size())) {
+      push_sail(L, SailAgent::load(bytes, *e.env), 2);
+      return 1;
+    }
+    agent = OffPolicyAgent::load(bytes, *e.env);
   } catch (const std::exception& ex) {
     return luaL_error(L, "taskphase.load_off_policy: %s", ex.what());
   }
@@ -201,6 +236,7 @@ void open_off_policy_module(lua_State* L) {
   TP_LUA_FIELD(L, "ddpg", l_ddpg);
   TP_LUA_FIELD(L, "td3", l_td3);
   TP_LUA_FIELD(L, "her", l_her);
+  TP_LUA_FIELD(L, "sail", l_sail);
   TP_LUA_FIELD(L, "load_off_policy", l_load);
   lua_pop(L, 1);
   // taskphase.evaluate{policy = off-policy agent}: its deterministic actor, on the evaluation

@@ -78,7 +78,7 @@ end
 
 -- o = {
 --   method = "temporal" | "reward" | "ppo" | "rnd" (PPO with intrinsic rewards: the agent's own
---   option, so it runs as "ppo" does) | "her" (an off-policy agent: iterate{steps} as "ppo"), env =, agent =, schedule =, run = (store run or nil),
+--   option, so it runs as "ppo" does) | "her" | "sail" (off-policy agents: iterate{steps} as "ppo"), env =, agent =, schedule =, run = (store run or nil),
 --   steps = rollout steps per iteration (all instances together),
 --   budget = total env steps, mixer = "random_step" | "random_block" | "fixed_step", block = m,
 --   demo_random_prob = share of demonstrator steps replaced by a random action (nil: domain's),
@@ -95,8 +95,9 @@ function M.run(o)
   check(o, "steps", "number")
   check(o, "budget", "number")
   local method = o.method or "temporal"
-  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" and method ~= "her" then
-    error("curriculum.run: method must be temporal | reward | ppo | rnd | her", 2)
+  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" and method ~= "her"
+      and method ~= "sail" then
+    error("curriculum.run: method must be temporal | reward | ppo | rnd | her | sail", 2)
   end
   if method == "reward" and o.airl == nil then error("curriculum.run: reward phasing needs `airl`", 2) end
   local env, agent, schedule, run = o.env, o.agent, o.schedule, o.run

@@ -1,6 +1,7 @@
 -- One experiment run from command-line arguments: build env, learner and curriculum, log to SQLite.
 --
--- Used by scripts/temporal.lua, reward.lua, ppo.lua and rnd.lua. Arguments (key=value after the script):
+-- Used by scripts/temporal.lua, reward.lua, ppo.lua, rnd.lua, her.lua and sail.lua. Arguments
+-- (key=value after the script):
 --   domain=tank|pickplace|slide  seed=N  preset=quick|paper  db=PATH
 --   budget=ENV_STEPS  steps=ROLLOUT_STEPS  n=INSTANCES  threads=T  eval_every=I  eval_episodes=K
 --   mixer=random_step|random_block|fixed_step  block=M  name=RUN_NAME  experiment=NAME
@@ -10,6 +11,8 @@
 --   rnd.KEY=VALUE: one RND option of the rnd method (e.g. rnd.int_coef=0.5; docs/learners.md)
 --   her.KEY=VALUE: one option of the her method's off-policy learner (e.g. her.batch=256,
 --     her.demo_episodes=0 for HER without demonstrations; docs/learners.md)
+--   sail.KEY=VALUE: one option of the sail method's learner, TD3's or SAIL's own (e.g.
+--     sail.batch=128, sail.disc_lr=3e-4, sail.replace=false; docs/learners.md)
 --   demo_random_prob=P: share of the demonstrator's steps replaced by a random action (tank: 0.2)
 --   final_eval=K: episodes of the closing evaluation of the agent alone (tank: 32 games of 20480
 --     steps; arm: 100 episodes; 0: none)
@@ -31,7 +34,7 @@ local M = {}
 local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = true, steps = true,
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
-  ppo = true, env = true, bc = true, airl = true, rnd = true, her = true, fixed_beta = true, demo_random_prob = true,
+  ppo = true, env = true, bc = true, airl = true, rnd = true, her = true, sail = true, fixed_beta = true, demo_random_prob = true,
   final_eval = true, pretrain_steps = true, phase_every = true, phase_window = true }
 
 local function copy(t)
@@ -65,8 +68,9 @@ function M.main(method, args)
   local seed = args.seed or 1
   if math.type(seed) ~= "integer" or seed < 0 then error("argument seed must be an integer >= 0", 2) end
   local p = presets.get(method, domain, preset)
-  if method == "her" and (args.ppo or args.pretrain_steps or args.bc or args.rnd or args.airl) then
-    error("ppo.KEY, rnd.KEY, airl.KEY, pretrain_steps and bc.KEY are PPO's; the her method takes her.KEY=VALUE", 2)
+  local off_policy = method == "her" or method == "sail"
+  if off_policy and (args.ppo or args.pretrain_steps or args.bc or args.rnd or args.airl) then
+    error(("ppo.KEY, rnd.KEY, airl.KEY, pretrain_steps and bc.KEY are PPO's; the %s method takes %s.KEY=VALUE"):format(method, method), 2)
   end
   local n = positive_int(args, "n", p.n)
   local steps = positive_int(args, "steps", p.steps)
@@ -89,16 +93,18 @@ function M.main(method, args)
 
   -- ppo.KEY=VALUE and env.KEY=VALUE override single learner or domain options of the preset.
   -- A list is written with commas: ppo.hidden=256,256,256.
-  for _, group in ipairs({ "ppo", "airl", "her" }) do
+  for _, group in ipairs({ "ppo", "airl", "her", "sail" }) do
     local t = args[group]
-    if type(t) == "table" and type(t.hidden) == "string" then
-      local list = {}
-      for part in t.hidden:gmatch("[^,]+") do
-        local v = math.tointeger(tonumber(part))
-        if not v or v < 1 then error(("argument %s.hidden=%s must be positive integers separated by commas"):format(group, t.hidden), 2) end
-        list[#list + 1] = v
+    for _, key in ipairs({ "hidden", "disc_hidden" }) do
+      if type(t) == "table" and type(t[key]) == "string" then
+        local list = {}
+        for part in t[key]:gmatch("[^,]+") do
+          local v = math.tointeger(tonumber(part))
+          if not v or v < 1 then error(("argument %s.%s=%s must be positive integers separated by commas"):format(group, key, t[key]), 2) end
+          list[#list + 1] = v
+        end
+        t[key] = list
       end
-      t.hidden = list
     end
   end
   for k, v in pairs(args.ppo or {}) do
@@ -133,6 +139,11 @@ function M.main(method, args)
     if type(args.her) ~= "table" then error("argument her must be given as her.KEY=VALUE", 2) end
     for k, v in pairs(args.her) do p.her[k] = v end
   end
+  if args.sail then
+    if not p.sail then error("sail.KEY=VALUE: only the sail method has SAIL's learner", 2) end
+    if type(args.sail) ~= "table" then error("argument sail must be given as sail.KEY=VALUE", 2) end
+    for k, v in pairs(args.sail) do p.sail[k] = v end
+  end
   if args.airl then
     if not p.airl then error("airl.KEY=VALUE: only reward phasing has a discriminator", 2) end
     for k, v in pairs(args.airl) do p.airl[k] = v end
@@ -164,7 +175,7 @@ function M.main(method, args)
   local ppo_opts = copy(p.ppo)
   ppo_opts.seed = seed
   local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
-    steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl), her = copy(p.her),
+    steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl), her = copy(p.her), sail = copy(p.sail),
     mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc), demo_random_prob = demo_random_prob,
     fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps, phase_every = p.phase_every,
     phase_window = p.phase_window }
@@ -179,7 +190,7 @@ function M.main(method, args)
     -- Iterations logged after the checkpoint are replayed from it (bit-identically: every random
     -- stream is in the checkpoint), so their rows are removed first and written again.
     run:rewind(iter)
-    if method == "her" then
+    if off_policy then
       agent = taskphase.load_off_policy(resume_state.agent, env)
     else
       agent = taskphase.load(resume_state.agent, env)
@@ -199,6 +210,10 @@ function M.main(method, args)
       local her_opts = copy(p.her)
       her_opts.seed = seed
       agent = taskphase.her(env, her_opts)
+    elseif method == "sail" then
+      local sail_opts = copy(p.sail)
+      sail_opts.seed = seed
+      agent = taskphase.sail(env, sail_opts)
     else
       agent = taskphase.ppo(env, ppo_opts)
     end

@@ -244,9 +244,54 @@ local function her(domain, preset)
   return p
 end
 
+-- SAIL (Zhu et al. 2020) on TD3, the appendix's table "SAIL": the learner's options are
+-- taskphase.sail's defaults (TD3, (256, 256, 256) ReLU, gamma 0.98, buffer 1e6, batch 256 of which
+-- 128 from the teacher buffer, 50 demonstrations in a teacher buffer of 50,000 transitions, 10,000
+-- random steps first, one update per env step, the discriminator of the reference; docs/learners.md
+-- "Off-policy learners"); the preset gives the collection. Arm: 2 instances x 512 steps, so an
+-- iteration is the table's train frequency of 1024 steps, followed by its 1024 updates; `paper`
+-- runs 2.5 M steps, `quick` 500 k (HER's budgets). Tank: the table's (512, 512), gamma 0.99,
+-- batch 2048, a 600,000-transition teacher buffer and a train frequency of 20480 steps. Its
+-- `paper` preset keeps those numbers and is refused by the learner: 50 whole games of 20480 steps
+-- (1,024,000 transitions) do not fit that buffer, and a teacher buffer of whole trajectories
+-- cannot be silently cut (the reference's transition ring would keep the last 29 games while
+-- ranking all 50). `quick` plays 2048-step games (50 fit, 102,400 transitions), 10 instances x
+-- one game per iteration (20480 steps), with quick's usual shrinking: (128, 128), batch 256 (128
+-- from the teacher), discriminator batch 256, a quarter update per env step, and a replay buffer
+-- of 300,000 transitions (a tank transition is about 1.1 kB: 1e6 would hold 1.1 GB).
+local function sail(domain, preset)
+  local p = { schedule = function() return schedules.constant(1) end }
+  if ARM[domain] then
+    p.env, p.n, p.steps, p.sail = {}, 2, 1024, {}
+    p.budget = preset == "paper" and 2500000 or 500000
+    p.eval_every, p.eval_episodes = 20, 20
+    p.checkpoint_every = 100
+    p.final_eval = { episodes = 100, label = "episodes" }
+    return p
+  end
+  p.n, p.steps = 10, 20480
+  p.sail = { hidden = { 512, 512 }, gamma = 0.99, batch = 2048, demo_batch = 1024, demo_buffer_size = 600000,
+    disc_batch = 2048 }
+  p.checkpoint_every = 10
+  p.final_eval = { episodes = 32, env = { episode_steps = 20480 }, label = "20480-step games" }
+  if preset == "paper" then
+    p.env, p.n = {}, 1  -- 20480-step games, one per iteration
+    p.budget = 30000 * 20480
+    p.eval_every, p.eval_episodes = 50, 32
+  else
+    p.env = { episode_steps = 2048 }
+    p.budget = 3000000
+    p.eval_every, p.eval_episodes = 10, 32
+    p.sail.hidden, p.sail.batch, p.sail.demo_batch, p.sail.disc_batch = { 128, 128 }, 256, 128, 256
+    p.sail.updates_per_step, p.sail.buffer_size = 0.25, 300000
+  end
+  return p
+end
+
 function M.get(method, domain, preset)
-  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" and method ~= "her" then
-    error(("unknown method '%s'; choose temporal | reward | ppo | rnd | her"):format(tostring(method)), 2)
+  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" and method ~= "her"
+      and method ~= "sail" then
+    error(("unknown method '%s'; choose temporal | reward | ppo | rnd | her | sail"):format(tostring(method)), 2)
   end
   if preset ~= "quick" and preset ~= "paper" then
     error(("preset = '%s' is not allowed; choose quick | paper"):format(tostring(preset)), 2)
@@ -257,6 +302,7 @@ function M.get(method, domain, preset)
   end
   if method == "rnd" then return rnd(domain, preset) end
   if method == "her" then return her(domain, preset) end
+  if method == "sail" then return sail(domain, preset) end
   if domain == "tank" then return tank(method, preset) end
   return arm(domain, method, preset)
 end

@@ -70,3 +70,10 @@ add_test(NAME lua.reference_ppo
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_reference_pendulum.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR} ppo -250)
 set_tests_properties(lua.reference_td3 lua.reference_ppo PROPERTIES LABELS slow TIMEOUT 600)
+
+# scripts/sail.lua: a short SAIL run's rows (TD3, discriminator, teacher buffer), its resume
+# against an uninterrupted run, and its bad options (a few seconds in Release).
+add_test(NAME lua.sail_script
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_sail_script.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.sail_script PROPERTIES LABELS slow TIMEOUT 300)

@@ -1,0 +1,75 @@
+#!/bin/sh
+# scripts/sail.lua through the real shell: a short SAIL run on pick-and-place with tiny sizes logs
+# its TD3 losses, the discriminator's loss and accuracy, the imitation reward and the teacher
+# buffer; resumed from its last checkpoint with a larger budget it replays exactly what an
+# uninterrupted run of that budget logs; bad arguments are refused by name.
+# usage: test_sail_script.sh TASKPHASE REPO
+set -eu
+TP=$1
+REPO=$2
+DIR=$(mktemp -d)
+trap 'rm -rf "$DIR"' EXIT
+ARGS="domain=pickplace preset=quick seed=3 n=2 steps=200 eval_every=2 eval_episodes=2 checkpoint_every=2 threads=2 final_eval=0 sail.batch=64 sail.demo_batch=16 sail.demo_episodes=4 sail.demo_buffer_size=200 sail.start_steps=300 sail.hidden=32,32 sail.disc_hidden=16,16 sail.disc_batch=32"
+
+fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
+. "$(dirname "$0")/run_rows.sh"
+
+# An uninterrupted run of 6 iterations (2 instances x 100 steps each).
+"$TP" run "$REPO/scripts/sail.lua" $ARGS budget=1200 db="$DIR/full.db" > "$DIR/full.log" 2>&1 ||
+  fail "sail.lua exited with an error: $(tail -n 5 "$DIR/full.log")"
+DB=$DIR/full.db
+[ "$(q "$DB" "SELECT status || ' ' || domain || ' ' || algorithm FROM runs WHERE id = 1")" = "finished pickplace sail" ] ||
+  fail "run 1 is '$(q "$DB" "SELECT status, domain, algorithm FROM runs WHERE id = 1")'"
+[ "$(q "$DB" "SELECT json_extract(config, '$.\"sail.batch\"') FROM runs WHERE id = 1")" = "64" ] ||
+  fail "the learner's options are not in the run's config"
+for key in critic_loss actor_loss q_mean buffer_size updates mean_reward disc_loss disc_acc \
+    disc_acc_agent disc_acc_teacher disc_penalty imitation_reward_mean train_reward_mean \
+    teacher_size teacher_episodes teacher_worst_return teacher_mean_return teacher_replacements; do
+  n=$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = '$key' AND value IS NOT NULL")
+  [ "$n" = "6" ] || fail "$key logged $n times, expected once per iteration (6)"
+done
+# The agent's buffer grows by 200 transitions per iteration; 200 updates and 200 x 10 / 500 = 4
+# discriminator steps per iteration from the second on (the first 300 steps are random).
+[ "$(q "$DB" "SELECT group_concat(CAST(value AS INTEGER), '/') FROM (SELECT value FROM metrics WHERE run = 1 AND key = 'buffer_size' ORDER BY iter)")" = "200/400/600/800/1000/1200" ] ||
+  fail "buffer_size: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'buffer_size'")"
+[ "$(q "$DB" "SELECT sum(value) FROM metrics WHERE run = 1 AND key = 'updates'")" = "1000" ] || fail "not 200 updates per iteration after the first"
+[ "$(q "$DB" "SELECT group_concat(CAST(value AS INTEGER), '/') FROM (SELECT value FROM metrics WHERE run = 1 AND key = 'disc_steps' ORDER BY iter)")" = "0/4/4/4/4/4" ] ||
+  fail "disc_steps: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'disc_steps'")"
+# 4 demonstrator episodes of 50 steps (the cube stays on the table), bounded whatever replaces them.
+[ "$(q "$DB" "SELECT min(value) || '/' || max(value) FROM metrics WHERE run = 1 AND key = 'teacher_episodes'")" = "4.0/4.0" ] ||
+  fail "teacher_episodes: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'teacher_episodes'")"
+[ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'teacher_size' AND value >= 4 AND value <= 200")" = "6" ] ||
+  fail "teacher_size: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'teacher_size'")"
+[ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'disc_acc' AND iter > 1 AND value >= 0 AND value <= 1")" = "5" ] ||
+  fail "disc_acc: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'disc_acc'")"
+[ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'imitation_reward_mean' AND iter > 1 AND value > 0")" = "5" ] ||
+  fail "imitation_reward_mean: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'imitation_reward_mean'")"
+[ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'eval_score'")" = "3" ] || fail "eval_score is not logged every 2 iterations"
+[ "$(q "$DB" "SELECT count(*) FROM checkpoints WHERE run = 1")" -ge 1 ] || fail "no checkpoint stored"
+
+# The same run stopped after 4 iterations (its last checkpoint), then resumed to 6.
+"$TP" run "$REPO/scripts/sail.lua" $ARGS budget=800 db="$DIR/part.db" > "$DIR/part.log" 2>&1 ||
+  fail "the 4-iteration run failed: $(tail -n 5 "$DIR/part.log")"
+"$TP" run "$REPO/scripts/sail.lua" $ARGS budget=1200 db="$DIR/part.db" resume=1 > "$DIR/resume.log" 2>&1 ||
+  fail "resume failed: $(tail -n 5 "$DIR/resume.log")"
+grep -q "resuming run 1 from iteration 4" "$DIR/resume.log" || fail "did not resume from iteration 4: $(head -n 3 "$DIR/resume.log")"
+same_rows "$DIR/full.db" "$DIR/part.db"
+
+# Bad input: an unknown learner option, an option out of range, PPO's options and the tank's
+# paper preset (its teacher buffer cannot hold 50 whole 20480-step games) are named.
+bad() {  # bad EXPECTED ARGS...: the run must fail, its log naming EXPECTED
+  expect=$1
+  shift
+  if "$TP" run "$REPO/scripts/sail.lua" "$@" db="$DIR/bad.db" > "$DIR/bad.log" 2>&1; then
+    fail "$* was accepted"
+  fi
+  grep -q "$expect" "$DIR/bad.log" || fail "$*: $(tail -n 2 "$DIR/bad.log")"
+}
+bad "unknown config key 'bogus' for taskphase.sail" $ARGS budget=100 sail.bogus=1
+bad "'disc_lr' = 2 is out of range; allowed \[0, 1\]" $ARGS budget=100 sail.disc_lr=2
+bad "the sail method takes sail.KEY=VALUE" $ARGS budget=100 ppo.lr=1
+bad "her.KEY=VALUE: only the her method" $ARGS budget=100 her.batch=1
+bad "'demo_buffer_size' = 600000 cannot hold the teacher buffer's 50 whole trajectories of up to 20480 steps" \
+  domain=tank preset=paper seed=1 budget=100 final_eval=0
+echo "sail.lua: 6 iterations logged; stopped at 4 and resumed, identical to the uninterrupted run; bad options named"
+echo "1 passed, 0 failed"
