@@ -49,7 +49,32 @@ void read_sail_def(const Config& c, OffPolicyDef& d, SailDef& s) {
     s.disc_hidden.push_back(int(h));
   }
   read_config_fields(c, s);
+  if (!(s.reward_low <= s.reward_high))
+    throw ConfigError("config keys 'reward_low' = " + std::to_string(s.reward_low) +
+                      " and 'reward_high' = " + std::to_string(s.reward_high) +
+                      ": the low bound must not be above the high one");
+  const auto [lo, hi] = sail_target_range(d, s);
+  if (!c.has("target_low")) d.ddpg.target_low = lo;
+  if (!c.has("target_high")) d.ddpg.target_high = hi;
+  if (!(d.ddpg.target_low < d.ddpg.target_high))
+    throw ConfigError("config keys 'target_low' = " + std::to_string(d.ddpg.target_low) +
+                      " and 'target_high' = " + std::to_string(d.ddpg.target_high) +
+                      " (SAIL's clip of the TD targets): the low bound must be below the high one");
   s.seed = derive_seed(d.seed, 0x5341494C);
+}
+
+std::pair<double, double> sail_target_range(const OffPolicyDef& d, const SailDef& s) {
+  // The imitation reward at D = 0 (-log(1 + 1e-8), a hair below 0) and at D = 1.
+  const double imit_lo = imitation_reward(-1e3), imit_hi = imitation_reward(1e3);
+  const double lo = s.imitation_coef * imit_lo + s.env_coef * s.reward_low;
+  const double hi = s.imitation_coef * imit_hi + s.env_coef * s.reward_high;
+  // gamma = 1 bounds nothing but a side whose rewards are all 0 (the TD target's own limits).
+  auto bound = [&](double r) {
+    if (r == 0) return 0.0;
+    if (d.ddpg.gamma >= 1) return r < 0 ? -1e30 : 1e30;
+    return std::clamp(r / (1.0 - d.ddpg.gamma), -1e30, 1e30);
+  };
+  return {bound(std::min(0.0, lo)), bound(std::max(0.0, hi))};
 }
 
 Sail::Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env)

@@ -39,6 +39,10 @@ namespace tp {
 //                       penalty weight (10), observations normalised by running statistics
 //   imitation_coef / env_coef  reward = imitation_coef * (-log(1 - D + 1e-8)) + env_coef * r_env
 //                       (the reference's 'return' combination: 0.1 and 1)
+//   reward_low / high   the env's reward range per step (the arm's pick-and-place and slide: 0 and
+//                       1; reach -1 and 0; the tank -1 and 1). taskphase.sail clips TD targets to
+//                       the returns the training reward allows (sail_target_range) unless
+//                       target_low / target_high are given; the reference does not clip
 #define TP_SAIL_FIELDS(X)                                                          \
   X(int, demo_buffer_size, "demo_buffer_size", 50000, 1, 1 << 30)                  \
   X(bool, replace, "replace", true, 0, 0)                                          \
@@ -53,6 +57,8 @@ namespace tp {
   X(bool, disc_norm_obs, "disc_norm_obs", true, 0, 0)                              \
   X(double, imitation_coef, "imitation_coef", 0.1, 0.0, 1e6)                       \
   X(double, env_coef, "env_coef", 1.0, 0.0, 1e6)                                   \
+  X(double, reward_low, "reward_low", 0.0, -1e9, 1e9)                              \
+  X(double, reward_high, "reward_high", 1.0, -1e9, 1e9)                            \
   X(uint64_t, seed, nullptr, 1, 0, 0)
 
 struct SailDef {
@@ -67,8 +73,14 @@ TP_FIELD_VISITORS(SailDef, TP_SAIL_FIELDS)
 // 50 demonstrations.
 OffPolicyDef sail_off_policy_defaults();
 // Reads the agent's options (read_off_policy_def) and SAIL's over `d` and `s`; the caller rejects
-// unknown keys.
+// unknown keys. A target bound the config does not give is set from sail_target_range.
 void read_sail_def(const Config& c, OffPolicyDef& d, SailDef& s);
+
+// The discounted returns the training reward can reach, [min(0, lo), max(0, hi)] / (1 - gamma)
+// with lo, hi the extremes of imitation_coef * (-log(1 - D + 1e-8)) + env_coef * r for D in
+// [0, 1] and r in [reward_low, reward_high]: HER's clip to [0, 1/(1 - gamma)] for the arm's
+// rewards {0, 1}, widened by the imitation reward (at most -log(1e-8) = 18.4 a step).
+std::pair<double, double> sail_target_range(const OffPolicyDef& d, const SailDef& s);
 
 // SAIL's part of the agent (an OffPolicyExtension): the teacher buffer, the discriminator and its
 // reward. Collection, replay and TD3 stay the agent's.

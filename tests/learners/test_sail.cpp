@@ -10,6 +10,8 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "batch/vec_env.h"
@@ -451,6 +453,62 @@ TEST(Sail, BadInputIsRefusedByName) {
   auto other = tiny_env(TinyKind::bandit, 4, 1);
   EXPECT_NE(error_of([&] { SailAgent::load(a.checkpoint(), *other); }).find("this env has"),
             std::string::npos);
+}
+
+TEST(Sail, TheTargetClipFollowsTheRewardRange) {
+  auto read = [](Config c) {
+    OffPolicyDef d = sail_off_policy_defaults();
+    SailDef s;
+    read_sail_def(c, d, s);
+    return std::make_pair(d.ddpg.target_low, d.ddpg.target_high);
+  };
+  // The arm's rewards {0, 1} with the imitation reward in [-log(1 + 1e-8), -log(1e-8)], at
+  // gamma 0.98 and coefficients 0.1 / 1: [0.1 * -1e-8, 0.1 * 18.42 + 1] / 0.02.
+  const double imit_hi = -std::log(1e-8), imit_lo = -std::log1p(1e-8);
+  auto [lo, hi] = read(Config{});
+  EXPECT_NEAR(lo, 0.1 * imit_lo / 0.02, 1e-15);
+  EXPECT_LE(lo, 0.0);
+  EXPECT_GT(lo, -1e-6);
+  EXPECT_NEAR(hi, (0.1 * imit_hi + 1.0) / 0.02, 1e-9);
+  EXPECT_NEAR(hi, 142.1034, 1e-4);
+  // Reach's {-1, 0}, another gamma and other coefficients.
+  Config reach;
+  reach.set("reward_low", -1.0);
+  reach.set("reward_high", 0.0);
+  reach.set("gamma", 0.9);
+  reach.set("imitation_coef", 0.5);
+  reach.set("env_coef", 2.0);
+  std::tie(lo, hi) = read(reach);
+  EXPECT_NEAR(lo, (0.5 * imit_lo - 2.0) / 0.1, 1e-9);
+  EXPECT_NEAR(hi, 0.5 * imit_hi / 0.1, 1e-9);
+  // The imitation reward alone (env_coef 0) on rewards that are never positive: still [~0, ...].
+  Config alone;
+  alone.set("env_coef", 0.0);
+  alone.set("imitation_coef", 1.0);
+  alone.set("reward_low", -1.0);
+  std::tie(lo, hi) = read(alone);
+  EXPECT_NEAR(lo, imit_lo / 0.02, 1e-12);
+  EXPECT_NEAR(hi, imit_hi / 0.02, 1e-9);
+  // A bound the config gives is kept; the other is still derived.
+  Config given;
+  given.set("target_high", 10.0);
+  std::tie(lo, hi) = read(given);
+  EXPECT_EQ(hi, 10.0);
+  EXPECT_NEAR(lo, 0.1 * imit_lo / 0.02, 1e-15);
+  // gamma 1 leaves a side with nonzero rewards unclipped.
+  Config undiscounted;
+  undiscounted.set("gamma", 1.0);
+  std::tie(lo, hi) = read(undiscounted);
+  EXPECT_EQ(lo, -1e30);
+  EXPECT_EQ(hi, 1e30);
+  // Bad ranges are named.
+  Config upside;
+  upside.set("reward_low", 1.0);
+  upside.set("reward_high", 0.0);
+  EXPECT_NE(error_of([&] { read(upside); }).find("'reward_low' = 1"), std::string::npos);
+  Config crossed;
+  crossed.set("target_low", 200.0);
+  EXPECT_NE(error_of([&] { read(crossed); }).find("'target_low' = 200"), std::string::npos);
 }
 
 // Success (within 0.1 of the goal at the last step) of the deterministic actor on 64 fresh
