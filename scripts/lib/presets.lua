@@ -258,11 +258,15 @@ end
 -- ranking all 50). `quick` plays 2048-step games (50 fit, 102,400 transitions), 10 instances x
 -- one game per iteration (20480 steps), with quick's usual shrinking: (128, 128), batch 256 (128
 -- from the teacher), discriminator batch 256, a quarter update per env step, and a replay buffer
--- of 300,000 transitions (a tank transition is about 1.1 kB: 1e6 would hold 1.1 GB).
+-- of 300,000 transitions (a tank transition is about 1.1 kB: 1e6 would hold 1.1 GB). The TD
+-- targets are clipped to the returns the training reward allows (taskphase.sail derives them from
+-- sail.reward_low/high, the env's reward range: 0/1 on pick-and-place and slide, -1/0 on reach,
+-- -1/1 on the tank). Each checkpoint holds the replay buffer and replaces the last.
 local function sail(domain, preset)
-  local p = { schedule = function() return schedules.constant(1) end }
-  if ARM[domain] then
+  local p = { schedule = function() return schedules.constant(1) end, replace_checkpoints = true }
+  if ARM[domain] or domain == "reach" then
     p.env, p.n, p.steps, p.sail = {}, 2, 1024, {}
+    if domain == "reach" then p.sail.reward_low, p.sail.reward_high = -1, 0 end
     p.budget = preset == "paper" and 2500000 or 500000
     p.eval_every, p.eval_episodes = 20, 20
     p.checkpoint_every = 100
@@ -271,7 +275,7 @@ local function sail(domain, preset)
   end
   p.n, p.steps = 10, 20480
   p.sail = { hidden = { 512, 512 }, gamma = 0.99, batch = 2048, demo_batch = 1024, demo_buffer_size = 600000,
-    disc_batch = 2048 }
+    disc_batch = 2048, reward_low = -1, reward_high = 1 }
   p.checkpoint_every = 10
   p.final_eval = { episodes = 32, env = { episode_steps = 20480 }, label = "20480-step games" }
   if preset == "paper" then
@@ -297,8 +301,9 @@ function M.get(method, domain, preset)
     error(("preset = '%s' is not allowed; choose quick | paper"):format(tostring(preset)), 2)
   end
   if domain == "reach" and method == "her" then return her(domain, preset) end
+  if domain == "reach" and method == "sail" then return sail(domain, preset) end
   if domain ~= "tank" and not ARM[domain] then
-    error(("domain = '%s' is not allowed; choose tank | pickplace | slide (reach: the her method only)"):format(tostring(domain)), 2)
+    error(("domain = '%s' is not allowed; choose tank | pickplace | slide (reach: the her and sail methods only)"):format(tostring(domain)), 2)
   end
   if method == "rnd" then return rnd(domain, preset) end
   if method == "her" then return her(domain, preset) end

@@ -45,7 +45,7 @@ done
 [ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'imitation_reward_mean' AND iter > 1 AND value > 0")" = "5" ] ||
   fail "imitation_reward_mean: $(q "$DB" "SELECT group_concat(value, ',') FROM metrics WHERE run = 1 AND key = 'imitation_reward_mean'")"
 [ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'eval_score'")" = "3" ] || fail "eval_score is not logged every 2 iterations"
-[ "$(q "$DB" "SELECT count(*) FROM checkpoints WHERE run = 1")" -ge 1 ] || fail "no checkpoint stored"
+[ "$(q "$DB" "SELECT group_concat(iter) FROM checkpoints WHERE run = 1")" = "6" ] || fail "checkpoints at iterations $(q "$DB" "SELECT group_concat(iter) FROM checkpoints WHERE run = 1"), expected only the latest (6)"
 
 # The same run stopped after 4 iterations (its last checkpoint), then resumed to 6.
 "$TP" run "$REPO/scripts/sail.lua" $ARGS budget=800 db="$DIR/part.db" > "$DIR/part.log" 2>&1 ||
@@ -54,6 +54,34 @@ done
   fail "resume failed: $(tail -n 5 "$DIR/resume.log")"
 grep -q "resuming run 1 from iteration 4" "$DIR/resume.log" || fail "did not resume from iteration 4: $(head -n 3 "$DIR/resume.log")"
 same_rows "$DIR/full.db" "$DIR/part.db"
+
+# The binding itself: taskphase.sail's target clip from the reward range (pick-and-place 0/1:
+# [~0, (0.1 * 18.42 + 1) / 0.02]; reach -1/0: [-50, 92.1]), its info, and a checkpoint loaded back
+# by taskphase.load_off_policy as a SAIL agent that evaluates and iterates on.
+cat > "$DIR/binding.lua" <<'LUA'
+local small = { batch = 32, demo_batch = 8, demo_episodes = 2, demo_buffer_size = 100, start_steps = 0,
+  hidden = { 16, 16 }, disc_hidden = { 8, 8 }, disc_batch = 16, disc_every = 50, disc_steps = 1, seed = 2 }
+local env = taskphase.make("pickplace", { n = 2, seed = 1 })
+local a = taskphase.sail(env, small)
+local i = a:info()
+print(("pickplace %s %.6f %.4f %d %d"):format(i.algorithm, i.target_low, i.target_high, i.demo_buffer_size, #i.disc_hidden))
+local st = a:iterate { steps = 100 }
+print(("iterate %d %d %d"):format(st.updates, st.disc_steps, st.teacher_episodes))
+local b = taskphase.load_off_policy(a:checkpoint(), env)
+local eps = taskphase.evaluate("pickplace", { policy = b, episodes = 2, seed = 5 })
+local st2 = b:iterate { steps = 100 }
+print(("loaded %s %d %d %d"):format(b:info().algorithm, #eps, b:info().iteration, st2.disc_updates))
+small.reward_low, small.reward_high = -1, 0
+local renv = taskphase.make("reach", { n = 2, seed = 1 })
+local r = taskphase.sail(renv, small):info()
+print(("reach %.4f %.4f"):format(r.target_low, r.target_high))
+LUA
+"$TP" run "$DIR/binding.lua" > "$DIR/binding.log" 2>&1 || fail "binding.lua: $(tail -n 5 "$DIR/binding.log")"
+expect_line() { grep -qx "$1" "$DIR/binding.log" || fail "expected '$1' in: $(cat "$DIR/binding.log")"; }
+expect_line "pickplace sail -0.000000 142.1034 100 2"
+expect_line "iterate 100 2 2"
+expect_line "loaded sail 2 2 4"
+expect_line "reach -50.0000 92.1034"
 
 # Bad input: an unknown learner option, an option out of range, PPO's options and the tank's
 # paper preset (its teacher buffer cannot hold 50 whole 20480-step games) are named.
@@ -71,5 +99,5 @@ bad "the sail method takes sail.KEY=VALUE" $ARGS budget=100 ppo.lr=1
 bad "her.KEY=VALUE: only the her method" $ARGS budget=100 her.batch=1
 bad "'demo_buffer_size' = 600000 cannot hold the teacher buffer's 50 whole trajectories of up to 20480 steps" \
   domain=tank preset=paper seed=1 budget=100 final_eval=0
-echo "sail.lua: 6 iterations logged; stopped at 4 and resumed, identical to the uninterrupted run; bad options named"
+echo "sail.lua: 6 iterations logged; stopped at 4 and resumed, identical to the uninterrupted run; the binding's clip, info and load; bad options named"
 echo "1 passed, 0 failed"
