@@ -72,7 +72,8 @@ add_test(NAME lua.reference_ppo
 set_tests_properties(lua.reference_td3 lua.reference_ppo PROPERTIES LABELS slow TIMEOUT 600)
 
 # scripts/sail.lua: a short SAIL run's rows (TD3, discriminator, teacher buffer), its resume
-# against an uninterrupted run, and its bad options (a few seconds in Release).
+# against an uninterrupted run, the binding (clip, info, load) and its bad options (about 12 s of
+# CPU in Release; over 2 min of wall time at nice 10 on a loaded machine).
 add_test(NAME lua.sail_script
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_sail_script.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR})
