@@ -75,3 +75,11 @@ add_test(NAME lua.reference_her_reach
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_reference_reach.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.reference_her_reach PROPERTIES LABELS slow TIMEOUT 600)
+
+# scripts/sail.lua: a short SAIL run's rows (TD3, discriminator, teacher buffer), its resume
+# against an uninterrupted run, the binding (clip, info, load) and its bad options (about 12 s of
+# CPU in Release; over 2 min of wall time at nice 10 on a loaded machine).
+add_test(NAME lua.sail_script
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_sail_script.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.sail_script PROPERTIES LABELS slow TIMEOUT 300)
