@@ -19,6 +19,8 @@
 namespace tp {
 namespace {
 
+using testing::goal_walk_success;
+using testing::tiny_env;
 using testing::TinyKind;
 using testing::TinyTask;
 
@@ -253,10 +255,6 @@ TEST(Ddpg, TargetsFollowByPolyakSteps) {
     EXPECT_FLOAT_EQ(d.critic_target(1)[i], 0.75f * c_t0[i] + 0.25f * d.critic_params(1)[i]);
 }
 
-std::unique_ptr<VecEnv> tiny_env(TinyKind kind, int n, int threads, uint64_t seed = 3) {
-  return std::make_unique<VecEnv>(std::make_unique<TinyTask>(kind, n), seed, threads);
-}
-
 OffPolicyDef td3_on_tiny() {
   OffPolicyDef d = off_policy_defaults("td3");
   d.ddpg.hidden = {32, 32};
@@ -357,20 +355,6 @@ TEST(OffPolicyAgent, TD3AndDDPGLearnTheLinearBandit) {
     EXPECT_LT(before, -0.1) << algo;
     EXPECT_GT(after, -0.02) << algo << " before " << before;
   }
-}
-
-// Success (within 0.1 of the goal at the last step) of the deterministic actor on 64 fresh
-// goal_walk episodes.
-double goal_walk_success(OffPolicyAgent& agent) {
-  auto env = tiny_env(TinyKind::goal_walk, 64, 1, 77);
-  std::vector<float> a(64);
-  for (int t = 0; t < 40; ++t) {
-    agent.act(env->obs(), 64, nullptr, true, a.data(), nullptr, nullptr);
-    env->step(a.data());
-  }
-  double success = 0;
-  for (const auto& e : env->take_episodes()) success += e.info[0];
-  return success / 64.0;
 }
 
 OffPolicyDef her_on_goal_walk(int relabel_k) {

@@ -25,6 +25,8 @@
 namespace tp {
 namespace {
 
+using testing::goal_walk_success;
+using testing::tiny_env;
 using testing::TinyKind;
 using testing::TinyTask;
 
@@ -233,10 +235,6 @@ TEST(SailDiscriminator, TheImitationRewardIsMinusLogOneMinusD) {
   EXPECT_NEAR(imitation_reward(0.0), std::log(2.0), 1e-7);
   EXPECT_NEAR(imitation_reward(100.0), -std::log(1e-8), 1e-9);  // the cap
   EXPECT_GT(imitation_reward(1.0), imitation_reward(-1.0));     // more teacher-like pays more
-}
-
-std::unique_ptr<VecEnv> tiny_env(TinyKind kind, int n, int threads, uint64_t seed = 3) {
-  return std::make_unique<VecEnv>(std::make_unique<TinyTask>(kind, n), seed, threads);
 }
 
 // Small sizes for the tiny tasks.
@@ -509,20 +507,6 @@ TEST(Sail, TheTargetClipFollowsTheRewardRange) {
   Config crossed;
   crossed.set("target_low", 200.0);
   EXPECT_NE(error_of([&] { read(crossed); }).find("'target_low' = 200"), std::string::npos);
-}
-
-// Success (within 0.1 of the goal at the last step) of the deterministic actor on 64 fresh
-// goal_walk episodes.
-double goal_walk_success(OffPolicyAgent& agent) {
-  auto env = tiny_env(TinyKind::goal_walk, 64, 1, 77);
-  std::vector<float> a(64);
-  for (int t = 0; t < 40; ++t) {
-    agent.act(env->obs(), 64, nullptr, true, a.data(), nullptr, nullptr);
-    env->step(a.data());
-  }
-  double success = 0;
-  for (const auto& e : env->take_episodes()) success += e.info[0];
-  return success / 64.0;
 }
 
 TEST(Sail, LearnsTheGoalWalkFromItsDemonstrator) {

@@ -4,9 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "batch/policy.h"
+#include "batch/vec_env.h"
 #include "core/bytes.h"
 #include "core/config.h"
 #include "core/domain.h"
@@ -167,5 +170,23 @@ class TinyTask : public Domain {
   DomainSpec spec_;
   std::vector<State> s_;
 };
+
+inline std::unique_ptr<VecEnv> tiny_env(TinyKind kind, int n, int threads, uint64_t seed = 3) {
+  return std::make_unique<VecEnv>(std::make_unique<TinyTask>(kind, n), seed, threads);
+}
+
+// Success (within 0.1 of the goal at the last step) of the deterministic policy on 64 fresh
+// goal_walk episodes.
+inline double goal_walk_success(BatchPolicy& policy) {
+  auto env = tiny_env(TinyKind::goal_walk, 64, 1, 77);
+  std::vector<float> a(64);
+  for (int t = 0; t < 40; ++t) {
+    policy.act(env->obs(), 64, nullptr, true, a.data(), nullptr, nullptr);
+    env->step(a.data());
+  }
+  double success = 0;
+  for (const auto& e : env->take_episodes()) success += e.info[0];
+  return success / 64.0;
+}
 
 }  // namespace tp::testing
