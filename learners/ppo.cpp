@@ -380,6 +380,8 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
         label = &mb_act_[size_t(j) * A];
       }
       if (!label) continue;
+      if (def_.guide_filter == GuideFilter::advantage && mb_demo_[j] == 0 && mb_adv_[j] > 0)
+        continue;
       std::memcpy(&g_act_[size_t(gm) * A], label, sizeof(float) * A);
       g_rows_[gm++] = j;
     }

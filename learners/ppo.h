@@ -41,7 +41,9 @@ namespace tp {
 //                       controlled (DAPG's decaying demonstration term on the phased task's own
 //                       demonstrator steps); all: on every step, labelled by asking the
 //                       demonstrator what it would do there (DAgger's labels; needs
-//                       Rollout::expert_actions). 0 = off.
+//                       Rollout::expert_actions). 0 = off. guide_filter = advantage leaves
+//                       the agent's own steps with a positive advantage (raw, before
+//                       normalisation) to PPO alone.
 // A field added here is one line; its default must keep the behaviour from before it (older
 // checkpoints load without it).
 #define TP_PPO_FIELDS(X)                                                        \
@@ -65,6 +67,7 @@ namespace tp {
   X(double, guide_decay, "guide_decay", 1.0, 0.0, 1.0)                          \
   X(GuideOn, guide_on, "guide_on", GuideOn::demo, 0, 0)                         \
   X(BcLoss, guide_loss, "guide_loss", BcLoss::nll_clipped, 0, 0)                \
+  X(GuideFilter, guide_filter, "guide_filter", GuideFilter::none, 0, 0)          \
   X(uint64_t, seed, "seed", 1, 0, INT64_MAX)
 
 struct PpoDef {

@@ -44,6 +44,11 @@ enum class DemoInjected { in, out };
 enum class DemoLogp { behaviour, policy };
 // Which steps the guide term (PpoDef::guide_coef) imitates the demonstrator on.
 enum class GuideOn { demo, all };
+// Which labelled rows the guide term drops: none; or `advantage`, the agent's own steps whose
+// advantage is positive (its action did better than the critic expected there), a V-only
+// stand-in for Nair et al.'s Q-filter, so the term stops pulling back where the agent improved
+// on the demonstrator.
+enum class GuideFilter { none, advantage };
 
 // Names of each enum's values in enumerator order (core/fields.h: config choices, checkpoints).
 inline std::span<const char* const> field_names(DemoTerm) {
@@ -72,6 +77,10 @@ inline std::span<const char* const> field_names(DemoLogp) {
 }
 inline std::span<const char* const> field_names(GuideOn) {
   static constexpr const char* names[] = {"demo", "all"};
+  return names;
+}
+inline std::span<const char* const> field_names(GuideFilter) {
+  static constexpr const char* names[] = {"none", "advantage"};
   return names;
 }
 

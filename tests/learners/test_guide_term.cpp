@@ -11,6 +11,7 @@
 #include "batch/control_mixer.h"
 #include "batch/rollout.h"
 #include "batch/vec_env.h"
+#include "learners/gae.h"
 #include "learners/ppo.h"
 #include "ppo_on_tiny_task.h"
 #include "tiny_tasks.h"
@@ -85,6 +86,43 @@ TEST(GuideTerm, WeightDecaysPerUpdateAndCoversTheNamedRows) {
   EXPECT_NEAR(s.guide_share, share, 1e-12);
 }
 
+// guide_filter = advantage: a row keeps its label unless the agent acted there and its raw GAE
+// advantage (computed here outside the learner, reward normalisation off) is positive.
+TEST(GuideTerm, AdvantageFilterLeavesTheAgentsBetterStepsToPpo) {
+  Config c = guide_config(0.5, "all");
+  c.set("guide_filter", std::string("advantage"));
+  c.set("norm_reward", false);
+  Guided g(TinyKind::far_reach, 64, c, 0.5);
+  g.collector->collect(*g.env, g.ppo->policy(), g.mixer.get(), 32, g.ro, false, true);
+  const Rollout& ro = g.ro;
+  const int T = ro.T, N = ro.N;
+  std::vector<float> adv(size_t(T) * N), ret(adv.size());
+  compute_gae(T, N, ro.rewards.data(), ro.values.data(), ro.terminated.data(),
+              ro.truncated.data(), ro.final_values.data(), ro.last_values.data(), 0.95, 0.95,
+              adv.data(), ret.data());
+  size_t kept = 0, agent_better = 0, scripted = 0;
+  for (size_t k = 0; k < adv.size(); ++k) {
+    const bool drop = ro.demo[k] == 0 && adv[k] > 0;
+    kept += !drop;
+    agent_better += drop;
+    scripted += ro.demo[k] != 0;
+  }
+  ASSERT_GT(agent_better, adv.size() / 20);  // the filter has rows to drop, and rows to keep
+  ASSERT_GT(scripted, adv.size() / 5);
+  const PpoStats s = g.ppo->update(g.ro);
+  EXPECT_NEAR(s.guide_share, double(kept) / adv.size(), 1e-12);
+  EXPECT_LT(s.guide_share, 1.0);
+
+  Config bad = guide_config(1.0, "all");
+  bad.set("guide_filter", std::string("q"));
+  try {
+    read_ppo_def(bad, 2, 1);
+    FAIL() << "an unknown guide_filter was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("guide_filter"), std::string::npos) << e.what();
+  }
+}
+
 TEST(GuideTerm, OffByDefaultAndBitIdenticalToPlainPpoAtZero) {
   Config a = guide_config(0.0, "all");
   Config b = plain_config();
@@ -122,6 +160,7 @@ TEST(GuideTerm, CheckpointKeepsItsSettingsAndContinuesBitIdentically) {
   Config c = guide_config(0.3, "all");
   c.set("guide_decay", 0.8);
   c.set("guide_loss", std::string("mse"));
+  c.set("guide_filter", std::string("advantage"));
   Guided g(TinyKind::far_reach, 16, c, 1.0);
   g.iterate(8, true);
   const auto bytes = g.ppo->save();
@@ -132,6 +171,7 @@ TEST(GuideTerm, CheckpointKeepsItsSettingsAndContinuesBitIdentically) {
   EXPECT_EQ(loaded->def().guide_decay, 0.8);
   EXPECT_EQ(loaded->def().guide_on, GuideOn::all);
   EXPECT_EQ(loaded->def().guide_loss, BcLoss::mse);
+  EXPECT_EQ(loaded->def().guide_filter, GuideFilter::advantage);
   loaded->update(second);
   EXPECT_EQ(loaded->policy().params(), g.ppo->policy().params());
 }
