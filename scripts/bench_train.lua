@@ -1,7 +1,7 @@
 -- Training throughput of a preset, stage by stage: real iterations into a scratch database.
 --
 -- taskphase run scripts/bench_train.lua method=temporal|reward|ppo domain=tank|pickplace|slide
---   preset=quick|paper iterations=K [threads=T n=N steps=S ppo.KEY=VALUE ...]
+--   preset=quick|paper|paper_batched iterations=K [threads=T n=N steps=S ppo.KEY=VALUE ...]
 -- Prints env-steps/s of the training loop (rollout, reward hook, learner, store) and where the
 -- time went: env stepping, the policy's forward passes during the rollout, the demonstrator and
 -- mixer, the reward hook (AIRL), GAE, PPO's epochs (with their GFLOP/s) and the store. The first

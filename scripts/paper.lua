@@ -1,6 +1,6 @@
 -- The paper's grid: methods × domains × seeds into one database, then the comparison table.
 --
--- taskphase run scripts/paper.lua preset=quick|paper seeds=3 db=PATH
+-- taskphase run scripts/paper.lua preset=quick|paper|paper_batched seeds=3 db=PATH
 --   [domains=tank,pickplace,slide methods=ppo,temporal,reward,rnd,her,sail budget=ENV_STEPS threads=T]
 -- (methods defaults to ppo,temporal,reward; rnd is the RND baseline, scripts/rnd.lua; her is HER
 -- with demonstrations, scripts/her.lua, on the arm tasks only: on the tank it is recorded as failed;

@@ -1,6 +1,6 @@
 -- RND (random network distillation) on PPO: exploration by intrinsic reward, no demonstrations.
 --
--- taskphase run scripts/rnd.lua domain=tank|pickplace|slide seed=N preset=quick|paper db=PATH
+-- taskphase run scripts/rnd.lua domain=tank|pickplace|slide seed=N preset=quick|paper|paper_batched db=PATH
 --   [budget=ENV_STEPS steps=ROLLOUT_STEPS n=INSTANCES threads=T resume=RUN_ID rnd.KEY=VALUE ...]
 -- (all arguments: scripts/lib/experiment.lua; the learner: docs/learners.md, "RND")
 

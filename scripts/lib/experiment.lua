@@ -2,7 +2,7 @@
 --
 -- Used by scripts/temporal.lua, reward.lua, ppo.lua, rnd.lua, her.lua and sail.lua. Arguments
 -- (key=value after the script):
---   domain=tank|pickplace|slide|reach (reach: her and sail only)  seed=N  preset=quick|paper  db=PATH
+--   domain=tank|pickplace|slide|reach (reach: her and sail only)  seed=N  preset=quick|paper|paper_batched  db=PATH
 --   budget=ENV_STEPS  steps=ROLLOUT_STEPS  n=INSTANCES  threads=T  eval_every=I  eval_episodes=K
 --   mixer=random_step|random_block|fixed_step  block=M  name=RUN_NAME  experiment=NAME
 --   checkpoint_every=I  resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)

@@ -292,13 +292,36 @@ local function sail(domain, preset)
   return p
 end
 
+-- `paper_batched`: the paper preset with its samples per update collected from BATCH_INSTANCES
+-- instances at once instead of one (tank: 16 x 1280 steps for the 20480 of one game; arm: 16 x 64
+-- for 1024), so the policy is evaluated on 16 observations per call and the instances step on
+-- every thread. Networks, minibatches, epochs, learning rates, the schedule and the budget are the
+-- paper's. What changes: a rollout no longer holds whole episodes (a tank game spans 16 rollouts,
+-- so GAE bootstraps from V at each rollout's end where n = 1 saw the game's real end), and the
+-- episodes the schedule counts end 16 at a time.
+M.BATCH_INSTANCES = 16
+function M.batched(p, domain)
+  local k = M.BATCH_INSTANCES
+  if p.steps % (p.n * k) ~= 0 then
+    error(("paper_batched: %d steps per update cannot be split over %d instances"):format(p.steps, p.n * k), 3)
+  end
+  p.n = p.n * k
+  return p
+end
+
 function M.get(method, domain, preset)
   if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" and method ~= "her"
       and method ~= "sail" then
     error(("unknown method '%s'; choose temporal | reward | ppo | rnd | her | sail"):format(tostring(method)), 2)
   end
+  if preset == "paper_batched" then
+    if method == "her" or method == "sail" then
+      error(("preset = 'paper_batched' is for the PPO methods (temporal | reward | ppo | rnd); %s's paper preset already collects from its reference's instances: use preset=paper"):format(method), 2)
+    end
+    return M.batched(M.get(method, domain, "paper"), domain)
+  end
   if preset ~= "quick" and preset ~= "paper" then
-    error(("preset = '%s' is not allowed; choose quick | paper"):format(tostring(preset)), 2)
+    error(("preset = '%s' is not allowed; choose quick | paper | paper_batched"):format(tostring(preset)), 2)
   end
   if domain == "reach" and method == "her" then return her(domain, preset) end
   if domain == "reach" and method == "sail" then return sail(domain, preset) end

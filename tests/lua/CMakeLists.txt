@@ -1,7 +1,7 @@
 # Lua-level tests: scripts run by the real `taskphase` binary, each printing "N passed, M failed".
 # test_phasing_run trains for real (about 25 s in Release), so it is `slow`: the sanitizer pass
 # skips it.
-foreach(pair test_schedules:fast test_phasing_run:slow test_learning_health:slow test_bench_train:slow
+foreach(pair test_schedules:fast test_presets:fast test_phasing_run:slow test_learning_health:slow test_bench_train:slow
              test_thread_determinism:slow)
   string(REPLACE ":" ";" parts ${pair})
   list(GET parts 0 script)

@@ -1,0 +1,49 @@
+-- The presets' derived forms: paper_batched is the paper preset with only its instance count changed.
+local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
+package.path = here .. "/?.lua;" .. here .. "/../../scripts/?.lua;" .. package.path
+
+local t = require("harness")
+local presets = require("lib.presets")
+
+-- Every difference between two preset tables, as "path: a ~= b" lines. The schedule is compared by
+-- what it builds (its fields); the schedule's own methods are the library's, the same in both.
+local function diff(a, b, path, out)
+  if type(a) == "function" and type(b) == "function" then
+    if path:match("%.schedule$") then return diff(a(), b(), path .. "()", out) end
+    return out
+  end
+  if type(a) ~= "table" or type(b) ~= "table" then
+    if a ~= b then out[#out + 1] = ("%s: %s ~= %s"):format(path, tostring(a), tostring(b)) end
+    return out
+  end
+  local keys = {}
+  for k in pairs(a) do keys[k] = true end
+  for k in pairs(b) do keys[k] = true end
+  for k in pairs(keys) do diff(a[k], b[k], path .. "." .. tostring(k), out) end
+  return out
+end
+
+t.test("paper_batched changes the paper preset's instance count and nothing else", function()
+  for _, method in ipairs { "temporal", "reward", "ppo", "rnd" } do
+    for _, domain in ipairs { "tank", "pickplace", "slide" } do
+      local paper = presets.get(method, domain, "paper")
+      local batched = presets.get(method, domain, "paper_batched")
+      local where = method .. " on " .. domain
+      t.eq(batched.n, paper.n * presets.BATCH_INSTANCES, where .. ": instances")
+      t.eq(batched.steps, paper.steps, where .. ": samples per update")
+      t.eq(batched.steps % batched.n, 0, where .. ": steps split evenly over the instances")
+      batched.n = paper.n
+      local d = diff(paper, batched, where, {})
+      t.eq(#d, 0, table.concat(d, "; "))
+    end
+  end
+  t.eq(presets.get("temporal", "tank", "paper_batched").steps // 16, 1280, "tank: 16 x 1280 steps")
+end)
+
+t.test("paper_batched is refused for the off-policy methods, unknown presets name it", function()
+  t.raises(function() presets.get("her", "pickplace", "paper_batched") end, "preset=paper")
+  t.raises(function() presets.get("sail", "tank", "paper_batched") end, "PPO methods")
+  t.raises(function() presets.get("temporal", "tank", "fast") end, "quick | paper | paper_batched")
+end)
+
+t.finish()
