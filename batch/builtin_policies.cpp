@@ -38,9 +38,10 @@ class DemonstratorPolicy : public BuiltinBase {
            float* action, float* logp, float* value) override {
     check_rows(n);
     if (pool_) {
-      pool_->parallel_for(n, domain_.chunk(), [&](int, int begin, int end) {
-        domain_.demonstrate(begin, end, action);
-      });
+      pool_->parallel_for(
+          n, domain_.chunk(),
+          [&](int, int begin, int end) { domain_.demonstrate(begin, end, action); },
+          domain_.parallel_grain());
     } else {
       domain_.demonstrate(0, n, action);
     }

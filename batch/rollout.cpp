@@ -10,6 +10,12 @@
 #include "core/bytes.h"
 
 namespace tp {
+namespace {
+
+// Instances per thread below which the exploration noise is drawn on the calling thread.
+constexpr int kNoiseGrain = 1024;
+
+}  // namespace
 
 void Rollout::resize(int T_, int N_, int obs_dim_, int act_dim_) {
   T = T_;
@@ -104,11 +110,16 @@ void RolloutCollector::collect(VecEnv& env, BatchPolicy& policy, ControlMixer* m
     const size_t base = static_cast<size_t>(t) * N;
     std::memcpy(&out.obs[base * od], env.obs(), sizeof(float) * N * od);
     if (!deterministic) {
-      env.pool().parallel_for(N, 1, [&](int, int b, int e) {
-        for (int i = b; i < e; ++i)
-          for (int k = 0; k < ad; ++k)
-            noise_[static_cast<size_t>(i) * ad + k] = static_cast<float>(noise_rng_[i].normal());
-      });
+      // A normal draw costs tens of nanoseconds: only large batches are worth a worker.
+      env.pool().parallel_for(
+          N, 1,
+          [&](int, int b, int e) {
+            for (int i = b; i < e; ++i)
+              for (int k = 0; k < ad; ++k)
+                noise_[static_cast<size_t>(i) * ad + k] =
+                    static_cast<float>(noise_rng_[i].normal());
+          },
+          kNoiseGrain);
     }
     lap(tick);
     policy.act(env.obs(), N, noise_.data(), deterministic, agent_act_.data(), agent_logp_.data(),

@@ -67,11 +67,12 @@ void ThreadPool::worker_loop(int worker) {
   }
 }
 
-void ThreadPool::parallel_for(int n, int align, const std::function<void(int, int, int)>& fn) {
+void ThreadPool::parallel_for(int n, int align, const std::function<void(int, int, int)>& fn,
+                              int grain) {
   if (n <= 0) return;
   align = std::max(align, 1);
   const int units = (n + align - 1) / align;
-  const int used = std::min(threads_, units);
+  const int used = std::min({threads_, units, std::max(1, n / std::max(grain, 1))});
   // Split units as evenly as possible; worker w gets a contiguous block.
   std::vector<std::pair<int, int>> split(threads_, {0, 0});
   for (int w = 0, start = 0; w < used; ++w) {

@@ -22,10 +22,12 @@ class ThreadPool {
   int size() const { return threads_; }
 
   // Calls fn(worker, begin, end) over [0, n) split into at most size() contiguous ranges whose
-  // bounds are multiples of `align` (except the end). Blocks until all ranges are done. An
-  // exception thrown by any range is rethrown here after every worker has finished.
-  void parallel_for(int n, int align,
-                    const std::function<void(int worker, int begin, int end)>& fn);
+  // bounds are multiples of `align` (except the end) and that hold at least `grain` indices
+  // (n < 2 * grain runs on the calling thread alone: waking a worker costs about 10 us, more than
+  // a cheap range takes). Blocks until all ranges are done. An exception thrown by any range is
+  // rethrown here after every worker has finished.
+  void parallel_for(int n, int align, const std::function<void(int worker, int begin, int end)>& fn,
+                    int grain = 1);
 
  private:
   void worker_loop(int worker);

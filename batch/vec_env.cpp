@@ -39,14 +39,17 @@ void VecEnv::reset() {
 
 void VecEnv::reset(uint64_t seed) {
   seed_ = seed;
-  pool_.parallel_for(n_, domain_->chunk(), [&](int, int begin, int end) {
-    for (int i = begin; i < end; ++i) {
-      ep_index_[i] = 0;
-      ep_len_[i] = 0;
-      ep_return_[i] = 0.0;
-      domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), 0), obs_.data());
-    }
-  });
+  pool_.parallel_for(
+      n_, domain_->chunk(),
+      [&](int, int begin, int end) {
+        for (int i = begin; i < end; ++i) {
+          ep_index_[i] = 0;
+          ep_len_[i] = 0;
+          ep_return_[i] = 0.0;
+          domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), 0), obs_.data());
+        }
+      },
+      domain_->parallel_grain());
   std::fill(reward_.begin(), reward_.end(), 0.0f);
   std::fill(terminated_.begin(), terminated_.end(), 0);
   std::fill(truncated_.begin(), truncated_.end(), 0);
@@ -79,30 +82,34 @@ void VecEnv::step_range(int begin, int end, const float* actions) {
 
 void VecEnv::step(const float* actions) {
   const int keys = static_cast<int>(domain_->spec().episode_keys.size());
-  pool_.parallel_for(n_, domain_->chunk(), [&](int worker, int begin, int end) {
-    step_range(begin, end, actions);
-    for (int i = begin; i < end; ++i) {
-      ep_return_[i] += reward_[i];
-      ++ep_len_[i];
-      if (goal_dim_ > 0) domain_->achieved_goal(i, &achieved_goal_[size_t(i) * goal_dim_]);
-      if (!(terminated_[i] | truncated_[i])) continue;
-      float* row = &obs_[size_t(i) * obs_dim_];
-      std::memcpy(&final_obs_[size_t(i) * obs_dim_], row, sizeof(float) * obs_dim_);
-      EpisodeRecord rec;
-      rec.instance = i;
-      rec.episode = ep_index_[i];
-      rec.ret = ep_return_[i];
-      rec.length = ep_len_[i];
-      rec.terminated = terminated_[i] != 0;
-      rec.info.resize(keys);
-      if (keys) domain_->episode_info(i, rec.info.data());
-      finished_[worker].push_back(std::move(rec));
-      ++ep_index_[i];
-      ep_len_[i] = 0;
-      ep_return_[i] = 0.0;
-      domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), ep_index_[i]), obs_.data());
-    }
-  });
+  pool_.parallel_for(
+      n_, domain_->chunk(),
+      [&](int worker, int begin, int end) {
+        step_range(begin, end, actions);
+        for (int i = begin; i < end; ++i) {
+          ep_return_[i] += reward_[i];
+          ++ep_len_[i];
+          if (goal_dim_ > 0) domain_->achieved_goal(i, &achieved_goal_[size_t(i) * goal_dim_]);
+          if (!(terminated_[i] | truncated_[i])) continue;
+          float* row = &obs_[size_t(i) * obs_dim_];
+          std::memcpy(&final_obs_[size_t(i) * obs_dim_], row, sizeof(float) * obs_dim_);
+          EpisodeRecord rec;
+          rec.instance = i;
+          rec.episode = ep_index_[i];
+          rec.ret = ep_return_[i];
+          rec.length = ep_len_[i];
+          rec.terminated = terminated_[i] != 0;
+          rec.info.resize(keys);
+          if (keys) domain_->episode_info(i, rec.info.data());
+          finished_[worker].push_back(std::move(rec));
+          ++ep_index_[i];
+          ep_len_[i] = 0;
+          ep_return_[i] = 0.0;
+          domain_->reset(i, derive_seed(seed_, static_cast<uint64_t>(i), ep_index_[i]),
+                         obs_.data());
+        }
+      },
+      domain_->parallel_grain());
   // Workers own ascending contiguous ranges, so concatenating in worker order keeps the records
   // in instance order within this step whatever the thread count.
   for (auto& f : finished_) {
@@ -113,8 +120,10 @@ void VecEnv::step(const float* actions) {
 }
 
 void VecEnv::demonstrate(float* actions) {
-  pool_.parallel_for(n_, domain_->chunk(),
-                     [&](int, int begin, int end) { domain_->demonstrate(begin, end, actions); });
+  pool_.parallel_for(
+      n_, domain_->chunk(),
+      [&](int, int begin, int end) { domain_->demonstrate(begin, end, actions); },
+      domain_->parallel_grain());
 }
 
 std::vector<EpisodeRecord> VecEnv::take_episodes() {

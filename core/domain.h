@@ -62,6 +62,11 @@ class Domain {
   // share one physics world). The batch pads nothing: size() is a multiple of chunk() or the last
   // chunk is short.
   virtual int chunk() const { return 1; }
+  // The fewest instances worth handing to another thread in one step()/demonstrate()/reset()
+  // call: a domain whose instance-step costs well under a microsecond sets it so that small
+  // batches stay on one thread (a worker's wake-up costs about 10 us). Timing only: results do
+  // not depend on the split (the determinism contract below).
+  virtual int parallel_grain() const { return 1; }
 
   // Starts a new episode on instance i from `seed` and writes its first observation into row i
   // of `obs` (the base of the full [N x obs_dim] array, as for step()).

@@ -34,6 +34,9 @@ class TankDomain final : public Domain {
 
   const DomainSpec& spec() const override { return spec_; }
   int size() const override { return n_; }
+  // A tank instance-step costs about 0.25 us against about 10 us to wake a worker (bench tank:
+  // 16 instances ran at 4.2 M env-steps/s on one thread, 1.2 M on two), so ranges hold >= 128.
+  int parallel_grain() const override { return 128; }
   void reset(int i, uint64_t seed, float* obs) override;
   void step(int begin, int end, const float* act, float* obs, float* reward, uint8_t* terminated,
             uint8_t* truncated) override;

@@ -59,6 +59,34 @@ TEST(ThreadPool, CoversRangeOnceWithAlignment) {
   }
 }
 
+// A grain keeps small ranges on the calling thread and caps the number of ranges at n / grain.
+TEST(ThreadPool, RangesHoldAtLeastTheGrain) {
+  ThreadPool pool(3);
+  auto ranges = [&](int n, int grain) {
+    std::vector<std::pair<int, int>> seen(3, {-1, -1});
+    std::atomic<int> covered{0};
+    pool.parallel_for(
+        n, 1,
+        [&](int w, int b, int e) {
+          seen[w] = {b, e};
+          covered += e - b;
+        },
+        grain);
+    EXPECT_EQ(covered.load(), n);
+    int used = 0;
+    for (auto& [b, e] : seen) {
+      if (b < 0 || b == e) continue;
+      ++used;
+      EXPECT_GE(e - b, grain) << "n " << n << " grain " << grain;
+    }
+    return used;
+  };
+  EXPECT_EQ(ranges(255, 128), 1);  // below 2 grains: one range, on the caller
+  EXPECT_EQ(ranges(256, 128), 2);
+  EXPECT_EQ(ranges(1000, 128), 3);
+  EXPECT_EQ(ranges(16, 1), 3);  // the default grain splits as before
+}
+
 TEST(ThreadPool, RethrowsWorkerExceptions) {
   ThreadPool pool(2);
   EXPECT_THROW(pool.parallel_for(10, 1,
