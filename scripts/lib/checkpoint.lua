@@ -41,21 +41,100 @@ function M.pack(parts)
     parts.env or "", parts.airl or "")
 end
 
+-- Reads back exactly what serialize writes (a table of tables, integers, floats as %.17g,
+-- %q strings and booleans) without running it: the Lua part of a damaged or hostile file is data
+-- to be parsed, never code (a chunk could reach the string metatable, e.g. ('x'):rep(1e10)).
+local MAX_DEPTH = 64
+local ESCAPES = { n = "\n", r = "\r", t = "\t", a = "\a", b = "\b", f = "\f", v = "\v",
+  ["\\"] = "\\", ['"'] = '"', ["'"] = "'", ["\n"] = "\n" }
+
+local function parse(text)
+  local pos = 1
+  local function fail(what)
+    error(("checkpoint: its Lua part is damaged: %s at byte %d"):format(what, pos), 0)
+  end
+  local function string_literal()
+    if text:sub(pos, pos) ~= '"' then fail("a string expected") end
+    pos = pos + 1
+    local parts = {}
+    while true do
+      local a, b = text:find('[\\"]', pos)
+      if not a then fail("an unterminated string") end
+      parts[#parts + 1] = text:sub(pos, a - 1)
+      if text:sub(a, a) == '"' then
+        pos = b + 1
+        return table.concat(parts)
+      end
+      local c = text:sub(a + 1, a + 1)
+      local digits = text:match("^%d%d?%d?", a + 1)
+      if digits then
+        local code = tonumber(digits)
+        if code > 255 then pos = a; fail("a decimal escape above 255") end
+        parts[#parts + 1] = string.char(code)
+        pos = a + 1 + #digits
+      elseif ESCAPES[c] then
+        parts[#parts + 1] = ESCAPES[c]
+        pos = a + 2
+      else
+        pos = a
+        fail("an unknown escape")
+      end
+    end
+  end
+  local function number()
+    local word = text:match("^%-?[%w%.%+%-]+", pos)
+    if not word then fail("a value expected") end
+    local v
+    if word:match("^%-?%d+$") then v = math.tointeger(tonumber(word))
+    elseif word == "inf" or word == "-inf" then v = word == "inf" and math.huge or -math.huge
+    elseif word == "nan" or word == "-nan" then v = 0 / 0
+    else v = tonumber(word) end
+    if v == nil then fail("a malformed number '" .. word:sub(1, 40) .. "'") end
+    pos = pos + #word
+    return v
+  end
+  local value
+  local function tbl(depth)
+    if depth > MAX_DEPTH then fail("tables nested deeper than " .. MAX_DEPTH) end
+    pos = pos + 1  -- the "{"
+    local t = {}
+    while text:sub(pos, pos) ~= "}" do
+      if text:sub(pos, pos) ~= "[" then fail("'[' or '}' expected") end
+      pos = pos + 1
+      local k
+      if text:sub(pos, pos) == '"' then k = string_literal() else
+        k = number()
+        if math.type(k) ~= "integer" then fail("a key that is neither a string nor an integer") end
+      end
+      if text:sub(pos, pos + 1) ~= "]=" then fail("']=' expected") end
+      pos = pos + 2
+      if t[k] ~= nil then fail("a repeated key") end
+      t[k] = value(depth + 1)
+      if text:sub(pos, pos) ~= "," then fail("',' expected") end
+      pos = pos + 1
+    end
+    pos = pos + 1
+    return t
+  end
+  value = function(depth)
+    local c = text:sub(pos, pos)
+    if c == "{" then return tbl(depth) end
+    if c == '"' then return string_literal() end
+    if text:sub(pos, pos + 3) == "true" then pos = pos + 4; return true end
+    if text:sub(pos, pos + 4) == "false" then pos = pos + 5; return false end
+    return number()
+  end
+  if text:sub(1, 1) ~= "{" then fail("a table expected") end
+  local state = tbl(1)
+  if pos <= #text then fail("bytes after the table") end
+  return state
+end
+
 function M.unpack(blob)
   local ok, magic, lua_text, agent, env, airl = pcall(string.unpack, "<s4s4s4s4s4", blob)
   if not ok or magic ~= MAGIC then error("checkpoint: not a taskphase run checkpoint (or truncated)", 2) end
-  -- The Lua part is data written by pack: a table constructor. A damaged or hostile one is
-  -- refused with load's own message, and stopped if it runs more instructions than any written
-  -- state needs (a constructor runs a few per value).
-  local chunk, err = load("return " .. lua_text, "checkpoint", "t", {})
-  if not chunk then error("checkpoint: its Lua part is damaged: " .. tostring(err), 2) end
-  local limit = 100 * #lua_text + 1000
-  local hook, mask, count = debug.gethook()
-  debug.sethook(function() error("checkpoint: its Lua part does not finish (damaged?)") end, "", limit)
-  local ran, state = pcall(chunk)
-  debug.sethook(hook, mask, count)
-  if not ran then error("checkpoint: " .. tostring(state), 2) end
-  if type(state) ~= "table" then error("checkpoint: its Lua part is not a table (damaged?)", 2) end
+  local parsed, state = pcall(parse, lua_text)
+  if not parsed then error(tostring(state), 2) end
   return { loop = state.loop, schedule = state.schedule, agent = agent, env = env,
     airl = airl ~= "" and airl or nil }
 end

@@ -126,10 +126,35 @@ t.test("schedule state survives a checkpoint round trip", function()
   t.raises(function() checkpoint.unpack("garbage") end, "checkpoint")
   -- A damaged or hostile Lua part is refused, neither run forever nor reported as a nil call.
   local function blob_with(text) return string.pack("<s4s4s4s4s4", "TPCK1", text, "A", "E", "") end
+  -- The Lua part is parsed as data, never run: code of any kind is refused before it does anything.
   t.raises(function() checkpoint.unpack(blob_with("(function() while true do end end)()")) end,
-    "does not finish")
+    "damaged: a table expected")
+  t.raises(function() checkpoint.unpack(blob_with("{[\"x\"]=('x'):rep(1e10),}")) end, "damaged")
   t.raises(function() checkpoint.unpack(blob_with("{ loop = ")) end, "damaged")
-  t.raises(function() checkpoint.unpack(blob_with("42")) end, "not a table")
+  t.raises(function() checkpoint.unpack(blob_with("42")) end, "a table expected")
+  t.raises(function() checkpoint.unpack(blob_with(("{[1]="):rep(100) .. "1" .. (",}"):rep(100))) end,
+    "nested deeper")
+  t.raises(function() checkpoint.unpack(blob_with("{[1]=1,[1]=2,}")) end, "repeated key")
+  t.raises(function() checkpoint.unpack(blob_with("{[1]=1,}x")) end, "bytes after")
+  t.raises(function() checkpoint.unpack(blob_with("{[\"a]=1,}")) end, "damaged")
+end)
+
+t.test("the checkpoint's Lua part reads back every value it can hold", function()
+  local weird = "q\"\\\n\r\0\0012\255\t end"
+  local loop = { i = -9007199254740993, f = 0.1, big = 1e300, tiny = -5e-324, inf = math.huge,
+    ninf = -math.huge, yes = true, no = false, s = weird, nested = { [1] = { [2] = "x" }, [3] = 4 } }
+  local back = checkpoint.unpack(checkpoint.pack { loop = loop, schedule = { beta = 0.25 } })
+  for k, v in pairs(loop) do
+    if type(v) ~= "table" then
+      t.eq(back.loop[k], v, k)
+      t.eq(math.type(back.loop[k]), math.type(v), k .. " keeps its number type")
+    end
+  end
+  t.eq(back.loop.nested[1][2], "x", "nested tables")
+  t.eq(back.loop.nested[3], 4, "integer keys")
+  t.eq(back.schedule.beta, 0.25, "schedule")
+  local nan = checkpoint.unpack(checkpoint.pack { loop = { x = 0 / 0 } }).loop.x
+  assert(nan ~= nan, "NaN reads back as NaN")
 end)
 
 t.finish()
