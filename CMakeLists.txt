@@ -48,6 +48,17 @@ pkg_check_modules(LUA REQUIRED IMPORTED_TARGET lua5.4-c++)
 pkg_check_modules(LIBEDIT REQUIRED IMPORTED_TARGET libedit)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo)
 pkg_check_modules(FONTCONFIG REQUIRED IMPORTED_TARGET fontconfig)
+# MPI is optional: without it every learner runs in one process as before (parallel/).
+find_package(MPI COMPONENTS CXX QUIET)
+option(TP_MPI "Build MPI data-parallel training (needs MPI, e.g. Debian's libopenmpi-dev)" ${MPI_CXX_FOUND})
+if(TP_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "TP_MPI=ON but no MPI was found: install libopenmpi-dev or pass -DTP_MPI=OFF")
+endif()
+if(TP_MPI)
+  message(STATUS "MPI data-parallel training: built (MPI ${MPI_CXX_VERSION}, ${MPIEXEC_EXECUTABLE})")
+else()
+  message(STATUS "MPI data-parallel training: not built (no MPI found, or TP_MPI=OFF)")
+endif()
 
 # The version string stored with every run.
 execute_process(COMMAND git describe --always --dirty --tags
@@ -62,8 +73,10 @@ set(TP_SOURCE_DIR ${CMAKE_SOURCE_DIR})
 include_directories(${CMAKE_SOURCE_DIR})
 
 # Layers, each linking only what it uses: tp_core <- tp_batch <- tp_learners <- tp_shell, and
-# tp_core <- tp_engine (the domains and their registry) <- tp_shell.
+# tp_core <- tp_engine (the domains and their registry) <- tp_shell; tp_parallel (the
+# communicator, MPI behind it) <- tp_learners.
 add_subdirectory(core)
+add_subdirectory(parallel)
 add_subdirectory(engine)
 add_subdirectory(batch)
 add_subdirectory(learners)

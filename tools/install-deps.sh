@@ -8,12 +8,14 @@ set -eu
 # clang and libclang-rt-14-dev (libFuzzer's runtime, only a recommendation of clang) are for the
 # fuzz build (TP_FUZZ=ON, docs/testing.md). slurmctld, slurmd, slurm-client and munge are for the
 # Slurm test of `taskphase sweep`, which starts its own daemons from a temporary configuration
-# (the packages' system services are not used).
+# (the packages' system services are not used). libopenmpi-dev and openmpi-bin are for MPI
+# data-parallel training (TP_MPI, parallel/) and its tests under mpirun; without them it is not built.
 PACKAGES="build-essential cmake pkg-config git clang-format
 libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 libedit-dev
 libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread
 clang libclang-rt-14-dev
-slurmctld slurmd slurm-client munge"
+slurmctld slurmd slurm-client munge
+libopenmpi-dev openmpi-bin"
 if [ "${1:-}" = "--bench" ]; then
   PACKAGES="$PACKAGES python3-torch python3-numpy libopenblas0-openmp"
 elif [ $# -gt 0 ]; then

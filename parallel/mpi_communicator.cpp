@@ -1,0 +1,110 @@
+// The MPI world communicator (built only when CMake found MPI).
+#include <mpi.h>
+
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "parallel/communicator.h"
+
+namespace tp {
+
+namespace {
+
+void check(int rc, const char* what) {
+  if (rc == MPI_SUCCESS) return;
+  char msg[MPI_MAX_ERROR_STRING];
+  int len = 0;
+  MPI_Error_string(rc, msg, &len);
+  throw std::runtime_error(std::string("MPI ") + what + " failed: " + std::string(msg, len));
+}
+
+// Set once MPI_Finalize ran: MPI cannot be initialised again in the same process.
+bool finalised = false;
+
+// Sums are not MPI_Allreduce with MPI_SUM: its reduction order (and so the rounding) is the
+// implementation's choice and may change with the message size, the rank count or the network,
+// which would break "same np and seed, same bits". Gathering every rank's buffer and adding in
+// rank order costs K times the buffer in memory and bandwidth, which is cheap at the rank counts
+// a PPO batch is split over.
+class MpiWorld final : public Communicator {
+ public:
+  MpiWorld() {
+    int init = 0;
+    check(MPI_Initialized(&init), "MPI_Initialized");
+    if (!init) {
+      check(MPI_Init(nullptr, nullptr), "MPI_Init");
+      owns_ = true;
+    }
+    // Errors come back as codes (and exceptions here) instead of aborting the job unexplained.
+    MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
+    check(MPI_Comm_rank(MPI_COMM_WORLD, &rank_), "MPI_Comm_rank");
+    check(MPI_Comm_size(MPI_COMM_WORLD, &size_), "MPI_Comm_size");
+  }
+  ~MpiWorld() override {
+    int fin = 0;
+    MPI_Finalized(&fin);
+    if (owns_ && !fin) MPI_Finalize();
+    finalised = true;
+  }
+
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+
+  void allreduce_sum(std::span<double> v) override { sum_in_rank_order(v, MPI_DOUBLE, gd_); }
+  void allreduce_sum(std::span<float> v) override { sum_in_rank_order(v, MPI_FLOAT, gf_); }
+
+  void allgather(std::span<const double> mine, std::span<double> all) override {
+    if (all.size() != mine.size() * size_t(size_))
+      throw std::invalid_argument("allgather: the output must hold size() * input elements");
+    check(MPI_Allgather(mine.data(), int(mine.size()), MPI_DOUBLE, all.data(), int(mine.size()),
+                        MPI_DOUBLE, MPI_COMM_WORLD),
+          "MPI_Allgather");
+  }
+
+  void broadcast(std::span<uint8_t> bytes) override {
+    check(MPI_Bcast(bytes.data(), int(bytes.size()), MPI_BYTE, 0, MPI_COMM_WORLD), "MPI_Bcast");
+  }
+  void barrier() override { check(MPI_Barrier(MPI_COMM_WORLD), "MPI_Barrier"); }
+
+ private:
+  template <class T>
+  void sum_in_rank_order(std::span<T> v, MPI_Datatype type, std::vector<T>& buf) {
+    if (size_ == 1 || v.empty()) return;
+    const size_t n = v.size();
+    if (n > size_t(1) << 30) throw std::invalid_argument("allreduce_sum: buffer too large");
+    buf.resize(n * size_t(size_));
+    check(MPI_Allgather(v.data(), int(n), type, buf.data(), int(n), type, MPI_COMM_WORLD),
+          "MPI_Allgather");
+    for (size_t i = 0; i < n; ++i) {
+      double s = 0;  // double for floats too: one rounding at the end
+      for (int k = 0; k < size_; ++k) s += double(buf[size_t(k) * n + i]);
+      v[i] = static_cast<T>(s);
+    }
+  }
+
+  int rank_ = 0, size_ = 1;
+  bool owns_ = false;
+  std::vector<double> gd_;
+  std::vector<float> gf_;
+};
+
+}  // namespace
+
+bool mpi_built() {
+  return true;
+}
+
+std::shared_ptr<Communicator> mpi_world() {
+  static std::mutex mu;
+  static std::weak_ptr<Communicator> world;
+  std::lock_guard lock(mu);
+  if (auto w = world.lock()) return w;
+  if (finalised) throw std::runtime_error("MPI was finalised; it cannot be started again");
+  auto w = std::make_shared<MpiWorld>();
+  world = w;
+  return w;
+}
+
+}  // namespace tp
