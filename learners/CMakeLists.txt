@@ -22,7 +22,7 @@ add_library(tp_learners STATIC
   teacher_buffer.cpp
   sail_discriminator.cpp
   sail.cpp)
-target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_batch tp_core Threads::Threads
+target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_batch tp_core tp_parallel Threads::Threads
                       ${CMAKE_DL_LIBS})
 # sqrt/exp without errno let the element-wise passes (Adam above all) vectorise; this changes no
 # result (unlike -ffast-math, which stays off).

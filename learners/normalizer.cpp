@@ -22,21 +22,74 @@ void RunningMeanStd::merge(double n_b, const double* mean_b, const double* var_b
   count_ = tot;
 }
 
+namespace {
+
+// The mean and population variance of n rows of d values, summed in double.
+template <class T>
+void batch_moments(const T* rows, int n, int d, double* mean, double* var) {
+  for (int j = 0; j < d; ++j) mean[j] = 0.0, var[j] = 0.0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < d; ++j) mean[j] += double(rows[size_t(i) * d + j]);
+  for (int j = 0; j < d; ++j) mean[j] /= n;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < d; ++j) {
+      const double e = double(rows[size_t(i) * d + j]) - mean[j];
+      var[j] += e * e;
+    }
+  for (int j = 0; j < d; ++j) var[j] /= n;
+}
+
+}  // namespace
+
 template <class T>
 void RunningMeanStd::update_rows(const T* rows, int n) {
   if (n <= 0) return;
   const int d = dim();
+  scratch_mean_.resize(d);
+  scratch_var_.resize(d);
+  batch_moments(rows, n, d, scratch_mean_.data(), scratch_var_.data());
+  merge(n, scratch_mean_.data(), scratch_var_.data());
+}
+
+template <class T>
+void RunningMeanStd::summarize(const T* rows, int n, int dim, double* out) {
+  out[0] = n > 0 ? n : 0;
+  if (n > 0) {
+    batch_moments(rows, n, dim, out + 1, out + 1 + dim);
+  } else {
+    std::fill(out + 1, out + 1 + 2 * size_t(dim), 0.0);
+  }
+}
+template void RunningMeanStd::summarize(const float*, int, int, double*);
+template void RunningMeanStd::summarize(const double*, int, int, double*);
+
+void RunningMeanStd::merge_summaries(const double* summaries, int K) {
+  // Chan's merge from an empty batch (count 0) over the summaries in order gives the combined
+  // batch's count, mean and variance; it then enters the statistics as one batch.
+  const int d = dim();
+  const size_t stride = 2 * size_t(d) + 1;
+  double n = 0;
   scratch_mean_.assign(d, 0.0);
   scratch_var_.assign(d, 0.0);
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < d; ++j) scratch_mean_[j] += double(rows[size_t(i) * d + j]);
-  for (int j = 0; j < d; ++j) scratch_mean_[j] /= n;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < d; ++j) {
-      const double e = double(rows[size_t(i) * d + j]) - scratch_mean_[j];
-      scratch_var_[j] += e * e;
+  for (int k = 0; k < K; ++k) {
+    const double* s = summaries + size_t(k) * stride;
+    const double nb = s[0];
+    if (nb <= 0) continue;
+    if (n == 0) {  // the first batch is copied, not scaled by nb / nb
+      std::copy_n(s + 1, d, scratch_mean_.begin());
+      std::copy_n(s + 1 + d, d, scratch_var_.begin());
+      n = nb;
+      continue;
     }
-  for (int j = 0; j < d; ++j) scratch_var_[j] /= n;
+    const double tot = n + nb;
+    for (int j = 0; j < d; ++j) {
+      const double delta = s[1 + j] - scratch_mean_[j];
+      const double m2 = scratch_var_[j] * n + s[1 + d + j] * nb + delta * delta * n * nb / tot;
+      scratch_mean_[j] += delta * nb / tot;
+      scratch_var_[j] = m2 / tot;
+    }
+    n = tot;
+  }
   merge(n, scratch_mean_.data(), scratch_var_.data());
 }
 
@@ -95,10 +148,29 @@ void ObsNormalizer::normalize(const float* rows, int n, float* out) const {
   }
 }
 
-void ObsNormalizer::update(const float* rows, int n, int batch) {
+void ObsNormalizer::update(const float* rows, int n, int batch, Communicator* comm) {
   if (!enabled_) return;
   batch = std::max(batch, 1);
-  for (int s = 0; s < n; s += batch) rms_.update(rows + size_t(s) * dim(), std::min(batch, n - s));
+  if (!comm || comm->size() == 1) {
+    for (int s = 0; s < n; s += batch)
+      rms_.update(rows + size_t(s) * dim(), std::min(batch, n - s));
+    refresh();
+    return;
+  }
+  // Every rank's batch summaries in one allgather, then batch by batch in rank order.
+  const int d = dim(), K = comm->size(), nb = (n + batch - 1) / batch;
+  const size_t stride = 2 * size_t(d) + 1;
+  std::vector<double> mine(size_t(nb) * stride), all(mine.size() * K);
+  for (int b = 0; b < nb; ++b)
+    RunningMeanStd::summarize(rows + size_t(b) * batch * d, std::min(batch, n - b * batch), d,
+                              &mine[size_t(b) * stride]);
+  comm->allgather(mine, all);
+  std::vector<double> step(stride * K);
+  for (int b = 0; b < nb; ++b) {
+    for (int k = 0; k < K; ++k)
+      std::copy_n(&all[(size_t(k) * nb + b) * stride], stride, &step[size_t(k) * stride]);
+    rms_.merge_summaries(step.data(), K);
+  }
   refresh();
 }
 
@@ -119,7 +191,7 @@ RewardNormalizer::RewardNormalizer(int n, double gamma, bool enabled, double cli
     : ret_(n, 0.0), gamma_(gamma), clip_(clip), enabled_(enabled) {}
 
 void RewardNormalizer::apply(int T, int N, const float* rewards, const uint8_t* terminated,
-                             const uint8_t* truncated, float* out) {
+                             const uint8_t* truncated, float* out, Communicator* comm) {
   if (N != static_cast<int>(ret_.size()))
     throw std::invalid_argument("reward normaliser was made for " + std::to_string(ret_.size()) +
                                 " instances, the rollout has " + std::to_string(N));
@@ -128,10 +200,35 @@ void RewardNormalizer::apply(int T, int N, const float* rewards, const uint8_t* 
     if (out != rewards) std::copy(rewards, rewards + total, out);
     return;
   }
+  std::vector<double> all;  // data-parallel: every rank's summary of its returns at each step
+  const bool across = comm && comm->size() > 1;
+  if (across) {
+    // The returns do not depend on the scale, so each rank's are known before any is merged:
+    // one allgather for the whole rollout instead of one per step.
+    std::vector<double> ret = ret_, mine(size_t(T) * 3);
+    for (int t = 0; t < T; ++t) {
+      const size_t base = size_t(t) * N;
+      for (int i = 0; i < N; ++i) ret[i] = ret[i] * gamma_ + double(rewards[base + i]);
+      RunningMeanStd::summarize(ret.data(), N, 1, &mine[size_t(t) * 3]);
+      for (int i = 0; i < N; ++i)
+        if (terminated[base + i] || truncated[base + i]) ret[i] = 0.0;
+    }
+    all.resize(mine.size() * comm->size());
+    comm->allgather(mine, all);
+  }
+  std::vector<double> step;
   for (int t = 0; t < T; ++t) {
     const size_t base = size_t(t) * N;
     for (int i = 0; i < N; ++i) ret_[i] = ret_[i] * gamma_ + double(rewards[base + i]);
-    rms_.update(ret_.data(), N);
+    if (across) {
+      const int K = comm->size();
+      step.resize(size_t(K) * 3);
+      for (int k = 0; k < K; ++k)
+        std::copy_n(&all[(size_t(k) * T + t) * 3], 3, &step[size_t(k) * 3]);
+      rms_.merge_summaries(step.data(), K);
+    } else {
+      rms_.update(ret_.data(), N);
+    }
     const double inv = 1.0 / std::sqrt(rms_.var()[0] + 1e-8);
     for (int i = 0; i < N; ++i) {
       out[base + i] =

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/bytes.h"
+#include "parallel/communicator.h"
 
 namespace tp {
 
@@ -25,6 +26,12 @@ class RunningMeanStd {
   void update(const double* rows, int n);
   // Merges a batch summarised by its own count, mean and population variance.
   void merge(double n_b, const double* mean_b, const double* var_b);
+  // Writes n rows' summary [n, mean[dim], var[dim]] (dim * 2 + 1 values) without merging it.
+  template <class T>
+  static void summarize(const T* rows, int n, int dim, double* out);
+  // Merges K batch summaries (K x (2 * dim + 1), e.g. one per rank from an allgather) in their
+  // order, as the one batch of their concatenated rows.
+  void merge_summaries(const double* summaries, int K);
 
   void save(ByteWriter& w) const;
   void load(ByteReader& r);
@@ -52,8 +59,10 @@ class ObsNormalizer {
 
   // rows: n x dim row-major in; out: same layout (may alias).
   void normalize(const float* rows, int n, float* out) const;
-  // Merges rows in consecutive batches of `batch` rows (one batch per environment step).
-  void update(const float* rows, int n, int batch);
+  // Merges rows in consecutive batches of `batch` rows (one batch per environment step). With a
+  // communicator of K > 1 ranks (each with the same n and batch), batch s is merged as the
+  // concatenation of every rank's batch s in rank order, so all ranks hold the same statistics.
+  void update(const float* rows, int n, int batch, Communicator* comm = nullptr);
   // Recomputes the cached scale and offset from the statistics (after update or load).
   void refresh();
 
@@ -77,9 +86,13 @@ class RewardNormalizer {
 
   bool enabled() const { return enabled_; }
   // rewards, done: [T x N]; writes the normalised rewards to out ([T x N], may alias).
+  // With a communicator of K > 1 ranks (each with the same T and N), the statistics at step t
+  // merge every rank's N returns in rank order, so all ranks scale by the same variance; the
+  // returns themselves stay per instance, on their own rank.
   void apply(int T, int N, const float* rewards, const uint8_t* terminated,
-             const uint8_t* truncated, float* out);
+             const uint8_t* truncated, float* out, Communicator* comm = nullptr);
   double var() const { return rms_.var()[0]; }
+  const RunningMeanStd& stats() const { return rms_; }
 
   void save(ByteWriter& w) const;
   void load(ByteReader& r);

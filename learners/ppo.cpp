@@ -6,7 +6,10 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <initializer_list>
+#include <span>
 #include <stdexcept>
+#include <string>
 
 #include "core/bytes.h"
 #include "core/sealed.h"
@@ -45,7 +48,8 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
   const bool value_clip = c.flag("value_clip", false);
   if (value_clip) d.value_loss = ValueLoss::clipped;
   read_config_fields(c, d);
-  if (c.has("value_clip") && c.has("value_loss") && value_clip != (d.value_loss == ValueLoss::clipped))
+  if (c.has("value_clip") && c.has("value_loss") &&
+      value_clip != (d.value_loss == ValueLoss::clipped))
     throw ConfigError("config keys 'value_clip' and 'value_loss' disagree; give one of them");
   d.net.seed = derive_seed(d.seed, 0x4E4554);  // "NET"
   // rnd = true takes the defaults; a table rnd = {...} arrives as rnd.KEY entries.
@@ -144,16 +148,28 @@ PpoDef complete_def(PpoDef d, int n_envs) {
   return d;
 }
 
-// Explained variance of the value targets `ret` by the values `v`, over the whole batch.
-double explained_variance(int B, const float* ret, const float* v) {
-  double sr = 0, se = 0;
+// Explained variance of the value targets `ret` by the values `v`, over the whole batch (every
+// rank's, with a communicator of more than one rank).
+double explained_variance(int B, const float* ret, const float* v, Communicator* comm = nullptr) {
+  const bool across = comm && comm->size() > 1;
+  double sr = 0, se = 0, rows = B;
   for (int i = 0; i < B; ++i) sr += ret[i], se += double(ret[i]) - double(v[i]);
-  const double mr = sr / B, me = se / B;
+  if (across) {
+    double s[3] = {sr, se, rows};
+    comm->allreduce_sum(s);
+    sr = s[0], se = s[1], rows = s[2];
+  }
+  const double mr = sr / rows, me = se / rows;
   double vr = 0, ve = 0;
   for (int i = 0; i < B; ++i) {
     const double e = double(ret[i]) - double(v[i]) - me;
     vr += (double(ret[i]) - mr) * (double(ret[i]) - mr);
     ve += e * e;
+  }
+  if (across) {
+    double s[2] = {vr, ve};
+    comm->allreduce_sum(s);
+    vr = s[0], ve = s[1];
   }
   return vr > 0 ? 1.0 - ve / vr : 0.0;
 }
@@ -177,6 +193,26 @@ Ppo::Ppo(const PpoDef& def, int n_envs, ThreadPool* pool)
   if (def_.rnd.on) rnd_ = std::make_unique<Rnd>(def_.rnd);
 }
 
+void Ppo::set_communicator(Communicator* comm) {
+  Communicator* c = comm ? comm : &single_process();
+  if (c->size() > 1 && rnd_)
+    throw ConfigError("ppo option 'rnd' is not supported in data-parallel training (" +
+                      std::to_string(c->size()) +
+                      " ranks): its predictor and intrinsic statistics are per rank");
+  comm_ = c;
+}
+
+void Ppo::sum_over_ranks(std::span<double> v) {
+  if (comm_->size() > 1) comm_->allreduce_sum(v);
+}
+
+void Ppo::average_gradients() {
+  std::vector<float>& g = policy_.grads();
+  comm_->allreduce_sum(std::span<float>(g));
+  const float inv = 1.0f / float(comm_->size());
+  for (float& x : g) x *= inv;
+}
+
 void Ppo::set_lr(double lr) {
   if (!(lr >= 0 && lr <= 1)) throw ConfigError("config key 'lr' must be in [0, 1]");
   def_.lr = lr;
@@ -197,6 +233,20 @@ PpoStats Ppo::update(const Rollout& ro) {
                                 " instances, the rollout has " + std::to_string(N));
   if (od != policy_.obs_dim() || ro.act_dim != policy_.act_dim())
     throw std::invalid_argument("rollout obs/act sizes do not match the policy");
+  const bool across = comm_->size() > 1;
+  if (across) {
+    // Every collective below assumes the same shapes on every rank; a mismatch would hang.
+    const double mine[2] = {double(T), double(N)};
+    std::vector<double> all(size_t(2) * comm_->size());
+    comm_->allgather(mine, all);
+    for (int k = 0; k < comm_->size(); ++k)
+      if (all[2 * k] != T || all[2 * k + 1] != N)
+        throw std::invalid_argument(
+            "data-parallel PPO needs the same rollout size on every rank: rank " +
+            std::to_string(comm_->rank()) + " has " + std::to_string(T) + " x " +
+            std::to_string(N) + ", rank " + std::to_string(k) + " has " +
+            std::to_string(int(all[2 * k])) + " x " + std::to_string(int(all[2 * k + 1])));
+  }
   const auto t0 = std::chrono::steady_clock::now();
   obs_.resize(size_t(B) * od);
   rew_.resize(B);
@@ -204,7 +254,7 @@ PpoStats Ppo::update(const Rollout& ro) {
   ret_.resize(B);
   policy_.obs_normalizer().normalize(ro.obs.data(), B, obs_.data());
   reward_norm_.apply(T, N, ro.rewards.data(), ro.terminated.data(), ro.truncated.data(),
-                     rew_.data());
+                     rew_.data(), comm_);
   compute_gae(T, N, rew_.data(), ro.values.data(), ro.terminated.data(), ro.truncated.data(),
               ro.final_values.data(), ro.last_values.data(), def_.gamma, def_.lam, adv_.data(),
               ret_.data());
@@ -255,7 +305,12 @@ PpoStats Ppo::update(const Rollout& ro) {
   size_t nd = 0;
   for (uint8_t d : ro.demo) nd += d != 0;
   st.demo_share = B > 0 ? double(nd) / B : 0.0;
-  if (def_.update_obs_norm) policy_.obs_normalizer().update(ro.obs.data(), B, N);
+  if (across) {
+    double s = st.demo_share;
+    comm_->allreduce_sum(std::span<double>(&s, 1));
+    st.demo_share = s / comm_->size();
+  }
+  if (def_.update_obs_norm) policy_.obs_normalizer().update(ro.obs.data(), B, N, comm_);
   st.reward_scale = 1.0 / std::sqrt(reward_norm_.var() + 1e-8);
   if (!def_.normalize_reward) st.reward_scale = 1.0;
   if (rnd_) {
@@ -288,10 +343,10 @@ void Ppo::old_policy_logp(const Rollout& ro) {
     const float* m = policy_.mean();
     for (int j = 0; j < n; ++j) {
       const float* a = ro.actions.data() + size_t(rows[s + j]) * A;
-      logp_[rows[s + j]] = static_cast<float>(
-          def_.loss.likelihood == DemoLikelihood::clipped
-              ? clipped_logp(A, a, m + size_t(j) * A, policy_.log_std())
-              : gaussian_logp(A, a, m + size_t(j) * A, policy_.log_std()));
+      logp_[rows[s + j]] =
+          static_cast<float>(def_.loss.likelihood == DemoLikelihood::clipped
+                                 ? clipped_logp(A, a, m + size_t(j) * A, policy_.log_std())
+                                 : gaussian_logp(A, a, m + size_t(j) * A, policy_.log_std()));
     }
   }
 }
@@ -319,7 +374,9 @@ PpoStats Ppo::train(const PpoBatch& b) {
   }
   perm_.resize(B);
   PpoStats acc;
-  acc.explained_variance = explained_variance(B, b.ret, b.values);
+  if (rnd_ && comm_->size() > 1)
+    throw ConfigError("ppo option 'rnd' is not supported in data-parallel training");
+  acc.explained_variance = explained_variance(B, b.ret, b.values, comm_);
   for (int e = 0; e < def_.epochs; ++e) {
     // One permutation per epoch (Fisher-Yates from the learner's stream), cut into disjoint
     // minibatches; a short last minibatch is dropped only if the batch does not divide.
@@ -332,14 +389,35 @@ PpoStats Ppo::train(const PpoBatch& b) {
       ++steps;
     }
     acc.epochs = e + 1;
+    if (def_.target_kl > 0 && comm_->size() > 1) {
+      // Every rank must take the same decision: on the ranks' mean kl.
+      sum_over_ranks(std::span<double>(&kl_epoch, 1));
+      kl_epoch /= comm_->size();
+    }
     if (def_.target_kl > 0 && steps > 0 && kl_epoch / steps > def_.target_kl) break;
   }
   const double n = std::max(acc.minibatch_steps, 1);
-  for (double* v :
-       {&acc.policy_loss, &acc.value_loss, &acc.entropy, &acc.total_loss, &acc.approx_kl,
-        &acc.clip_frac, &acc.grad_norm, &acc.demo_rho_mean, &acc.demo_clipped, &acc.demo_ess,
-        &acc.demo_logp, &acc.demo_z, &acc.demo_loss_share, &acc.guide_loss, &acc.guide_share})
-    *v /= n;
+  const std::initializer_list<double*> means = {
+      &acc.policy_loss, &acc.value_loss, &acc.entropy,         &acc.total_loss,   &acc.approx_kl,
+      &acc.clip_frac,   &acc.grad_norm,  &acc.demo_rho_mean,   &acc.demo_clipped, &acc.demo_ess,
+      &acc.demo_logp,   &acc.demo_z,     &acc.demo_loss_share, &acc.guide_loss,   &acc.guide_share};
+  for (double* v : means) *v /= n;
+  if (comm_->size() > 1) {
+    // The reported means are the ranks' means of their minibatch means (grad_norm and demo_z are
+    // already equal on every rank); ratio_limited is a count over all rows
+    // and demo_rho_max a maximum.
+    const int K = comm_->size();
+    std::vector<double> v;
+    for (double* p : means) v.push_back(*p);
+    v.push_back(double(acc.ratio_limited));
+    sum_over_ranks(v);
+    size_t i = 0;
+    for (double* p : means) *p = v[i++] / K;
+    acc.ratio_limited = static_cast<int64_t>(v[i]);
+    std::vector<double> mx(K);
+    comm_->allgather(std::span<const double>(&acc.demo_rho_max, 1), mx);
+    acc.demo_rho_max = *std::max_element(mx.begin(), mx.end());
+  }
   for (double* v : {&acc.rnd.int_value_loss, &acc.rnd.predictor_loss, &acc.rnd.predictor_share})
     *v /= n;
   acc.lr = def_.lr;
@@ -398,6 +476,7 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
   pb.logp_b = mb_logp_.data();
   pb.adv = mb_adv_.data();
   pb.demo = b.demo ? mb_demo_.data() : nullptr;
+  pb.across = comm_->size() > 1 ? comm_ : nullptr;
   PolicyLossStats ps;
   const double clip_v = def_.value_loss == ValueLoss::clipped_only ? def_.vf_clip : def_.loss.clip;
   double lp = 0, lv = 0, lvi = 0, norm = 0;
@@ -441,6 +520,12 @@ void Ppo::minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc
                     def_.vf_coef, dvalue_.data());
     int_value_loss();
     policy_.backward(mb_obs_.data(), M, dmean_.data(), dvalue_.data(), dint);
+    norm = global_norm();
+  }
+  if (comm_->size() > 1) {
+    // Data-parallel: the mean over the ranks is the whole minibatch's gradient; the clip and the
+    // step then see the same bits on every rank.
+    average_gradients();
     norm = global_norm();
   }
   if (iteration_ < def_.critic_warmup) {

@@ -16,6 +16,7 @@
 #include "learners/normalizer.h"
 #include "learners/ppo_loss.h"
 #include "learners/rnd.h"
+#include "parallel/communicator.h"
 
 namespace tp {
 
@@ -46,28 +47,28 @@ namespace tp {
 //                       normalisation) to PPO alone.
 // A field added here is one line; its default must keep the behaviour from before it (older
 // checkpoints load without it).
-#define TP_PPO_FIELDS(X)                                                        \
-  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                     \
-  X(double, lam, "lam", 0.95, 0.0, 1.0)                                         \
-  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                           \
-  X(double, adam_eps, "adam_eps", 1e-5, 1e-12, 1.0)                             \
-  X(double, vf_coef, "vf_coef", 0.5, 0.0, 100.0)                                \
-  X(double, max_grad_norm, "max_grad_norm", 0.5, 0.0, 1e9)                      \
-  X(int, epochs, "epochs", 3, 1, 1000)                                          \
-  X(int, minibatch, "minibatch", 2048, 1, 1 << 24)                              \
-  X(ValueLoss, value_loss, "value_loss", ValueLoss::half_mse, 0, 0)             \
-  X(double, vf_clip, "vf_clip", 0.2, 1e-6, 1e9)                                 \
-  X(bool, normalize_reward, "norm_reward", true, 0, 0)                          \
-  X(double, reward_clip, "reward_clip", 10.0, 1e-3, 1e9)                        \
-  X(double, target_kl, "target_kl", 0.0, 0.0, 1e3)                              \
-  X(bool, update_obs_norm, "norm_obs_update", true, 0, 0)                       \
-  X(int, critic_warmup, "critic_warmup", 0, 0, 1 << 30)                         \
-  X(DemoLogp, demo_logp, "demo_logp", DemoLogp::behaviour, 0, 0)                \
-  X(double, guide_coef, "guide_coef", 0.0, 0.0, 1e6)                            \
-  X(double, guide_decay, "guide_decay", 1.0, 0.0, 1.0)                          \
-  X(GuideOn, guide_on, "guide_on", GuideOn::demo, 0, 0)                         \
-  X(BcLoss, guide_loss, "guide_loss", BcLoss::nll_clipped, 0, 0)                \
-  X(GuideFilter, guide_filter, "guide_filter", GuideFilter::none, 0, 0)          \
+#define TP_PPO_FIELDS(X)                                                \
+  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                             \
+  X(double, lam, "lam", 0.95, 0.0, 1.0)                                 \
+  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                   \
+  X(double, adam_eps, "adam_eps", 1e-5, 1e-12, 1.0)                     \
+  X(double, vf_coef, "vf_coef", 0.5, 0.0, 100.0)                        \
+  X(double, max_grad_norm, "max_grad_norm", 0.5, 0.0, 1e9)              \
+  X(int, epochs, "epochs", 3, 1, 1000)                                  \
+  X(int, minibatch, "minibatch", 2048, 1, 1 << 24)                      \
+  X(ValueLoss, value_loss, "value_loss", ValueLoss::half_mse, 0, 0)     \
+  X(double, vf_clip, "vf_clip", 0.2, 1e-6, 1e9)                         \
+  X(bool, normalize_reward, "norm_reward", true, 0, 0)                  \
+  X(double, reward_clip, "reward_clip", 10.0, 1e-3, 1e9)                \
+  X(double, target_kl, "target_kl", 0.0, 0.0, 1e3)                      \
+  X(bool, update_obs_norm, "norm_obs_update", true, 0, 0)               \
+  X(int, critic_warmup, "critic_warmup", 0, 0, 1 << 30)                 \
+  X(DemoLogp, demo_logp, "demo_logp", DemoLogp::behaviour, 0, 0)        \
+  X(double, guide_coef, "guide_coef", 0.0, 0.0, 1e6)                    \
+  X(double, guide_decay, "guide_decay", 1.0, 0.0, 1.0)                  \
+  X(GuideOn, guide_on, "guide_on", GuideOn::demo, 0, 0)                 \
+  X(BcLoss, guide_loss, "guide_loss", BcLoss::nll_clipped, 0, 0)        \
+  X(GuideFilter, guide_filter, "guide_filter", GuideFilter::none, 0, 0) \
   X(uint64_t, seed, "seed", 1, 0, INT64_MAX)
 
 struct PpoDef {
@@ -87,31 +88,31 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim);
 
 // Statistics of one update (means over its minibatch steps unless noted), as one field list:
 // X(type, name, initial value). Lua tables and logs are made from it field by field.
-#define TP_PPO_STATS(X)                                                                  \
-  X(double, policy_loss, 0.0)                                                            \
-  X(double, value_loss, 0.0)                                                             \
-  X(double, entropy, 0.0)                                                                \
-  X(double, total_loss, 0.0)                                                             \
-  X(double, approx_kl, 0.0)                                                              \
-  X(double, clip_frac, 0.0)                                                              \
-  X(double, explained_variance, 0.0)                                                     \
-  X(double, grad_norm, 0.0) /* pre-clip global norm */                                   \
-  X(double, lr, 0.0)                                                                     \
-  X(double, ent_coef, 0.0)                                                               \
-  X(double, demo_share, 0.0)                                                             \
-  X(double, demo_rho_mean, 0.0)                                                          \
-  X(double, demo_rho_max, 0.0)                                                           \
-  X(double, demo_clipped, 0.0)                                                           \
-  X(double, demo_ess, 0.0)                                                               \
-  X(double, demo_logp, 0.0)                                                              \
-  X(double, demo_z, 0.0)                                                                 \
-  X(double, demo_loss_share, 0.0)                                                        \
-  X(double, guide_coef, 0.0) /* weight of the guide term in this update */               \
-  X(double, guide_loss, 0.0) /* its BC loss over the labelled steps (before the weight) */ \
-  X(double, guide_share, 0.0) /* labelled steps / minibatch */                           \
-  X(double, reward_scale, 1.0) /* 1 / sqrt(var + 1e-8) of the reward normaliser after */ \
-  X(int64_t, ratio_limited, 0)                                                           \
-  X(int, minibatch_steps, 0)                                                             \
+#define TP_PPO_STATS(X)                                                                      \
+  X(double, policy_loss, 0.0)                                                                \
+  X(double, value_loss, 0.0)                                                                 \
+  X(double, entropy, 0.0)                                                                    \
+  X(double, total_loss, 0.0)                                                                 \
+  X(double, approx_kl, 0.0)                                                                  \
+  X(double, clip_frac, 0.0)                                                                  \
+  X(double, explained_variance, 0.0)                                                         \
+  X(double, grad_norm, 0.0) /* pre-clip global norm */                                       \
+  X(double, lr, 0.0)                                                                         \
+  X(double, ent_coef, 0.0)                                                                   \
+  X(double, demo_share, 0.0)                                                                 \
+  X(double, demo_rho_mean, 0.0)                                                              \
+  X(double, demo_rho_max, 0.0)                                                               \
+  X(double, demo_clipped, 0.0)                                                               \
+  X(double, demo_ess, 0.0)                                                                   \
+  X(double, demo_logp, 0.0)                                                                  \
+  X(double, demo_z, 0.0)                                                                     \
+  X(double, demo_loss_share, 0.0)                                                            \
+  X(double, guide_coef, 0.0)   /* weight of the guide term in this update */                 \
+  X(double, guide_loss, 0.0)   /* its BC loss over the labelled steps (before the weight) */ \
+  X(double, guide_share, 0.0)  /* labelled steps / minibatch */                              \
+  X(double, reward_scale, 1.0) /* 1 / sqrt(var + 1e-8) of the reward normaliser after */     \
+  X(int64_t, ratio_limited, 0)                                                               \
+  X(int, minibatch_steps, 0)                                                                 \
   X(int, epochs, 0)
 
 struct PpoStats {
@@ -119,7 +120,7 @@ struct PpoStats {
   TP_PPO_STATS(TP_PPO_STATS_DECLARE)
 #undef TP_PPO_STATS_DECLARE
   double seconds = 0, samples_per_s = 0;  // update only: epochs * batch / seconds
-  double prepare_seconds = 0;  // normalising the batch and GAE, before the epochs
+  double prepare_seconds = 0;             // normalising the batch and GAE, before the epochs
   std::vector<double> log_std;
   bool rnd_on = false;  // `rnd` holds this update's RND statistics
   RndStats rnd;
@@ -188,7 +189,18 @@ class Ppo {
                  const std::map<std::string, std::vector<uint8_t>>& extras = {}) const;
   static std::vector<uint8_t> read_file(const std::string& path);
 
+  // Data-parallel training: every rank holds a learner of the same definition and seed and
+  // updates on its own rollout of the same size; each minibatch's gradient is averaged over the
+  // ranks before the clip and the Adam step, so the parameters stay identical. The advantage
+  // normalisation, the demonstrator term's self-normaliser and the normalisers' statistics are
+  // taken over all ranks' rows. The default is the single-process communicator (every
+  // collective a no-op, results as without it). Not owned; must outlive the learner. RND is
+  // refused on more than one rank.
+  void set_communicator(Communicator* comm);
+  Communicator& communicator() const { return *comm_; }
+
   const Adam<float>& optimizer() const { return adam_; }
+  const RewardNormalizer& reward_normalizer() const { return reward_norm_; }
   // The RND module, or null without `rnd`.
   Rnd* rnd() { return rnd_.get(); }
   const Rnd* rnd() const { return rnd_.get(); }
@@ -197,6 +209,10 @@ class Ppo {
   void minibatch_step(const PpoBatch& b, const int* idx, int M, PpoStats& acc, double& kl_epoch);
   void old_policy_logp(const Rollout& ro);
   double global_norm();
+  // Replaces the gradient by its mean over the ranks (data-parallel only).
+  void average_gradients();
+  // Sums `v` over the ranks in place (data-parallel only).
+  void sum_over_ranks(std::span<double> v);
   void adam_step(double factor);
   double guide_weight() const;
   // Adds the guide term's gradient over the gm labelled rows (g_rows_, g_act_) to dmean (A x M)
@@ -207,6 +223,7 @@ class Ppo {
   PpoDef def_;
   int n_envs_;
   ThreadPool* pool_;
+  Communicator* comm_ = &single_process();
   ActorCritic policy_;
   Adam<float> adam_;
   RewardNormalizer reward_norm_;

@@ -10,6 +10,7 @@
 
 #include "core/fields.h"
 #include "learners/gaussian.h"
+#include "parallel/communicator.h"
 
 namespace tp {
 
@@ -86,15 +87,15 @@ inline std::span<const char* const> field_names(GuideFilter) {
 
 // The loss head's options, listed once (core/fields.h): X(type, member, config key, default,
 // lo, hi). They are PPO's options of the same keys (PpoDef::loss).
-#define TP_POLICY_LOSS_FIELDS(X)                                                        \
-  X(double, clip, "clip", 0.2, 1e-4, 10.0)                                              \
-  X(double, ent_coef, "ent_coef", 0.0, -1.0, 10.0)                                      \
-  X(bool, normalize_adv, "norm_adv", true, 0, 0)                                        \
-  X(DemoTerm, demo, "demo_term", DemoTerm::sn_clip, 0, 0)                               \
-  X(IsNorm, norm, "is_norm", IsNorm::demo_only, 0, 0)                                   \
-  X(double, logz_weight, "logz_weight", 1e-3, 0.0, 1e3)                                 \
-  X(double, rho_bar, "rho_bar", 1.0, 1e-6, 1e6)                                         \
-  X(DemoLikelihood, likelihood, "demo_likelihood", DemoLikelihood::gaussian, 0, 0)      \
+#define TP_POLICY_LOSS_FIELDS(X)                                                   \
+  X(double, clip, "clip", 0.2, 1e-4, 10.0)                                         \
+  X(double, ent_coef, "ent_coef", 0.0, -1.0, 10.0)                                 \
+  X(bool, normalize_adv, "norm_adv", true, 0, 0)                                   \
+  X(DemoTerm, demo, "demo_term", DemoTerm::sn_clip, 0, 0)                          \
+  X(IsNorm, norm, "is_norm", IsNorm::demo_only, 0, 0)                              \
+  X(double, logz_weight, "logz_weight", 1e-3, 0.0, 1e3)                            \
+  X(double, rho_bar, "rho_bar", 1.0, 1e-6, 1e6)                                    \
+  X(DemoLikelihood, likelihood, "demo_likelihood", DemoLikelihood::gaussian, 0, 0) \
   X(DemoInjected, injected, "demo_injected", DemoInjected::in, 0, 0)
 
 struct PolicyLossDef {
@@ -127,6 +128,11 @@ struct PolicyBatch {
   const S* logp_b = nullptr;      // M behaviour log-probs (log pi_old or log mu)
   const S* adv = nullptr;         // M raw advantages (normalised here, per minibatch)
   const uint8_t* demo = nullptr;  // M flags (0 agent, 1 scripted, 2 injected), null = none
+  // Data-parallel: the minibatch is this rank's M rows of one spread over the communicator's
+  // ranks (M rows on each); the advantage normalisation and sn_clip's Z and sum are taken over
+  // all of them, and the gradients are scaled so that their mean over the ranks is the gradient
+  // of the whole minibatch's loss. Null: this process's rows are the minibatch.
+  Communicator* across = nullptr;
 };
 
 // Per-sample intermediates, kept so tests can compare them with hand-computed values.
@@ -145,14 +151,22 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
   w.resize(M);
   PolicyLossStats st;
   // Advantage normalisation over the whole minibatch with the n-1 std (skipped for M = 1).
-  double mu = 0;
+  Communicator* const across = b.across && b.across->size() > 1 ? b.across : nullptr;
+  const double ranks = across ? across->size() : 1;
+  double mu = 0, rows = M;
   for (int i = 0; i < M; ++i) mu += double(b.adv[i]);
-  mu /= M;
+  if (across && def.normalize_adv) {
+    double s[2] = {mu, rows};
+    across->allreduce_sum(s);
+    mu = s[0], rows = s[1];
+  }
+  mu /= rows;
   double sd = 1.0, shift = 0.0;
-  if (def.normalize_adv && M > 1) {
+  if (def.normalize_adv && rows > 1) {
     double ss = 0;
     for (int i = 0; i < M; ++i) ss += (double(b.adv[i]) - mu) * (double(b.adv[i]) - mu);
-    sd = std::sqrt(ss / (M - 1)) + 1e-8;
+    if (across) across->allreduce_sum(std::span<double>(&ss, 1));
+    sd = std::sqrt(ss / (rows - 1)) + 1e-8;
     shift = mu;
   }
   const double eps = def.clip;
@@ -234,14 +248,33 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
     st.demo_clipped /= nd;
     st.demo_logp = lp_sum / nd;
     st.demo_ess = sw2 > 0 ? sw * sw / sw2 : 0.0;
-    if (def.demo == DemoTerm::sn_clip) {
-      double z = 0, sum = 0;
+    if (def.demo == DemoTerm::truncated) {
+      double sum = 0;
       for (int i = 0; i < M; ++i) {
-        const bool d = in_d(i);
-        if (d) sum += w.ell[i];
-        if (d || (def.norm == IsNorm::all && b.demo[i] == 0)) z += std::max(w.ratio[i], 1.0 - eps);
+        if (!in_d(i)) continue;
+        const double c = std::min(w.ratio[i], def.rho_bar);
+        sum += -w.advn[i] * c * w.logp[i];
+        g[i] = -w.advn[i] * c / M;
       }
-      if (def.norm == IsNorm::code) z += (1.0 - eps) * (M - nd);
+      st.demo_part = sum / M;
+    }
+  }
+  // sn_clip's Z and sum run over the whole minibatch's D, on every rank (a rank without
+  // demonstrator rows still takes part in the sums).
+  if (has_demo && def.demo == DemoTerm::sn_clip && (nd > 0 || across)) {
+    double z = 0, sum = 0, nd_all = nd;
+    for (int i = 0; i < M; ++i) {
+      const bool d = in_d(i);
+      if (d) sum += w.ell[i];
+      if (d || (def.norm == IsNorm::all && b.demo[i] == 0)) z += std::max(w.ratio[i], 1.0 - eps);
+    }
+    if (def.norm == IsNorm::code) z += (1.0 - eps) * (M - nd);
+    if (across) {
+      double s[3] = {z, sum, double(nd)};
+      across->allreduce_sum(s);
+      z = s[0], sum = s[1], nd_all = s[2];
+    }
+    if (nd_all > 0) {
       st.z = z;
       st.demo_part = sum / z + def.logz_weight * std::log(z);
       const double dz = def.logz_weight / z - sum / (z * z);  // dL_demo/dZ
@@ -253,17 +286,9 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
         if (std::abs(w.logp[i] - double(b.logp_b[i])) > def.log_ratio_limit) continue;
         double gr = in_z && r > 1.0 - eps ? dz : 0.0;
         if (d) gr += dell_dr(i) / z;
-        g[i] += gr * r;
+        // Across ranks the term is not a mean over rows: undo the ranks' averaging.
+        g[i] += across ? gr * r * ranks : gr * r;
       }
-    } else if (def.demo == DemoTerm::truncated) {
-      double sum = 0;
-      for (int i = 0; i < M; ++i) {
-        if (!in_d(i)) continue;
-        const double c = std::min(w.ratio[i], def.rho_bar);
-        sum += -w.advn[i] * c * w.logp[i];
-        g[i] = -w.advn[i] * c / M;
-      }
-      st.demo_part = sum / M;
     }
   }
   st.loss = st.agent_part + st.demo_part;
@@ -275,7 +300,8 @@ double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLoss
     for (int i = 0; i < M; ++i) {
       const size_t k = size_t(i) * A + j;
       if (def.likelihood == DemoLikelihood::clipped && b.demo && b.demo[i] != 0) {
-        const ClippedLogp c = clipped_logp_dim(double(b.act[k]), double(b.mean[k]), double(b.log_std[j]));
+        const ClippedLogp c =
+            clipped_logp_dim(double(b.act[k]), double(b.mean[k]), double(b.log_std[j]));
         dmean[k] = S(g[i] * c.dmean);
         gls += g[i] * c.dlog_std;
         continue;

@@ -1,0 +1,13 @@
+# tests/parallel: data-parallel training. The single-process tests need no MPI; the `mpi` ones
+# run under mpirun on 2 ranks and exist only when MPI is built (TP_MPI).
+tp_add_gtest(test_parallel_single test_parallel_single.cpp LIBS tp_learners tp_batch LABELS fast)
+if(TP_MPI)
+  add_executable(test_parallel_mpi test_parallel_mpi.cpp)
+  target_link_libraries(test_parallel_mpi PRIVATE tp_learners tp_batch GTest::gtest)
+  # Root in containers and CI needs --allow-run-as-root; --oversubscribe lets 2 ranks run on a
+  # machine that reports fewer slots.
+  add_test(NAME parallel_mpi
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} 2 --allow-run-as-root
+                   --oversubscribe $<TARGET_FILE:test_parallel_mpi>)
+  set_tests_properties(parallel_mpi PROPERTIES LABELS mpi TIMEOUT 300)
+endif()
