@@ -2,3 +2,9 @@
 # Throughput and per-episode statistics of the tank domain under the batch thread pool.
 add_executable(tank_step_bench tank_step_bench.cpp)
 target_link_libraries(tank_step_bench PRIVATE tp_tank tp_batch)
+# Data-parallel PPO: the gradient allreduce and the update time per minibatch under mpirun
+# (docs/scaling.md); only with MPI.
+if(TP_MPI)
+  add_executable(ppo_mpi_bench ppo_mpi_bench.cpp)
+  target_link_libraries(ppo_mpi_bench PRIVATE tp_learners tp_batch)
+endif()
