@@ -404,8 +404,8 @@ PpoStats Ppo::train(const PpoBatch& b) {
   for (double* v : means) *v /= n;
   if (comm_->size() > 1) {
     // The reported means are the ranks' means of their minibatch means (grad_norm and demo_z are
-    // already equal on every rank); ratio_limited is a count over all rows
-    // and demo_rho_max a maximum.
+    // already equal on every rank); ratio_limited is a count over all rows, demo_rho_max a
+    // maximum.
     const int K = comm_->size();
     std::vector<double> v;
     for (double* p : means) v.push_back(*p);
