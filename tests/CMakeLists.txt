@@ -6,6 +6,7 @@
 #           of ./test.sh runs `ctest -L fast`. Give it to a test unless it is slow.
 #   slow  - tests that need longer (multi-second simulations, statistics); run in the Release
 #           build only. Keep them rare: the whole suite must stay far below 20 minutes.
+#   mpi   - run under mpirun on 2 ranks (tests/parallel), registered only when MPI is built.
 # Use tp_add_gtest() below so every test gets a label:
 #   tp_add_gtest(test_tank_rules test_tank_rules.cpp LIBS tp_engine LABELS fast)
 find_package(GTest REQUIRED)
