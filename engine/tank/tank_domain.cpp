@@ -30,6 +30,15 @@ TankOptions read_tank_options(const Config& c) {
   o.strict_quirks = c.flag("strict_quirks", true);
   o.opponent = c.flag("opponent", true);
   o.map = c.text("map", "");
+  o.flag_goal = c.flag("flag_goal", false);
+  if (o.flag_goal && o.collision_mode == CollisionMode::kBox2dTrueShapes) {
+    // There the pickup is the overlap of blue's rotated box with the flag square, which depends
+    // on blue's heading: no function of two positions gives the game's own pickup.
+    throw ConfigError(
+        "tank: flag_goal = true needs a round pickup rule (collision_mode centre_distance or "
+        "box2d_circles); with box2d_true_shapes the pickup depends on blue's heading, which the "
+        "goal does not hold");
+  }
   return o;
 }
 
@@ -62,8 +71,9 @@ TankDomain::TankDomain(int n, const TankOptions& options, TankModel model)
     : n_(n), opt_(options), model_(std::move(model)), geom_(options.collision_mode) {
   if (n < 1) throw ConfigError("tank: instance count must be >= 1");
   frame_ = model_.frame_size() + (opt_.obs_blue_velocity ? 2 : 0);
+  obs_dim_ = kStack * frame_ + (opt_.flag_goal ? 2 : 0);
   spec_.name = "tank";
-  const int dim = kStack * frame_;
+  const int dim = obs_dim_;
   spec_.observation.shape = {dim};
   spec_.observation.low.assign(dim, 0.0f);
   spec_.observation.high.assign(dim, 1.0f);
@@ -83,6 +93,13 @@ TankDomain::TankDomain(int n, const TankOptions& options, TankModel model)
   spec_.random_density = 0.1;
   spec_.episode_keys = kEpisodeKeys;
   spec_.idle_action = {-1.0f, 0.0f, -1.0f};
+  if (opt_.flag_goal) {
+    spec_.goal_dim = 2;
+    // Relabelling writes achieved goals here: blue's position, which is the parking spot
+    // (-50, -50) while it is dead; alive it stays inside the arena.
+    spec_.observation.low[dim - 2] = static_cast<float>(kDeadX / model_.arena_w);
+    spec_.observation.low[dim - 1] = static_cast<float>(kDeadY / model_.arena_h);
+  }
   d_.allocate(n, frame_);
   step_reward_.assign(n, 0);
   for (int i = 0; i < n; ++i) {
@@ -129,10 +146,15 @@ void TankDomain::reset(int i, uint64_t seed, float* obs) {
               sizeof(float) * kStack * frame_);
   d_.frame_head[i] = kStack - 1;
   push_frame(i);
-  if (obs) observation(i, obs + static_cast<size_t>(i) * kStack * frame_);
+  if (obs) observation(i, obs + static_cast<size_t>(i) * obs_dim_);
 }
 
 void TankDomain::observation(int i, float* out) const {
+  stacked_frames(i, out);
+  if (opt_.flag_goal) desired_goal(i, out + kStack * frame_);
+}
+
+void TankDomain::stacked_frames(int i, float* out) const {
   // Oldest first: the slot after the newest one is the oldest.
   const float* ring = &d_.frames[static_cast<size_t>(i) * kStack * frame_];
   const int head = d_.frame_head[i];
@@ -223,7 +245,7 @@ TankSnapshot TankDomain::snapshot(int i) const {
 #define TP_GET_INSTANCE(type, name) s.name = d_.name[i];
   TP_INSTANCE_FIELDS(TP_GET_INSTANCE)
 #undef TP_GET_INSTANCE
-  observation(i, s.frames);
+  stacked_frames(i, s.frames);
   return s;
 }
 
@@ -314,6 +336,40 @@ void TankDomain::set_state(int i, const std::vector<uint8_t>& state) {
   TankSnapshot s;
   std::memcpy(&s, state.data() + 12, sizeof s);
   restore(i, s);
+}
+
+void TankDomain::achieved_goal(int i, float* out) const {
+  if (!opt_.flag_goal) return;
+  // Normalised as the frame normalises positions: by the arena's width and height.
+  out[0] = static_cast<float>(d_.tank[kBlue].x[i] / model_.arena_w);
+  out[1] = static_cast<float>(d_.tank[kBlue].y[i] / model_.arena_h);
+}
+
+void TankDomain::desired_goal(int /*i*/, float* out) const {
+  if (!opt_.flag_goal) return;
+  // The flag's home, not where it lies: a dropped flag is the game's state, not the task's goal.
+  out[0] = static_cast<float>(model_.flag_home[kRed].centre.x / model_.arena_w);
+  out[1] = static_cast<float>(model_.flag_home[kRed].centre.y / model_.arena_h);
+}
+
+double TankDomain::flag_reach() const {
+  // TankGeometry::circles for blue's square against the flag's: the pickup happens when the
+  // centres are closer than this (in box2d_circles mode too, to within its float rounding).
+  return kTankSize / 2 + model_.flag_home[kRed].size / 2 + kTouchMargin;
+}
+
+void TankDomain::goal_reward(int n, const float* achieved, const float* desired,
+                             float* reward) const {
+  if (!opt_.flag_goal) return;
+  // The paper's {0, 1}: 1 where blue stands close enough to pick the flag up. The touch test of
+  // step t + 1 uses blue's position after step t, so the reward of step t's achieved goal is 1
+  // exactly when the next step finds blue touching a flag at its home.
+  const double reach = flag_reach();
+  for (int j = 0; j < n; ++j) {
+    const double dx = (double(achieved[2 * j]) - desired[2 * j]) * model_.arena_w;
+    const double dy = (double(achieved[2 * j + 1]) - desired[2 * j + 1]) * model_.arena_h;
+    reward[j] = dx * dx + dy * dy < reach * reach ? 1.0f : 0.0f;
+  }
 }
 
 std::unique_ptr<Domain> make_tank_domain(int n, const Config& config) {

@@ -22,6 +22,9 @@ struct TankOptions {
   bool strict_quirks = true;                 // Q8 stale sides / Q12 skip after bullet removal
   bool opponent = true;                      // default of the per-instance opponent_enabled
   std::string map;                           // map file path; empty = the embedded blocks map
+  // Goal access for hindsight relabelling (HER): the observation gains the desired goal, the red
+  // flag's home divided by the arena size, and the achieved goal is blue's position, likewise.
+  bool flag_goal = false;
 };
 
 // Reads and validates every tank key of `config` (unknown keys are reported by make_domain).
@@ -44,11 +47,19 @@ class TankDomain final : public Domain {
   std::vector<std::string> param_names() const override;
   std::vector<uint8_t> get_state(int i) const override;
   void set_state(int i, const std::vector<uint8_t>& state) override;
+  // Goal access (flag_goal only; spec().goal_dim is 0 otherwise and these write nothing).
+  void achieved_goal(int i, float* out) const override;
+  void desired_goal(int i, float* out) const override;
+  void goal_reward(int n, const float* achieved, const float* desired,
+                   float* reward) const override;
+  // Distance (px) from the red flag's centre within which blue's touch test picks it up.
+  double flag_reach() const;
 
   // Plain-value access to one instance, for tests, the renderer and snapshots.
   TankSnapshot snapshot(int i) const;
   void restore(int i, const TankSnapshot& s);
-  // Writes instance i's current stacked observation (as the last reset/step produced it).
+  // Writes instance i's current observation (as the last reset/step produced it): the stacked
+  // frames, then the desired goal with flag_goal.
   void observation(int i, float* obs) const;
   // The 34 (36) values of the frame for instance i's current state (not stored in the stack).
   void compute_frame(int i, float* frame) const;
@@ -76,12 +87,15 @@ class TankDomain final : public Domain {
   void demonstrator(int i, float* act) const;
   // tank_observation.cpp
   void push_frame(int i);
+  // tank_domain.cpp: the observation without the goal (what snapshots keep).
+  void stacked_frames(int i, float* out) const;
 
   int n_;
   TankOptions opt_;
   TankModel model_;
   TankGeometry geom_;
   int frame_;
+  int obs_dim_;  // kStack * frame_, plus the goal's 2 with flag_goal
   DomainSpec spec_;
   TankData d_;
   std::vector<int32_t> step_reward_;  // capture events of the step being taken (blue - red)

@@ -10,7 +10,7 @@ namespace tp::tank {
 
 void TankDomain::step(int begin, int end, const float* act, float* obs, float* reward,
                       uint8_t* terminated, uint8_t* truncated) {
-  const size_t dim = static_cast<size_t>(kStack) * frame_;
+  const size_t dim = static_cast<size_t>(obs_dim_);
   for (int i = begin; i < end; ++i) {
     step_instance(i, act + 3 * static_cast<size_t>(i), reward + i);
     terminated[i] = 0;

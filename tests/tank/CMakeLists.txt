@@ -8,4 +8,5 @@ tp_add_gtest(tank_tests
   test_tank_determinism.cpp
   test_tank_config.cpp
   test_tank_render.cpp
+  test_tank_goal.cpp
   LIBS tp_engine PkgConfig::TANK_FONTCONFIG LABELS fast)
