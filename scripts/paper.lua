@@ -3,7 +3,7 @@
 -- taskphase run scripts/paper.lua preset=quick|paper|paper_batched seeds=3 db=PATH
 --   [domains=tank,pickplace,slide methods=ppo,temporal,reward,rnd,her,sail budget=ENV_STEPS threads=T]
 -- (methods defaults to ppo,temporal,reward; rnd is the RND baseline, scripts/rnd.lua; her is HER
--- with demonstrations, scripts/her.lua, on the arm tasks only: on the tank it is recorded as failed;
+-- with demonstrations, scripts/her.lua, whose tank goal is the enemy flag;
 -- sail is SAIL, scripts/sail.lua: its tank `paper` preset is refused, and recorded as failed)
 -- Each run is an independent experiment (scripts/lib/experiment.lua); a run that fails is recorded
 -- as failed and the grid goes on. Rerunning the same grid adds new runs beside the old ones.

@@ -227,9 +227,48 @@ end
 -- (updates_per_step 0.4) and a target step after them. `paper` is the reference's recommended
 -- 2.5 M steps for pick-and-place; `quick` stops at 500 k. The off-policy state holds the replay
 -- buffer (up to 1 M transitions, ~260 MB), so checkpoints are rare and each replaces the last.
+--
+-- Tank: the goal is the enemy flag, as the paper describes. The env's flag_goal option appends the
+-- red flag's home (divided by the arena size) to the observation, the achieved goal is blue's
+-- position (likewise) and the goal reward is 1 within the game's pickup reach of the flag's home
+-- (47.5 px), else 0 (docs/tank.md): every sampled transition's reward is that, not the capture
+-- reward, as on the arm. The appendix's table "HER with Demos" for PyFlags: (512, 512), Q and pi
+-- learning rates 1e-4, 50 demonstrations of 20480 steps; the rest is the reference's, except
+-- gamma 0.99 (the tank's in every other table; this one is silent) with the targets clipped to
+-- [0, 1/(1 - gamma)] = [0, 100], the returns the {0, 1} reward allows. The collection keeps the
+-- arm's shape, one whole episode per instance per iteration, so each iteration commits two games
+-- to the ring and relabelling draws its "future" goals from whole games: 2 instances x one game,
+-- 0.4 updates per env step (1638 batches per iteration of 2 x 2048 steps in quick), a target
+-- step after them. A tank transition is about 1.13 kB (obs and next obs of 138 floats each), and a
+-- checkpoint holds both buffers, which SQLite stores as one value of at most 1 GB. So `quick`
+-- (2048-step games, the usual shrinking: (128, 128), learning rates 3e-4) keeps the table's 50
+-- demonstration games (102,400 transitions, 116 MB) beside a replay ring of 300,000 (340 MB), and
+-- `paper` (20480-step games) keeps 20 of them (409,600 transitions, 464 MB; the table's 50 would
+-- be 1.16 GB alone) beside the same ring: about 850 MB with the running games' steps. Budgets
+-- and evaluations as the other tank presets: quick 3 M steps, 32 games every 327,680 steps;
+-- paper 30,000 games of 20480, 32 games every 1,024,000 steps; both end with the agent alone on
+-- 32 games of 20480 steps (the evaluation env keeps flag_goal, so the policy's input matches).
+local function her_tank(preset)
+  local paper = preset == "paper"
+  local T = paper and 20480 or 2048
+  local p = { n = 2, steps = 2 * T }
+  p.env = paper and { flag_goal = true } or { episode_steps = T, flag_goal = true }
+  p.her = { hidden = paper and { 512, 512 } or { 128, 128 }, gamma = 0.99, target_low = 0, target_high = 100,
+    actor_lr = paper and 1e-4 or 3e-4, critic_lr = paper and 1e-4 or 3e-4,
+    demo_episodes = paper and 20 or 50, buffer_size = 300000 }
+  p.budget = paper and 30000 * 20480 or 3000000
+  p.eval_every, p.eval_episodes = paper and 25 or 80, 32
+  p.checkpoint_every = paper and 25 or 100
+  p.replace_checkpoints = true
+  p.final_eval = { episodes = 32, env = { episode_steps = 20480 }, label = "20480-step games" }
+  p.schedule = function() return schedules.constant(1) end
+  return p
+end
+
 local function her(domain, preset)
+  if domain == "tank" then return her_tank(preset) end
   if not ARM[domain] and domain ~= "reach" then
-    error(("her: domain '%s' has no goal access yet; choose pickplace | slide | reach"):format(domain), 3)
+    error(("her: domain '%s' has no goal access; choose tank | pickplace | slide | reach"):format(domain), 3)
   end
   local p = { env = {}, n = 2, steps = 100, her = {} }
   -- reach's rewards are gym's -1/0 (pick-and-place and slide: the paper's 0/1), so its returns

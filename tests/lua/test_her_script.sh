@@ -2,7 +2,8 @@
 # scripts/her.lua through the real shell: a short HER-with-demonstrations run on pick-and-place
 # logs its losses, Q values, buffer sizes and evaluations; resumed from its last checkpoint with
 # a larger budget it replays exactly what an uninterrupted run of that budget logs; bad arguments
-# are refused by name.
+# are refused by name. On the tank (the enemy flag as the goal), a short run with demonstration
+# resets resumes the same way, and its final evaluation plays the 20480-step games.
 # usage: test_her_script.sh TASKPHASE REPO
 set -eu
 TP=$1
@@ -54,5 +55,26 @@ if "$TP" run "$REPO/scripts/her.lua" $ARGS budget=100 ppo.lr=1 db="$DIR/bad.db" 
   fail "ppo.lr=1 was accepted"
 fi
 grep -q "the her method takes her.KEY=VALUE" "$DIR/bad.log" || fail "ppo.lr: $(tail -n 2 "$DIR/bad.log")"
-echo "her.lua: 6 iterations logged; stopped at 4 and resumed, identical to the uninterrupted run; bad options named"
+# The tank: 128-step games (2 instances x one game per iteration), 4 demonstration games, half of
+# the ended episodes continued from a demonstration state (VecEnv::restore with the goal in the
+# observation), resumed through env:load_state (the part run skips the final evaluation, which the
+# resumed one plays at the same iteration as the uninterrupted run).
+TANK="domain=tank preset=quick seed=2 eval_every=2 eval_episodes=2 checkpoint_every=2 threads=2 env.episode_steps=128 steps=256 her.batch=64 her.demo_batch=16 her.demo_episodes=4 her.demo_resets=0.5"
+"$TP" run "$REPO/scripts/her.lua" $TANK final_eval=2 budget=1024 db="$DIR/tank.db" > "$DIR/tank.log" 2>&1 ||
+  fail "her.lua on the tank exited with an error: $(tail -n 5 "$DIR/tank.log")"
+DB=$DIR/tank.db
+[ "$(q "$DB" "SELECT json_extract(config, '$.\"env.flag_goal\"') FROM runs WHERE id = 1")" = "1" ] ||
+  fail "the tank run's env has no flag_goal: $(q "$DB" "SELECT config FROM runs")"
+[ "$(q "$DB" "SELECT sum(value) FROM metrics WHERE run = 1 AND key = 'demo_starts'")" != "0.0" ] ||
+  fail "no tank episode continued from a demonstration state"
+[ "$(q "$DB" "SELECT count(*) FROM metrics WHERE run = 1 AND key = 'final_eval_score'")" = "1" ] ||
+  fail "the tank run has no final evaluation"
+grep -q "final evaluation, 2 episodes (20480-step games)" "$DIR/tank.log" || fail "final evaluation: $(tail -n 4 "$DIR/tank.log")"
+"$TP" run "$REPO/scripts/her.lua" $TANK final_eval=0 budget=512 db="$DIR/tank_part.db" > "$DIR/tank_part.log" 2>&1 ||
+  fail "the 2-iteration tank run failed: $(tail -n 5 "$DIR/tank_part.log")"
+"$TP" run "$REPO/scripts/her.lua" $TANK final_eval=2 budget=1024 db="$DIR/tank_part.db" resume=1 > "$DIR/tank_resume.log" 2>&1 ||
+  fail "tank resume failed: $(tail -n 5 "$DIR/tank_resume.log")"
+same_rows "$DIR/tank.db" "$DIR/tank_part.db"
+
+echo "her.lua: 6 iterations logged; stopped at 4 and resumed, identical to the uninterrupted run; bad options named; the tank with its flag goal likewise"
 echo "1 passed, 0 failed"

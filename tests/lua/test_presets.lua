@@ -46,4 +46,23 @@ t.test("paper_batched is refused for the off-policy methods, unknown presets nam
   t.raises(function() presets.get("temporal", "tank", "fast") end, "quick | paper | paper_batched")
 end)
 
+t.test("her on the tank: the flag goal, whole games per iteration, checkpoints SQLite can hold", function()
+  for _, preset in ipairs { "quick", "paper" } do
+    local p = presets.get("her", "tank", preset)
+    local T = p.env.episode_steps or 20480
+    t.eq(p.env.flag_goal, true, preset .. ": flag_goal")
+    t.eq(T, preset == "paper" and 20480 or 2048, preset .. ": game length")
+    t.eq(p.steps, p.n * T, preset .. ": one whole game per instance per iteration")
+    t.near(p.her.target_high, 1 / (1 - p.her.gamma), 1e-9, preset .. ": targets clipped to the {0, 1} returns")
+    t.eq(p.her.target_low, 0, preset .. ": target_low")
+    t.eq(p.final_eval.env.episode_steps, 20480, preset .. ": final evaluation on 20480-step games")
+    -- Both buffers (filled parts and the running games' steps) in one checkpoint value: 138 floats
+    -- of obs and of next obs, 3 of action, reward, achieved goal (2), terminal and `left`.
+    local bytes_per = 2 * 138 * 4 + 3 * 4 + 4 + 2 * 4 + 1 + 4
+    local transitions = p.her.buffer_size + p.her.demo_episodes * T + 2 * p.n * T
+    t.eq(transitions * bytes_per < 1e9, true, ("%s: checkpoint of %.0f MB"):format(preset, transitions * bytes_per / 1e6))
+  end
+  t.eq(presets.get("her", "pickplace", "quick").env.flag_goal, nil, "the arm has no flag goal")
+end)
+
 t.finish()
