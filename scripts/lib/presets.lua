@@ -248,6 +248,8 @@ end
 -- and evaluations as the other tank presets: quick 3 M steps, 32 games every 327,680 steps;
 -- paper 30,000 games of 20480, 32 games every 1,024,000 steps; both end with the agent alone on
 -- 32 games of 20480 steps (the evaluation env keeps flag_goal, so the policy's input matches).
+-- The updates dominate the time: quick trains at about 300 env-steps/s on one thread (3 M steps
+-- in about 3 h).
 local function her_tank(preset)
   local paper = preset == "paper"
   local T = paper and 20480 or 2048
