@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "batch/thread_pool.h"
-#include "core/rng.h"
 #include "learners/bench_timing.h"
 #include "learners/ppo.h"
+#include "learners/ppo_bench.h"
 #include "parallel/communicator.h"
 
 namespace {
@@ -66,26 +66,10 @@ void run(const Workload& w, bool shared, tp::Communicator& comm, tp::ThreadPool&
   }
   const int steps = w.epochs * (w.batch / w.mb);
 
-  // Synthetic batch as `taskphase bench ppo` makes it; this rank's rows are one contiguous 1/K.
+  // The synthetic batch of `taskphase bench ppo`; this rank's rows are one contiguous 1/K.
   const int B = w.batch, Bk = B / K;
-  tp::Rng rng = tp::Rng::stream(12345, uint64_t(B), 1);
-  std::vector<float> obs(size_t(B) * w.obs), noise(size_t(B) * w.act), act(size_t(B) * w.act),
-      logp(B), val(B), adv(B), ret(B);
-  for (auto& x : obs) x = float(rng.normal());
-  for (auto& x : noise) x = float(rng.normal());
-  pi.act(obs.data(), B, noise.data(), false, act.data(), logp.data(), val.data());
-  for (int i = 0; i < B; ++i) {
-    adv[i] = float(rng.normal());
-    ret[i] = val[i] + adv[i];
-  }
-  tp::PpoBatch b;
-  b.B = Bk;
-  b.obs = obs.data() + size_t(me) * Bk * w.obs;
-  b.act = act.data() + size_t(me) * Bk * w.act;
-  b.logp = logp.data() + size_t(me) * Bk;
-  b.values = val.data() + size_t(me) * Bk;
-  b.adv = adv.data() + size_t(me) * Bk;
-  b.ret = ret.data() + size_t(me) * Bk;
+  const tp::SyntheticPpoBatch data = tp::make_synthetic_ppo_batch(pi, B, 12345);
+  const tp::PpoBatch b = data.rows(me * Bk, Bk);
   ppo.train(b);  // warm-up
   std::vector<double> t_up;
   for (int r = 0; r < reps; ++r) {

@@ -86,25 +86,16 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
                opt.shared ? "shared" : "separate");
   std::fflush(out);
 
-  // Synthetic batch: obs ~ N(0, 1), actions from the initial policy, adv ~ N(0, 1),
-  // returns = value + adv.
   const int B = w.batch;
-  Rng rng = Rng::stream(opt.seed, uint64_t(B), 1);
-  std::vector<float> obs(size_t(B) * w.obs), noise(size_t(B) * w.act), act(size_t(B) * w.act),
-      logp(B), val(B), adv(B), ret(B);
-  for (auto& x : obs) x = float(rng.normal());
-  for (auto& x : noise) x = float(rng.normal());
-  pi.act(obs.data(), B, noise.data(), false, act.data(), logp.data(), val.data());
-  for (int i = 0; i < B; ++i) {
-    adv[i] = float(rng.normal());
-    ret[i] = val[i] + adv[i];
-  }
+  SyntheticPpoBatch data = make_synthetic_ppo_batch(pi, B, opt.seed);
+  const std::vector<float>& obs = data.obs;
+  std::vector<float>& noise = data.noise;
   LoadMeter meter;
   if (w.fwd) {
     wait_idle(opt.wait_idle, out);
     // Noise is drawn inside the timed region, as torch.randn_like is in the peer.
     Rng nrng = Rng::stream(opt.seed, 7, 7);
-    std::vector<float> a2(act.size()), lp2(B), v2(B);
+    std::vector<float> a2(data.act.size()), lp2(B), v2(B);
     auto once = [&] {
       for (auto& x : noise) x = float(nrng.normal());
       pi.act(obs.data(), B, noise.data(), false, a2.data(), lp2.data(), v2.data());
@@ -133,14 +124,7 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
     std::fflush(out);
   }
   if (w.upd) {
-    PpoBatch b;
-    b.B = B;
-    b.obs = obs.data();
-    b.act = act.data();
-    b.logp = logp.data();
-    b.values = val.data();
-    b.adv = adv.data();
-    b.ret = ret.data();
+    const PpoBatch b = data.rows(0, B);
     wait_idle(opt.wait_idle, out);
     const PpoStats warm = ppo.train(b);  // untimed warm-up; its result is the checksum
     const double chk = pi.checksum();
@@ -169,6 +153,40 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
 }
 
 }  // namespace
+
+SyntheticPpoBatch make_synthetic_ppo_batch(ActorCritic& pi, int B, uint64_t seed) {
+  SyntheticPpoBatch d;
+  d.obs_dim = pi.obs_dim();
+  d.act_dim = pi.act_dim();
+  Rng rng = Rng::stream(seed, uint64_t(B), 1);
+  d.obs.resize(size_t(B) * d.obs_dim);
+  d.noise.resize(size_t(B) * d.act_dim);
+  d.act.resize(size_t(B) * d.act_dim);
+  d.logp.resize(B);
+  d.val.resize(B);
+  d.adv.resize(B);
+  d.ret.resize(B);
+  for (auto& x : d.obs) x = float(rng.normal());
+  for (auto& x : d.noise) x = float(rng.normal());
+  pi.act(d.obs.data(), B, d.noise.data(), false, d.act.data(), d.logp.data(), d.val.data());
+  for (int i = 0; i < B; ++i) {
+    d.adv[i] = float(rng.normal());
+    d.ret[i] = d.val[i] + d.adv[i];
+  }
+  return d;
+}
+
+PpoBatch SyntheticPpoBatch::rows(int begin, int count) const {
+  PpoBatch b;
+  b.B = count;
+  b.obs = obs.data() + size_t(begin) * obs_dim;
+  b.act = act.data() + size_t(begin) * act_dim;
+  b.logp = logp.data() + begin;
+  b.values = val.data() + begin;
+  b.adv = adv.data() + begin;
+  b.ret = ret.data() + begin;
+  return b;
+}
 
 void run_ppo_bench(const PpoBenchOptions& opt, std::FILE* out) {
   ThreadPool pool(opt.threads);

@@ -4,8 +4,22 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <vector>
+
+#include "learners/ppo.h"
 
 namespace tp {
+
+// The synthetic batch every PPO timing trains on: obs ~ N(0, 1), actions sampled from the
+// initial policy `pi`, adv ~ N(0, 1), returns = value + adv; the same seed gives the same bytes
+// (the benchmarks' checksums compare them across builds and ranks).
+struct SyntheticPpoBatch {
+  int obs_dim = 0, act_dim = 0;
+  std::vector<float> obs, noise, act, logp, val, adv, ret;
+  // The learner's view of rows [begin, begin + count).
+  PpoBatch rows(int begin, int count) const;
+};
+SyntheticPpoBatch make_synthetic_ppo_batch(ActorCritic& pi, int B, uint64_t seed);
 
 struct PpoBenchOptions {
   int threads = 2;
