@@ -3,7 +3,10 @@
 # write: wherever it happens to be), resumes it each time, and compares the final database with
 # an uninterrupted run of the same seed: every metric and episode row identical, no iteration
 # missing or repeated, PRAGMA integrity_check ok after every kill, and at least one kill after
-# iterations that were logged past the last checkpoint (so the resume had to replay them).
+# iterations that were logged past the last checkpoint (so the resume had to replay them). Until
+# such a kill has landed, the kill follows the first iteration past the checkpoint at once (no
+# jitter) and extra kills are allowed: a random moment alone lands on a checkpointed iteration
+# often enough (the iteration after a checkpoint also evaluates) to leave nothing replayed.
 # usage: test_kill_at_random.sh TASKPHASE REPO SCRIPT KILLS SEED ARGS...
 set -eu
 TP=$1
@@ -31,7 +34,7 @@ kills=0
 replays=0
 logged=-1
 resume=""
-while [ $kills -lt "$KILLS" ]; do
+while [ $kills -lt "$KILLS" ] || { [ $replays -eq 0 ] && [ $kills -lt $((KILLS + 5)) ]; }; do
   "$TP" run "$REPO/scripts/$SCRIPT" $ARGS db="$DB" $resume > "$DIR/seg$kills.log" 2>&1 &
   PID=$!
   # Wait until this segment has committed an iteration past both the latest checkpoint and what
@@ -42,13 +45,13 @@ while [ $kills -lt "$KILLS" ]; do
     ahead=$(q "$DB" "SELECT (SELECT max(iter) FROM metrics WHERE run = 1) > max($logged, (SELECT max(iter) FROM checkpoints WHERE run = 1))" 2>/dev/null || echo 0)
     [ "$ahead" = "1" ] && { ready=1; break; }
     kill -0 $PID 2>/dev/null || break
-    sleep 0.05
+    sleep 0.01
   done
   if [ $ready -eq 0 ]; then
     wait $PID || fail "segment $kills ended with an error: $(tail -n 5 "$DIR/seg$kills.log")"
     break  # the run finished before it could be killed again
   fi
-  sleep "$(jitter $kills)"
+  [ $replays -gt 0 ] && sleep "$(jitter $kills)"
   kill -9 $PID 2>/dev/null || true
   wait $PID 2>/dev/null || true
   kills=$((kills + 1))
