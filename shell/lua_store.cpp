@@ -286,6 +286,21 @@ int db_resume(lua_State* L) {
   return 1;
 }
 
+// A run's latest checkpoint read without taking the run over (db:resume marks it running), so a
+// script can check a resume's arguments before anything in the store changes.
+int db_latest_checkpoint(lua_State* L) {
+  ResultsStore& s = check_db(L);
+  const lua_Integer id = luaL_checkinteger(L, 2);
+  const auto c = s.latest_checkpoint(id);
+  if (!c) {
+    lua_pushnil(L);
+    return 1;
+  }
+  lua_pushinteger(L, c->iter);
+  lua_pushlstring(L, c->blob.data(), c->blob.size());
+  return 2;
+}
+
 int db_query(lua_State* L) {
   ResultsStore& s = check_db(L);
   const char* sql = luaL_checkstring(L, 2);
@@ -530,6 +545,7 @@ void new_class(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFun
 void open_store_module(lua_State* L) {
   using lua::guard;
   const luaL_Reg db_methods[] = {{"new_run", guard<db_new_run>}, {"resume", guard<db_resume>},
+                                 {"latest_checkpoint", guard<db_latest_checkpoint>},
                                  {"query", guard<db_query>},     {"exec", guard<db_exec>},
                                  {"close", guard<db_close>},     {nullptr, nullptr}};
   new_class(L, kDbMeta, db_methods, guard<db_index>, db_gc, guard<db_tostring>);

@@ -1,4 +1,4 @@
--- Packing a run's resumable state (loop counters, schedule, agent, env, AIRL) into one blob.
+-- Packing a run's resumable state (loop counters, schedule, arguments, agent, env, AIRL) into one blob.
 --
 -- The Lua-side state is a table of numbers and strings, written as a small Lua literal; the C++
 -- states are byte strings. string.pack keeps each part length-prefixed, so no part can bleed into
@@ -36,7 +36,7 @@ end
 
 function M.pack(parts)
   local lua_part = {}
-  serialize({ loop = parts.loop, schedule = parts.schedule }, lua_part)
+  serialize({ loop = parts.loop, schedule = parts.schedule, args = parts.args }, lua_part)
   return string.pack("<s4s4s4s4s4", MAGIC, table.concat(lua_part), parts.agent or "",
     parts.env or "", parts.airl or "")
 end
@@ -135,7 +135,7 @@ function M.unpack(blob)
   if not ok or magic ~= MAGIC then error("checkpoint: not a taskphase run checkpoint (or truncated)", 2) end
   local parsed, state = pcall(parse, lua_text)
   if not parsed then error(tostring(state), 2) end
-  return { loop = state.loop, schedule = state.schedule, agent = agent, env = env,
+  return { loop = state.loop, schedule = state.schedule, args = state.args, agent = agent, env = env,
     airl = airl ~= "" and airl or nil }
 end
 

@@ -86,6 +86,7 @@ end
 --   eval_every = iterations, eval_episodes = K, eval_seed = S,
 --   checkpoint_every = iterations, replace_checkpoints = true (keep only the latest checkpoint),
 --   label = progress label, resume = checkpoint table or nil,
+--   args = the script's arguments, kept in every checkpoint so a resume runs with them,
 --   log = function(iter, metrics) (optional console line)
 -- }
 function M.run(o)
@@ -183,7 +184,7 @@ function M.run(o)
       if raised then run:phase(schedule:value(), loop.iter + 1) end
       if loop.iter % ckpt_every == 0 or loop.env_steps >= o.budget then
         run:checkpoint(loop.iter, checkpoint.pack {
-          loop = loop, schedule = schedule:state(), agent = agent:checkpoint(),
+          loop = loop, schedule = schedule:state(), args = o.args, agent = agent:checkpoint(),
           env = env:save_state(), airl = o.airl and o.airl:save() or nil,
         }, { replace_older = o.replace_checkpoints == true })
       end

@@ -5,7 +5,9 @@
 --   domain=tank|pickplace|slide|reach (reach: her and sail only)  seed=N  preset=quick|paper|paper_batched  db=PATH
 --   budget=ENV_STEPS  steps=ROLLOUT_STEPS  n=INSTANCES  threads=T  eval_every=I  eval_episodes=K
 --   mixer=random_step|random_block|fixed_step  block=M  name=RUN_NAME  experiment=NAME
---   checkpoint_every=I  resume=RUN_ID (continue a killed or interrupted run from its last checkpoint)
+--   checkpoint_every=I  resume=RUN_ID (continue a killed or interrupted run from its last
+--     checkpoint, with the arguments it was started with: only db=, threads= and quiet= may be
+--     given besides, budget= to move its end (e.g. to extend a finished run) and final_eval=)
 --   ppo.KEY=VALUE, env.KEY=VALUE, bc.KEY=VALUE, airl.KEY=VALUE: override one learner, domain,
 --     behaviour-cloning or discriminator option (e.g. ppo.lr=3e-5 bc.loss=nll airl.lr=7e-5)
 --   rnd.KEY=VALUE: one RND option of the rnd method (e.g. rnd.int_coef=0.5; docs/learners.md)
@@ -52,6 +54,69 @@ local function positive_int(args, key, default)
   return v
 end
 
+-- What a resume may set: where the run is stored and how it runs and reports, none of which
+-- changes its results (they do not depend on the thread count). Everything else is the run's own.
+local RESUME_FREE = { resume = true, db = true, threads = true, quiet = true }
+
+local function same(a, b)
+  if type(a) ~= "table" or type(b) ~= "table" then return a == b end
+  for k, v in pairs(a) do if not same(v, b[k]) then return false end end
+  for k in pairs(b) do if a[k] == nil then return false end end
+  return true
+end
+
+local function show(v)
+  if type(v) ~= "table" then return tostring(v) end
+  local keys = {}
+  for k in pairs(v) do keys[#keys + 1] = k end
+  table.sort(keys, function(a, b) return tostring(a) < tostring(b) end)
+  local parts = {}
+  for _, k in ipairs(keys) do parts[#parts + 1] = ("%s=%s"):format(tostring(k), show(v[k])) end
+  return "{" .. table.concat(parts, ", ") .. "}"
+end
+
+-- The arguments a resumed run goes on with: those it was started with, kept in its checkpoints,
+-- so `resume=ID` alone continues it as it was (a default such as budget= is not silently taken
+-- from the preset instead). An argument given again must agree with the run's own; budget= may
+-- move the run's end and final_eval= change the closing evaluation played there.
+local function resumed_args(method, given)
+  local id = given.resume
+  if math.type(id) ~= "integer" or id < 1 then error("argument resume must be a run id (an integer >= 1)", 3) end
+  local db <close> = taskphase.store.open(given.db or "results.db")
+  local runs = db:query("SELECT algorithm FROM runs WHERE id = ?1", id)
+  if #runs == 0 then error(("resume=%d: no run with id %d in %s"):format(id, id, given.db or "results.db"), 3) end
+  if runs[1].algorithm ~= method then
+    error(("resume=%d: run %d is a %s run, not %s (resume it with scripts/%s.lua)"):format(id, id,
+      runs[1].algorithm, method, runs[1].algorithm), 3)
+  end
+  local iter, blob = db:latest_checkpoint(id)
+  if not iter then error(("run %d has no checkpoint to resume from"):format(id), 3) end
+  local stored = checkpoint.unpack(blob).args
+  if stored == nil then
+    -- Checkpoints written before the arguments were kept: the caller's arguments are all there is.
+    if not given.quiet then
+      print(("note: run %d's checkpoint does not hold its arguments; it goes on with those given here"):format(id))
+    end
+    return given
+  end
+  local out = copy(stored)
+  local differ = {}
+  for k, v in pairs(given) do
+    if RESUME_FREE[k] or k == "budget" or k == "final_eval" then
+      out[k] = v
+    elseif not same(v, stored[k]) then
+      differ[#differ + 1] = ("%s=%s (the run was started %s)"):format(k, show(v),
+        stored[k] == nil and ("without " .. k .. "=") or ("with " .. k .. "=" .. show(stored[k])))
+    end
+  end
+  if #differ > 0 then
+    table.sort(differ)
+    error(("resume=%d: a resumed run keeps its own arguments, and these differ: %s; give only resume=, db=, threads=, quiet=, budget= and final_eval="):format(
+      id, table.concat(differ, "; ")), 3)
+  end
+  return out
+end
+
 -- Runs `method` with the script arguments `args`; returns the run id and the final metrics.
 function M.main(method, args)
   args = args or {}
@@ -62,6 +127,13 @@ function M.main(method, args)
       table.sort(names)
       error(("unknown argument '%s'; known: %s"):format(k, table.concat(names, ", ")), 2)
     end
+  end
+  if args.resume ~= nil then args = resumed_args(method, args) end
+  -- The arguments that define the run, as given (before the lists below are parsed), for its
+  -- checkpoints.
+  local own_args = {}
+  for k, v in pairs(args) do
+    if not RESUME_FREE[k] then own_args[k] = type(v) == "table" and copy(v) or v end
   end
   local domain = args.domain or "tank"
   local preset = args.preset or "quick"
@@ -247,7 +319,7 @@ function M.main(method, args)
     demo_random_prob = demo_random_prob, anneal = p.anneal, eval_every = positive_int(args, "eval_every", p.eval_every),
     eval_episodes = positive_int(args, "eval_episodes", p.eval_episodes), eval_seed = 1000003,
     checkpoint_every = positive_int(args, "checkpoint_every", p.checkpoint_every), resume = resume_state,
-    replace_checkpoints = p.replace_checkpoints,
+    args = own_args, replace_checkpoints = p.replace_checkpoints,
     label = ("%s %s s%d"):format(method, domain, seed),
   }
   if p.final_eval then

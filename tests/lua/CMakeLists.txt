@@ -18,6 +18,13 @@ add_test(NAME lua.resume_after_kill
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.resume_after_kill PROPERTIES LABELS slow TIMEOUT 300)
 
+# resume=ID alone continues a run with its own arguments; conflicting ones are refused by name
+# and change nothing; budget= extends a finished run as if given at the start (a few seconds).
+add_test(NAME lua.resume_args
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_resume_args.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.resume_args PROPERTIES LABELS slow TIMEOUT 300)
+
 # The main job of README's first command, on a small budget: exit status, its message and the run
 # it leaves in the database. The script's exit status decides (no PASS_REGULAR_EXPRESSION, which
 # would make ctest ignore it).
