@@ -18,6 +18,12 @@ add_test(NAME lua.resume_after_kill
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.resume_after_kill PROPERTIES LABELS slow TIMEOUT 300)
 
+# scripts/evaluate.lua on a short run's checkpoint (a few seconds).
+add_test(NAME lua.evaluate_script
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_evaluate_script.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.evaluate_script PROPERTIES LABELS slow TIMEOUT 300)
+
 # resume=ID alone continues a run with its own arguments; conflicting ones are refused by name
 # and change nothing; budget= extends a finished run as if given at the start (a few seconds).
 add_test(NAME lua.resume_args
