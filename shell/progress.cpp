@@ -86,6 +86,12 @@ std::string Progress::format_rate(double r) {
 void Progress::update(int64_t done, const std::string& extra) {
   if (finished_) return;
   done_ = std::clamp<int64_t>(done, 0, opt_.total);
+  // The first count is where the job starts (a resumed run starts part-way): the rate and the
+  // ETA count the work done from there, not the work done before this process.
+  if (!started_) {
+    base_ = done_;
+    started_ = true;
+  }
   extra_ = extra;
   const auto now = Clock::now();
   const double since = std::chrono::duration<double>(now - last_draw_).count();
@@ -123,15 +129,34 @@ void Progress::finish(const std::string& extra) {
   if (mode_ == ProgressMode::lines) print_line(true);
 }
 
+double Progress::rate() const {
+  const double t = elapsed();
+  return t > 0 ? static_cast<double>(done_ - base_) / t : 0;
+}
+
+std::string Progress::eta() const {
+  const double r = rate();
+  return r > 0 ? format_duration(static_cast<double>(opt_.total - done_) / r) : std::string("?");
+}
+
 void Progress::draw_bar(bool final) {
   const double t = elapsed();
   const double frac = static_cast<double>(done_) / static_cast<double>(opt_.total);
-  const double rate = t > 0 ? static_cast<double>(done_) / t : 0;
-  std::string right = " " + std::to_string(done_) + "/" + std::to_string(opt_.total) + " " +
-                      format_rate(rate) + " ";
-  right += final ? format_duration(t)
-                 : "ETA " + (done_ > 0 ? format_duration((opt_.total - done_) / rate)
-                                       : std::string("?"));
+  const double rate = this->rate();
+  // Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on " " + std::string&&.
+  std::string right(1, ' ');
+  right += std::to_string(done_);
+  right += '/';
+  right += std::to_string(opt_.total);
+  right += ' ';
+  right += format_rate(rate);
+  right += ' ';
+  if (final) {
+    right += format_duration(t);
+  } else {
+    right += "ETA ";
+    right += eta();
+  }
   if (!extra_.empty()) right += "  " + extra_;
   const int width = terminal_width(opt_.stream);
   const int bar =
@@ -149,15 +174,14 @@ void Progress::draw_bar(bool final) {
 
 void Progress::print_line(bool final) {
   const double t = elapsed();
-  const double rate = t > 0 ? static_cast<double>(done_) / t : 0;
+  const double rate = this->rate();
   const int pct = static_cast<int>(100.0 * static_cast<double>(done_) / opt_.total);
   std::string line = opt_.label + ": " + std::to_string(done_) + "/" + std::to_string(opt_.total) +
                      " (" + std::to_string(pct) + "%) " + format_rate(rate);
   if (final) {
     line += " done in " + format_duration(t);
   } else {
-    line += " elapsed " + format_duration(t) + " ETA " +
-            (done_ > 0 ? format_duration((opt_.total - done_) / rate) : std::string("?"));
+    line += " elapsed " + format_duration(t) + " ETA " + eta();
   }
   if (!extra_.empty()) line += "  " + extra_;
   std::fprintf(opt_.stream, "%s\n", line.c_str());

@@ -33,7 +33,7 @@ class Progress {
   Progress& operator=(const Progress&) = delete;
 
   // `done` is absolute (not an increment), clamped to [0, total]; `extra` is shown after the
-  // numbers (e.g. "return 12.3").
+  // numbers (e.g. "return 12.3"). The first call's count is the start: rate and ETA count from it.
   void update(int64_t done, const std::string& extra = "");
   // Prints the final state once (a full bar or a last line with the total time).
   void finish(const std::string& extra = "");
@@ -49,6 +49,8 @@ class Progress {
 
  private:
   double elapsed() const;
+  double rate() const;      // per second since the first update
+  std::string eta() const;  // "?" before any work is done
   void draw_bar(bool final);
   void print_line(bool final);
 
@@ -57,6 +59,8 @@ class Progress {
   Clock::time_point start_;
   Clock::time_point last_draw_;
   int64_t done_ = 0;
+  int64_t base_ = 0;  // the first update's count
+  bool started_ = false;
   double last_line_pct_ = 0;
   std::string extra_;
   bool finished_ = false;

@@ -1,6 +1,11 @@
 // In-process tests of shell pieces: value printing, completion, progress formatting, the state.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <thread>
+
 #include "shell/lua_state.h"
 #include "shell/pretty_print.h"
 #include "shell/progress.h"
@@ -84,6 +89,32 @@ TEST(ProgressReporter, RejectsBadTotalsAndClampsUpdates) {
   EXPECT_EQ(p.done(), 0);
   p.finish();
   EXPECT_TRUE(p.finished());
+}
+
+// A resumed job's first update is where it starts: the rate counts only what this process did.
+TEST(ProgressReporter, RateAndEtaCountFromTheFirstUpdate) {
+  char buf[4096] = {};
+  FILE* f = fmemopen(buf, sizeof buf - 1, "w");
+  ASSERT_NE(f, nullptr);
+  {
+    Progress p({.total = 1000, .label = "r", .mode = ProgressMode::lines, .line_every_s = 1e9,
+                .line_every_pct = 1, .stream = f});
+    p.update(500);  // resumed at half way: nothing done yet by this process
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    p.update(600);
+  }
+  std::fclose(f);
+  const std::string out(buf);
+  // 100 steps in at least 0.1 s: at most 1000/s (counting the 500 done before, it would be 6000/s
+  // unless the machine stalled half a second), so no k/s, M/s or G/s rate.
+  ASSERT_NE(out.find("r: 600/1000 (60%) "), std::string::npos) << out;
+  const std::string line = out.substr(out.find("r: 600/1000"));
+  EXPECT_EQ(line.find("k/s"), std::string::npos) << line;
+  EXPECT_EQ(line.find("M/s"), std::string::npos) << line;
+  EXPECT_EQ(line.find("G/s"), std::string::npos) << line;
+  const double r = std::stod(line.substr(std::string("r: 600/1000 (60%) ").size()));
+  EXPECT_LE(r, 1000.0) << line;
+  EXPECT_GT(r, 0.0) << line;
 }
 
 }  // namespace
