@@ -544,10 +544,13 @@ void new_class(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFun
 
 void open_store_module(lua_State* L) {
   using lua::guard;
-  const luaL_Reg db_methods[] = {{"new_run", guard<db_new_run>}, {"resume", guard<db_resume>},
+  const luaL_Reg db_methods[] = {{"new_run", guard<db_new_run>},
+                                 {"resume", guard<db_resume>},
                                  {"latest_checkpoint", guard<db_latest_checkpoint>},
-                                 {"query", guard<db_query>},     {"exec", guard<db_exec>},
-                                 {"close", guard<db_close>},     {nullptr, nullptr}};
+                                 {"query", guard<db_query>},
+                                 {"exec", guard<db_exec>},
+                                 {"close", guard<db_close>},
+                                 {nullptr, nullptr}};
   new_class(L, kDbMeta, db_methods, guard<db_index>, db_gc, guard<db_tostring>);
   lua_pushcfunction(L, guard<db_close>);
   lua_setfield(L, -2, "__close");

@@ -97,8 +97,12 @@ TEST(ProgressReporter, RateAndEtaCountFromTheFirstUpdate) {
   FILE* f = fmemopen(buf, sizeof buf - 1, "w");
   ASSERT_NE(f, nullptr);
   {
-    Progress p({.total = 1000, .label = "r", .mode = ProgressMode::lines, .line_every_s = 1e9,
-                .line_every_pct = 1, .stream = f});
+    Progress p({.total = 1000,
+                .label = "r",
+                .mode = ProgressMode::lines,
+                .line_every_s = 1e9,
+                .line_every_pct = 1,
+                .stream = f});
     p.update(500);  // resumed at half way: nothing done yet by this process
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     p.update(600);
