@@ -43,7 +43,7 @@ set_tests_properties(lua.quickstart PROPERTIES LABELS slow TIMEOUT 300)
 # an uninterrupted run of the same seed (docs/testing.md). About 25 s and 30 s.
 add_test(NAME lua.kill_at_random_tank
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_kill_at_random.sh $<TARGET_FILE:taskphase>
-                 ${CMAKE_SOURCE_DIR} temporal.lua 5 3 domain=tank preset=quick budget=40960 n=4
+                 ${CMAKE_SOURCE_DIR} temporal.lua 5 3 domain=tank preset=quick env.episode_steps=2048 budget=40960 n=4
                  steps=2048 eval_every=3 eval_episodes=2 checkpoint_every=3 threads=2)
 add_test(NAME lua.kill_at_random_pickplace
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_kill_at_random.sh $<TARGET_FILE:taskphase>

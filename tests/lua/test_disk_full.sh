@@ -22,7 +22,7 @@ if ! mount -t tmpfs -o size=1m tmpfs "$MNT" 2>/dev/null; then
 fi
 
 # A checkpoint after every iteration fills 1 MB within a few iterations.
-ARGS="domain=tank preset=quick budget=40960 n=4 steps=2048 eval_every=3 eval_episodes=2 checkpoint_every=1 threads=1 final_eval=0 seed=5"
+ARGS="domain=tank preset=quick env.episode_steps=2048 budget=40960 n=4 steps=2048 eval_every=3 eval_episodes=2 checkpoint_every=1 threads=1 final_eval=0 seed=5"
 
 "$TP" run "$REPO/scripts/temporal.lua" $ARGS db="$DIR/ref.db" > "$DIR/ref.log" 2>&1 || fail "uninterrupted run failed: $(tail -n 5 "$DIR/ref.log")"
 

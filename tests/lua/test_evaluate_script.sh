@@ -8,7 +8,7 @@ REPO=$2
 DIR=$(mktemp -d)
 trap 'rm -rf "$DIR"' EXIT
 fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
-"$TP" run "$REPO/scripts/temporal.lua" domain=tank seed=2 budget=8192 steps=2048 n=4 eval_every=2 eval_episodes=1 \
+"$TP" run "$REPO/scripts/temporal.lua" domain=tank env.episode_steps=2048 seed=2 budget=8192 steps=2048 n=4 eval_every=2 eval_episodes=1 \
   checkpoint_every=2 final_eval=0 ppo.hidden=32,32 threads=1 db="$DIR/r.db" > "$DIR/train.log" 2>&1 ||
   fail "training run: $(tail -n 3 "$DIR/train.log")"
 rows() { "$TP" sql --csv "$DIR/r.db" "SELECT (SELECT count(*) FROM metrics) || ' ' || (SELECT count(*) FROM episodes) || ' ' || (SELECT count(*) FROM checkpoints) || ' ' || (SELECT group_concat(status || ended_at) FROM runs)"; }

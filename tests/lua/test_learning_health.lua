@@ -29,7 +29,11 @@ local function run_quick(method, domain, args)
   return id
 end
 
-local function run(args) return run_quick("temporal", "tank", args) end
+-- The thresholds were measured on 2048-step games (the quick preset's length when they were set).
+local function run(args)
+  args.env = { episode_steps = 2048 }
+  return run_quick("temporal", "tank", args)
+end
 
 t.test("temporal phasing held at beta = 0.5 stays near the demonstrator without collapsing", function()
   -- 1 M steps (122 updates). Measured, seed 1: train_score_300 -0.027 (demonstrator 0; without

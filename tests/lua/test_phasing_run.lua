@@ -16,7 +16,7 @@ end
 
 t.test("temporal phasing on the tank logs phases, metrics and episodes", function()
   local id = experiment.main("temporal", { domain = "tank", preset = "quick", seed = 2, db = db_path,
-    budget = 65536, n = 8, steps = 4096, eval_every = 4, eval_episodes = 2, threads = 2, quiet = true })
+    env = { episode_steps = 2048 }, budget = 65536, n = 8, steps = 4096, eval_every = 4, eval_episodes = 2, threads = 2, quiet = true })
   local db = taskphase.store.open(db_path)
   t.eq(one(db, "SELECT status FROM runs WHERE id = ?", id).status, "finished", "run status")
   -- Nested options are stored flattened with dots, as the shell reads option tables.
@@ -92,7 +92,7 @@ end)
 
 t.test("phase_window sets the temporal-phasing window and is stored with the run", function()
   local id = experiment.main("temporal", { domain = "tank", preset = "quick", seed = 2, db = db_path,
-    budget = 4 * 2048, n = 4, steps = 2048, pretrain_steps = 0, phase_window = 3, eval_every = 100,
+    env = { episode_steps = 2048 }, budget = 4 * 2048, n = 4, steps = 2048, pretrain_steps = 0, phase_window = 3, eval_every = 100,
     eval_episodes = 1, final_eval = 0, threads = 1, quiet = true })
   local db = taskphase.store.open(db_path)
   t.eq(one(db, "SELECT json_extract(config, '$.phase_window') AS k FROM runs WHERE id = ?", id).k, 3,

@@ -8,7 +8,7 @@ REPO=$2
 DIR=$(mktemp -d)
 trap 'rm -rf "$DIR"' EXIT
 DB=$DIR/run.db
-ARGS="domain=tank preset=quick seed=3 db=$DB budget=40960 n=4 steps=2048 eval_every=3 eval_episodes=2 checkpoint_every=2 threads=1"
+ARGS="domain=tank preset=quick env.episode_steps=2048 seed=3 db=$DB budget=40960 n=4 steps=2048 eval_every=3 eval_episodes=2 checkpoint_every=2 threads=1"
 
 fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
 

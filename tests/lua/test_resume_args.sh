@@ -14,7 +14,7 @@ fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
 S=$REPO/scripts/temporal.lua
 # Neither the budget nor the network is the preset's, so a resume that fell back to the preset's
 # defaults would train a different run.
-ARGS="domain=tank seed=4 steps=2048 n=4 eval_every=2 eval_episodes=1 checkpoint_every=2 final_eval=2 ppo.hidden=32,32"
+ARGS="domain=tank env.episode_steps=2048 seed=4 steps=2048 n=4 eval_every=2 eval_episodes=1 checkpoint_every=2 final_eval=2 ppo.hidden=32,32"
 
 "$TP" run "$S" $ARGS budget=40960 threads=1 db="$DIR/ref.db" > "$DIR/ref.log" 2>&1 || fail "reference run: $(tail -n 3 "$DIR/ref.log")"
 

@@ -216,7 +216,8 @@ class MiniSlurm {
 // before scancel took effect.
 const std::vector<std::string> kTinyRun = {
     "domain=tank",  "preset=quick",    "budget=65536",       "n=4",       "steps=2048",
-    "eval_every=8", "eval_episodes=2", "checkpoint_every=2", "threads=1", "final_eval=0"};
+    "eval_every=8", "eval_episodes=2", "checkpoint_every=2", "threads=1", "final_eval=0",
+    "env.episode_steps=2048"};
 
 std::vector<std::string> sweep_args(const std::string& dir, std::vector<std::string> extra) {
   std::vector<std::string> a{taskphase_bin(), "sweep",
