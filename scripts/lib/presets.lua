@@ -3,7 +3,7 @@
 -- Sources: phasing.md §2.6-2.8 (temporal), §3.4-3.5 (reward), learners.md §1. Where the appendix
 -- and the authors' code differ, the appendix value is used (noted inline). `quick` keeps the
 -- structure of `paper` (same schedule rules, same losses) and shrinks what costs time: shorter
--- tank episodes and windows, smaller networks, and a larger learning rate to match.
+-- windows, smaller networks, and a larger learning rate to match.
 
 local schedules = require("lib.schedules")
 
@@ -34,11 +34,19 @@ local function tank(method, preset)
     p.budget = 30000 * 20480  -- the appendix's curves span up to 30,000 episodes
     p.eval_every, p.eval_episodes = 50, 32
   else
-    p.env = { episode_steps = 2048 }
+    -- Games of the paper's 20480 steps. A flag is dropped where its carrier dies and never goes
+    -- home, so a long game is mostly a middle game with the flags about the field, where flags
+    -- change hands 2-3x as often as in the opening; trained on 2048-step games (the quick preset
+    -- until this was measured) the agent plays the opening only and, evaluated on the paper's
+    -- games, scored -0.30 +- 0.02 at 155 M steps, against +0.10 to +0.58 from 60 M steps on
+    -- with 20480-step games (docs/results.md, "Tank: training on the paper's 20480-step games").
+    -- env.episode_steps=2048 gives the previous preset.
+    p.env = {}
     p.n = 16
     p.steps = 16 * 512
     p.budget = 3000000
-    p.eval_every, p.eval_episodes = 40, 32
+    -- 32 games of 20480 steps cost 655,360 steps of evaluation, so it runs every 983,040 steps.
+    p.eval_every, p.eval_episodes = 120, 32
   end
   p.checkpoint_every = 10
   -- Every tank run ends with the agent alone on 32 games of the paper's 20480 steps.
@@ -56,7 +64,8 @@ local function tank(method, preset)
     end
     if method == "temporal" and preset ~= "paper" then
       -- Algorithm 1's line 1, train(pi, K_s) at beta = 0, done as behaviour cloning of the
-      -- demonstrator (4 episodes per instance); the paper preset starts at 0.1 as the code did.
+      -- demonstrator (8192 of its steps per instance, the opening of a game); the paper preset
+      -- starts at 0.1 as the code did.
       -- The demonstrator acts without random injection: with it,
       -- the mixed-control games of beta = 0.1 score -0.33 per game (demonstrator alone 0), below
       -- the threshold of 0 before the agent has done anything.

@@ -8,7 +8,9 @@ REPO=$2
 DIR=$(mktemp -d)
 trap 'rm -rf "$DIR"' EXIT
 DB=$DIR/quickstart.db
-BUDGET=65536
+# 42 iterations of 16 x 512 steps: the 20480-step games of the quick preset end at iteration 40,
+# so training episodes (train_score_300) exist.
+BUDGET=344064
 
 fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
 q() { "$TP" sql --csv "$DB" "$1" | tail -n +2; }
