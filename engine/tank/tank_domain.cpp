@@ -263,7 +263,7 @@ void check_snapshot(const TankSnapshot& s) {
     if (v > 1) bad(what, v);
   };
   if (s.bullet_count < 0 || s.bullet_count > kMaxBullets) bad("bullet_count", s.bullet_count);
-  if (s.t < 0) bad("t", s.t);
+  if (s.t < 0 || s.t > s.episode_steps) bad("t", s.t);
   if (s.episode_steps < 1 || s.episode_steps > 10000000) bad("episode_steps", s.episode_steps);
   flag01("opponent_on", s.opponent_on);
   flag01("opponent_fire", s.opponent_fire);
@@ -274,6 +274,12 @@ void check_snapshot(const TankSnapshot& s) {
     flag01("carrying", T.carrying);
     flag01("dest_blue", T.dest_blue);
     if (T.block > (kBlockUp | kBlockRight | kBlockDown | kBlockLeft)) bad("block", T.block);
+    // Counters the rules only ever move within their cycles; outside them they overflow (found by
+    // the fuzz campaign: reload = -2147483616 overflowed the observation's 100 - reload).
+    if (T.reload < 0 || T.reload >= kReloadSteps) bad("reload", T.reload);
+    if (T.ghost_counter < 0 || T.ghost_counter > kGhostCount + 1)
+      bad("ghost_counter", T.ghost_counter);
+    if (T.death_step < -10000000 || T.death_step > s.t) bad("death_step", T.death_step);
     if (s.flag[k].carrier != kNoCarrier && s.flag[k].carrier != kBlue &&
         s.flag[k].carrier != kRed) {
       bad("flag carrier", s.flag[k].carrier);

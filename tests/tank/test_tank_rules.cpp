@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <map>
+#include <stdexcept>
+#include <string>
 
 #include "tests/tank/tank_test_util.h"
 
@@ -205,8 +208,12 @@ TEST(TankRules, ShotsComeEvery99StepsAndTheReloadCounterWraps) {
       last_shots = s.tank[kBlue].shots;
       EXPECT_EQ(s.tank[kBlue].reload, 2);
     }
-    if (!shot_steps.empty() && t == shot_steps.back() + 97) EXPECT_EQ(s.tank[kBlue].reload, 99);
-    if (!shot_steps.empty() && t == shot_steps.back() + 98) EXPECT_EQ(s.tank[kBlue].reload, 0);
+    if (!shot_steps.empty() && t == shot_steps.back() + 97) {
+      EXPECT_EQ(s.tank[kBlue].reload, 99);
+    }
+    if (!shot_steps.empty() && t == shot_steps.back() + 98) {
+      EXPECT_EQ(s.tank[kBlue].reload, 0);
+    }
   }
   EXPECT_EQ(shot_steps, (std::vector<int>{1, 100, 199, 298}));
 }
@@ -487,6 +494,38 @@ TEST(TankRules, TruncatedOnTheLastStepNeverTerminated) {
   d->set_param(0, "episode_steps", 60);
   d->reset(0, 2, nullptr);
   EXPECT_EQ(step_n(*d, kIdle, 60).truncated, 1);
+}
+
+// Snapshots with counters no game reaches are refused before anything is applied (a reload
+// counter of -2147483616 overflowed the observation; tests/fuzz/corpus/env_state/regress-*).
+TEST(TankRules, SnapshotCountersOutsideTheirCyclesAreRefused) {
+  Game g;
+  g.apply();
+  const TankSnapshot good = g.now();
+  auto refused = [&](auto change, const char* name) {
+    TankSnapshot bad = good;
+    change(bad);
+    try {
+      g.d->restore(0, bad);
+      ADD_FAILURE() << name << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+    const TankSnapshot after = g.now();
+    EXPECT_EQ(std::memcmp(&after, &good, sizeof good), 0)
+        << name << ": the refused state changed the game";
+  };
+  refused([](TankSnapshot& s) { s.tank[kBlue].reload = -2147483616; }, "reload");
+  refused([](TankSnapshot& s) { s.tank[kRed].reload = kReloadSteps; }, "reload");
+  refused([](TankSnapshot& s) { s.tank[kBlue].ghost_counter = -1; }, "ghost_counter");
+  refused([](TankSnapshot& s) { s.tank[kRed].ghost_counter = kGhostCount + 2; }, "ghost_counter");
+  refused([&](TankSnapshot& s) { s.tank[kBlue].death_step = good.t + 1; }, "death_step");
+  refused([](TankSnapshot& s) { s.t = s.episode_steps + 1; }, "t out of range");
+  // Every value the rules reach is kept.
+  TankSnapshot edge = good;
+  edge.tank[kBlue].reload = kReloadSteps - 1;
+  edge.tank[kRed].ghost_counter = kGhostCount + 1;
+  EXPECT_NO_THROW(g.d->restore(0, edge));
 }
 
 }  // namespace
