@@ -10,6 +10,7 @@
 #include "batch/builtin_policies.h"
 #include "core/bytes.h"
 #include "core/sealed.h"
+#include "parallel/rank_seed.h"
 
 namespace tp {
 namespace {
@@ -29,21 +30,36 @@ void check_steps(const char* what, int64_t steps, int n) {
 
 }  // namespace
 
-Agent::Agent(const PpoDef& def, VecEnv& env)
-    : env_(&env),
-      ppo_(std::make_unique<Ppo>(def, env.size(), &env.pool())),
-      collector_(std::make_unique<RolloutCollector>(env.size(), env.act_dim(),
-                                                    derive_seed(def.seed, 0x434F4C))) {}
-
-uint64_t Agent::mixer_seed() const {
-  return derive_seed(ppo_->def().seed, 0x4D4958, mixer_generation_);  // "MIX"
+Agent::Agent(const PpoDef& def, VecEnv& env, Communicator* comm)
+    : env_(&env), ppo_(std::make_unique<Ppo>(def, env.size(), &env.pool())) {
+  ppo_->set_communicator(comm);
+  collector_ = std::make_unique<RolloutCollector>(
+      env.size(), env.act_dim(), rank_seed(derive_seed(def.seed, 0x434F4C), rank()));
 }
 
-std::unique_ptr<Agent> Agent::load(const std::vector<uint8_t>& bytes, VecEnv& env) {
+uint64_t Agent::mixer_seed() const {
+  return rank_seed(derive_seed(ppo_->def().seed, 0x4D4958, mixer_generation_), rank());  // "MIX"
+}
+
+void Agent::share_learner() {
+  Communicator& comm = ppo_->communicator();
+  if (comm.size() == 1) return;
+  std::vector<uint8_t> bytes;
+  if (comm.rank() == 0) bytes = ppo_->save();
+  broadcast_bytes(comm, bytes);
+  if (comm.rank() == 0) return;
+  auto ppo = Ppo::load(bytes, &env_->pool());
+  ppo->set_communicator(&comm);
+  ppo_ = std::move(ppo);
+}
+
+std::unique_ptr<Agent> Agent::load(const std::vector<uint8_t>& bytes, VecEnv& env,
+                                   Communicator* comm) {
   std::unique_ptr<Agent> a(new Agent());
   a->env_ = &env;
   std::map<std::string, std::vector<uint8_t>> extras;
   a->ppo_ = Ppo::load(bytes, &env.pool(), &extras);
+  a->ppo_->set_communicator(comm);
   const ActorCritic& pi = a->ppo_->policy();
   if (pi.obs_dim() != env.obs_dim() || pi.act_dim() != env.act_dim())
     throw std::runtime_error("checkpoint is for obs " + std::to_string(pi.obs_dim()) + " / act " +

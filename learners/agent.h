@@ -16,6 +16,7 @@
 #include "learners/bc.h"
 #include "learners/ppo.h"
 #include "learners/reward_hook.h"
+#include "parallel/communicator.h"
 
 namespace tp {
 
@@ -93,10 +94,21 @@ struct BcWarmStartStats {
 
 class Agent {
  public:
-  // A fresh agent for `env`, which must outlive it.
-  Agent(const PpoDef& def, VecEnv& env);
-  // Continues from a checkpoint() made on an env of the same sizes.
-  static std::unique_ptr<Agent> load(const std::vector<uint8_t>& checkpoint, VecEnv& env);
+  // A fresh agent for `env`, which must outlive it. With a communicator of K > 1 ranks (not
+  // owned, must outlive the agent) it is rank comm->rank() of a data-parallel learner: PPO
+  // averages over the ranks, and the collector's and mixer's streams are the rank's own
+  // (rank_seed), while the network starts from def.seed alike on every rank. Rank 0, and an agent
+  // without a communicator, draw exactly the streams of a single-process run.
+  Agent(const PpoDef& def, VecEnv& env, Communicator* comm = nullptr);
+  // Continues from a checkpoint() made on an env of the same sizes (in a data-parallel run, the
+  // one made by this rank).
+  static std::unique_ptr<Agent> load(const std::vector<uint8_t>& checkpoint, VecEnv& env,
+                                     Communicator* comm = nullptr);
+
+  // Data-parallel: rank 0's learner (parameters, Adam, normalisers, minibatch stream) replaces
+  // every other rank's, which keep their own collector and mixer streams. Collective; used after
+  // a warm start that ran on rank 0 alone.
+  void share_learner();
 
   // The iteration options read from `c` (keys: steps, beta, mixer, block, fixed_rule,
   // demo_random_prob, demo_density, random_density, deterministic, reward_beta); options not
@@ -122,6 +134,7 @@ class Agent {
  private:
   Agent() = default;
   uint64_t mixer_seed() const;
+  int rank() const { return ppo_->communicator().rank(); }
   // RND's observation statistics from `init_steps` uniformly random actions per instance (once,
   // before the first collection); returns the env steps taken.
   int64_t seed_rnd(Rnd& rnd);

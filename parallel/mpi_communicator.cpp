@@ -1,6 +1,7 @@
 // The MPI world communicator (built only when CMake found MPI).
 #include <mpi.h>
 
+#include <cstdlib>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -34,6 +35,12 @@ class MpiWorld final : public Communicator {
     int init = 0;
     check(MPI_Initialized(&init), "MPI_Initialized");
     if (!init) {
+      // A rank waiting in a collective gives its core away (sched_yield) instead of spinning on
+      // it, unless the user set Open MPI's parameter: in a run only rank 0 evaluates and writes
+      // the store while the others wait, every rank has a thread pool of its own, and on a
+      // shared machine a spinning rank takes the core the rank it waits for needs (measured on
+      // 2 busy cores: PPO updates 2.6 times faster). Other MPIs ignore the variable.
+      setenv("OMPI_MCA_mpi_yield_when_idle", "1", 0);
       check(MPI_Init(nullptr, nullptr), "MPI_Init");
       owns_ = true;
     }
@@ -61,6 +68,30 @@ class MpiWorld final : public Communicator {
     check(MPI_Allgather(mine.data(), int(mine.size()), MPI_DOUBLE, all.data(), int(mine.size()),
                         MPI_DOUBLE, MPI_COMM_WORLD),
           "MPI_Allgather");
+  }
+
+  std::vector<std::vector<uint8_t>> allgather_bytes(std::span<const uint8_t> mine) override {
+    const uint64_t n = mine.size();
+    if (n > uint64_t(1) << 31) throw std::invalid_argument("allgather_bytes: buffer too large");
+    std::vector<uint64_t> sizes(size_);
+    check(MPI_Allgather(&n, 1, MPI_UINT64_T, sizes.data(), 1, MPI_UINT64_T, MPI_COMM_WORLD),
+          "MPI_Allgather");
+    std::vector<int> counts(size_), offsets(size_);
+    uint64_t total = 0;
+    for (int k = 0; k < size_; ++k) {
+      counts[k] = int(sizes[k]);
+      offsets[k] = int(total);
+      total += sizes[k];
+    }
+    if (total > uint64_t(1) << 31) throw std::invalid_argument("allgather_bytes: too much data");
+    std::vector<uint8_t> all(total);
+    check(MPI_Allgatherv(mine.data(), int(n), MPI_BYTE, all.data(), counts.data(), offsets.data(),
+                         MPI_BYTE, MPI_COMM_WORLD),
+          "MPI_Allgatherv");
+    std::vector<std::vector<uint8_t>> out(size_);
+    for (int k = 0; k < size_; ++k)
+      out[k].assign(all.begin() + offsets[k], all.begin() + offsets[k] + counts[k]);
+    return out;
   }
 
   void broadcast(std::span<uint8_t> bytes) override {
@@ -91,6 +122,14 @@ class MpiWorld final : public Communicator {
 };
 
 }  // namespace
+
+void mpi_abort(int code) {
+  int init = 0, fin = 0;
+  MPI_Initialized(&init);
+  MPI_Finalized(&fin);
+  if (init && !fin) MPI_Abort(MPI_COMM_WORLD, code);
+  std::exit(code);  // MPI was never started (or already ended): this process is the whole job
+}
 
 bool mpi_built() {
   return true;

@@ -34,6 +34,8 @@ args.eval_every, args.final_eval = iterations + 1, 0
 args.domain, args.preset = domain, preset
 
 local id = experiment.main(method, args)
+-- Under mpirun (data-parallel training) rank 0 alone holds the store and reports.
+if taskphase.mpi.rank ~= 0 then return end
 local db = taskphase.store.open(db_path)
 local function total(key)
   local r = db:query("SELECT sum(value) AS s FROM metrics WHERE run = ? AND key = ? AND iter > ?", id, key, skip)

@@ -30,6 +30,7 @@ add_library(tp_shell STATIC
   trained_policy.cpp
   lua_airl.cpp       # AIRL for reward phasing
   lua_off_policy.cpp # DDPG, TD3 and HER (off-policy agents)
+  lua_mpi.cpp        # taskphase.mpi: the ranks of a data-parallel run
 )
 # The shell is the one layer that names domains: it builds them with the engine's registry and
 # hands them to batch/ and learners/.

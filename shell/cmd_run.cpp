@@ -60,7 +60,10 @@ int run_main(int argc, char** argv) {
     const std::string text = msg ? msg : "error";
     report_error(L);
     close_open_runs(L, how, text.substr(0, text.find("\nstack traceback:")));
-    return how == StateEnd::interrupted ? 130 : 1;
+    const int code = how == StateEnd::interrupted ? 130 : 1;
+    // One rank of a data-parallel run: the others would wait for it in their next collective.
+    abort_other_ranks(code);
+    return code;
   };
 
   for (const std::string& chunk : chunks) {

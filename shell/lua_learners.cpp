@@ -15,6 +15,7 @@
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
 #include "shell/lua_modules.h"
+#include "shell/lua_mpi.h"
 #include "shell/lua_util.h"
 #include "shell/trained_policy.h"
 
@@ -23,8 +24,10 @@ namespace {
 
 constexpr const char* kAgentMeta = "taskphase.Agent";
 
-// The env the agent trains on is kept alive by the agent userdata's user value.
+// The env the agent trains on is kept alive by the agent userdata's user value; the
+// communicator of a data-parallel agent by `comm` (declared first: it outlives the agent).
 struct LuaAgent {
+  std::shared_ptr<Communicator> comm;
   std::shared_ptr<Agent> agent;
 };
 
@@ -32,23 +35,33 @@ Agent& check_agent(lua_State* L, int idx) {
   return *static_cast<LuaAgent*>(luaL_checkudata(L, idx, kAgentMeta))->agent;
 }
 
-void push_agent(lua_State* L, std::shared_ptr<Agent> agent, int env_idx) {
+void push_agent(lua_State* L, std::shared_ptr<Agent> agent, int env_idx,
+                std::shared_ptr<Communicator> comm = nullptr) {
   env_idx = lua_absindex(L, env_idx);
   void* mem = lua_newuserdatauv(L, sizeof(LuaAgent), 1);
-  new (mem) LuaAgent{std::move(agent)};
+  new (mem) LuaAgent{std::move(comm), std::move(agent)};
   luaL_setmetatable(L, kAgentMeta);
   lua_pushvalue(L, env_idx);
   lua_setiuservalue(L, -2, 1);
 }
 
-// ---- taskphase.ppo(env, {hidden=, lr=, ..., rnd = {...} or true}) ----
+// The optional communicator argument at `idx` (taskphase.mpi.world): data-parallel training.
+std::shared_ptr<Communicator> optional_communicator(lua_State* L, int idx, const char* fn) {
+  if (lua_isnoneornil(L, idx)) return nullptr;
+  auto comm = test_communicator(L, idx);
+  if (!comm) luaL_error(L, "%s: argument %d must be taskphase.mpi.world", fn, idx);
+  return comm;
+}
+
+// ---- taskphase.ppo(env, {hidden=, lr=, ..., rnd = {...} or true}[, taskphase.mpi.world]) ----
 int l_ppo(lua_State* L) {
   LuaEnv& e = check_env(L, 1);
   Config c = lua_isnoneornil(L, 2) ? Config{} : config_from_table(L, 2);
+  auto comm = optional_communicator(L, 3, "taskphase.ppo");
   VecEnv& env = *e.env;
   PpoDef d = read_ppo_def(c, env.obs_dim(), env.act_dim());
   c.reject_unknown("taskphase.ppo");
-  push_agent(L, std::make_shared<Agent>(d, env), 1);
+  push_agent(L, std::make_shared<Agent>(d, env, comm.get()), 1, comm);
   return 1;
 }
 
@@ -293,13 +306,20 @@ std::vector<uint8_t> checkpoint_bytes(const char* s, size_t n) {
   return read_checkpoint_file(std::string(s, n));
 }
 
-// ---- taskphase.load(path_or_blob, env) ----
+// ---- taskphase.load(path_or_blob, env[, taskphase.mpi.world]) ----
 int l_load(lua_State* L) {
   size_t n = 0;
   const char* s = luaL_checklstring(L, 1, &n);
   LuaEnv& e = check_env(L, 2);
-  push_agent(L, Agent::load(checkpoint_bytes(s, n), *e.env), 2);
+  auto comm = optional_communicator(L, 3, "taskphase.load");
+  push_agent(L, Agent::load(checkpoint_bytes(s, n), *e.env, comm.get()), 2, comm);
   return 1;
+}
+
+// ---- agent:share_learner(): rank 0's learner replaces the other ranks' (collective) ----
+int a_share_learner(lua_State* L) {
+  check_agent(L, 1).share_learner();
+  return 0;
 }
 
 }  // namespace
@@ -317,6 +337,7 @@ void open_learners_module(lua_State* L) {
     TP_LUA_FIELD(L, "act", a_act);
     TP_LUA_FIELD(L, "save", a_save);
     TP_LUA_FIELD(L, "checkpoint", a_checkpoint);
+    TP_LUA_FIELD(L, "share_learner", a_share_learner);
     TP_LUA_FIELD(L, "checksum", a_checksum);
     TP_LUA_FIELD(L, "info", a_info);
     lua_setfield(L, -2, "__index");

@@ -17,6 +17,12 @@ void open_learners_module(lua_State* L);  // taskphase.ppo/load, agents (shell/l
 void open_airl_module(lua_State* L);      // taskphase.airl/load_airl (shell/lua_airl.cpp)
 // taskphase.ddpg/td3/her/load_off_policy (shell/lua_off_policy.cpp)
 void open_off_policy_module(lua_State* L);
+void open_mpi_module(lua_State* L);  // taskphase.mpi: rank, size, world (shell/lua_mpi.cpp)
+
+// After a script error on one rank of an MPI job of more than one process: ends every rank
+// (MPI_Abort with `code`), since the others would wait for this one forever. Returns at once in
+// a single process.
+void abort_other_ranks(int code);
 
 // Called by the shell when a Lua state ends, so runs opened by its script are closed with the
 // right status: "finished" after a clean end, "failed" (with `error`) after an error,

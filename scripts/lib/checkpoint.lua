@@ -1,4 +1,4 @@
--- Packing a run's resumable state (loop counters, schedule, arguments, agent, env, AIRL) into one blob.
+-- Packing a run's resumable state (loop counters, schedule, arguments, agent, env, AIRL; other ranks') into one blob.
 --
 -- The Lua-side state is a table of numbers and strings, written as a small Lua literal; the C++
 -- states are byte strings. string.pack keeps each part length-prefixed, so no part can bleed into
@@ -34,11 +34,20 @@ local function serialize(v, out)
   end
 end
 
+-- parts.ranks (data-parallel runs only): the states of ranks 1..K-1, {agent =, env =} each,
+-- after the five parts of rank 0 (whose agent part taskphase.evaluate{policy = "DB:RUN"} reads);
+-- a run of one rank writes exactly the five parts.
+local RANKS_MAGIC = "TPRANKS1"
+
 function M.pack(parts)
   local lua_part = {}
   serialize({ loop = parts.loop, schedule = parts.schedule, args = parts.args }, lua_part)
-  return string.pack("<s4s4s4s4s4", MAGIC, table.concat(lua_part), parts.agent or "",
+  local blob = string.pack("<s4s4s4s4s4", MAGIC, table.concat(lua_part), parts.agent or "",
     parts.env or "", parts.airl or "")
+  if parts.ranks == nil then return blob end
+  local out = { blob, string.pack("<s4I4", RANKS_MAGIC, #parts.ranks) }
+  for _, r in ipairs(parts.ranks) do out[#out + 1] = string.pack("<s4s4", r.agent, r.env) end
+  return table.concat(out)
 end
 
 -- Reads back exactly what serialize writes (a table of tables, integers, floats as %.17g,
@@ -131,12 +140,42 @@ local function parse(text)
 end
 
 function M.unpack(blob)
-  local ok, magic, lua_text, agent, env, airl = pcall(string.unpack, "<s4s4s4s4s4", blob)
+  local ok, magic, lua_text, agent, env, airl, pos = pcall(string.unpack, "<s4s4s4s4s4", blob)
   if not ok or magic ~= MAGIC then error("checkpoint: not a taskphase run checkpoint (or truncated)", 2) end
   local parsed, state = pcall(parse, lua_text)
   if not parsed then error(tostring(state), 2) end
+  local ranks
+  if pos <= #blob then
+    local read, list = pcall(function()
+      local m, n, p = string.unpack("<s4I4", blob, pos)
+      if m ~= RANKS_MAGIC then error("bad magic") end
+      local out = {}
+      for r = 1, n do
+        local a, e
+        a, e, p = string.unpack("<s4s4", blob, p)
+        out[r] = { agent = a, env = e }
+      end
+      if p <= #blob then error("trailing bytes") end
+      return out
+    end)
+    if not read then error("checkpoint: its part of the other ranks is damaged (or truncated)", 2) end
+    ranks = list
+  end
   return { loop = state.loop, schedule = state.schedule, args = state.args, agent = agent, env = env,
-    airl = airl ~= "" and airl or nil }
+    airl = airl ~= "" and airl or nil, ranks = ranks }
+end
+
+-- A table of tables, numbers, strings and booleans as text, and back (read without running it).
+function M.encode(t)
+  local out = {}
+  serialize(t, out)
+  return table.concat(out)
+end
+
+function M.decode(text)
+  local parsed, state = pcall(parse, text)
+  if not parsed then error(tostring(state), 2) end
+  return state
 end
 
 return M

@@ -8,6 +8,7 @@
 -- loop state) is written every `checkpoint_every` iterations so a killed run resumes exactly.
 
 local checkpoint = require("lib.checkpoint")
+local ranks = require("lib.ranks")
 
 local M = {}
 
@@ -89,6 +90,10 @@ end
 --   args = the script's arguments, kept in every checkpoint so a resume runs with them,
 --   log = function(iter, metrics) (optional console line)
 -- }
+-- In a data-parallel run (mpirun -np K, lib/ranks.lua) every rank calls it with its own env and
+-- agent (steps = this rank's share); `run` is given on rank 0 alone, which also evaluates and
+-- shows the progress. The ranks' episodes and statistics are merged before the schedule sees
+-- them, so each holds the same beta, and a checkpoint holds every rank's state.
 function M.run(o)
   check(o, "env", "userdata")
   check(o, "agent", "userdata")
@@ -111,8 +116,9 @@ function M.run(o)
   end
   if run and loop.iter == 0 then run:phase(schedule:value(), 1) end
 
-  local bar = taskphase.progress { total = o.budget, label = o.label or method }
-  bar:update(loop.env_steps)
+  local lead = ranks.rank == 0
+  local bar = lead and taskphase.progress { total = o.budget, label = o.label or method } or nil
+  if bar then bar:update(loop.env_steps) end
   local last = {}
   while loop.env_steps < o.budget do
     local beta = schedule:value()
@@ -125,6 +131,7 @@ function M.run(o)
     else
       stats = agent:iterate { steps = o.steps }
     end
+    stats = ranks.merge_iteration(stats, env.n)
     loop.iter = loop.iter + 1
     loop.env_steps = loop.env_steps + stats.env_steps
     loop.wall_s = loop.wall_s + stats.wall_seconds
@@ -155,7 +162,7 @@ function M.run(o)
 
     local logged = {}
     for _, ep in ipairs(episodes) do logged[#logged + 1] = ep end
-    if loop.iter % eval_every == 0 or loop.env_steps >= o.budget then
+    if lead and (loop.iter % eval_every == 0 or loop.env_steps >= o.budget) then
       -- Fresh evaluation episodes each time (seed varies with the iteration), so successive
       -- evaluations are independent samples of the agent's score.
       local seed = (o.eval_seed or 1000003) + 7919 * loop.iter
@@ -169,6 +176,11 @@ function M.run(o)
     end
 
     local raised = schedule:update(episodes, stats)
+    if ranks.size > 1 then
+      local agreed = schedule:state()
+      agreed.iter, agreed.env_steps = loop.iter, loop.env_steps
+      ranks.check_same("the schedule", agreed)
+    end
     if o.anneal and not loop.annealed and schedule:value() >= o.anneal.after - 1e-12 then
       agent:set { lr = o.anneal.lr, ent_coef = o.anneal.ent_coef }
       if o.airl and o.anneal.disc_lr then o.airl:set { lr = o.anneal.disc_lr } end
@@ -182,10 +194,18 @@ function M.run(o)
     if run then
       run:log(loop.iter, metrics, { env_steps = loop.env_steps, episodes = logged })
       if raised then run:phase(schedule:value(), loop.iter + 1) end
-      if loop.iter % ckpt_every == 0 or loop.env_steps >= o.budget then
+    end
+    if loop.iter % ckpt_every == 0 or loop.env_steps >= o.budget then
+      if ranks.size > 1 then
+        -- Identical learners are what the gradient average promises; checked where a resume
+        -- would start from.
+        ranks.check_same("the learner's parameters", { checksum = agent:checksum() })
+      end
+      local others = ranks.gather_states(agent, env)  -- collective: every rank takes part
+      if run then
         run:checkpoint(loop.iter, checkpoint.pack {
           loop = loop, schedule = schedule:state(), args = o.args, agent = agent:checkpoint(),
-          env = env:save_state(), airl = o.airl and o.airl:save() or nil,
+          env = env:save_state(), airl = o.airl and o.airl:save() or nil, ranks = others,
         }, { replace_older = o.replace_checkpoints == true })
       end
     end
@@ -193,10 +213,10 @@ function M.run(o)
     last = metrics
     local note = ("β=%.3f"):format(schedule:value())
     if metrics.eval_score then note = note .. (" eval=%.3f"):format(metrics.eval_score) end
-    bar:update(loop.env_steps, note)
+    if bar then bar:update(loop.env_steps, note) end
     if o.log then o.log(loop.iter, metrics) end
   end
-  bar:finish()
+  if bar then bar:finish() end
   return last, loop
 end
 

@@ -25,11 +25,20 @@
 --     arm, episodes on the tank) instead of the preset's; e.g. with larger rollouts
 --   phase_window=K: temporal phasing checks its threshold over (and raises beta at most once
 --     per) K units of its schedule (episodes on the tank, rollouts on the arm)
+--
+-- Data-parallel (mpirun -np K taskphase run scripts/temporal.lua ...; temporal and ppo only,
+-- docs/scaling.md): n=, steps= and ppo.minibatch= are the run's totals, each rank stepping n/K
+-- instances for steps/K steps per iteration with its own seed (taskphase.mpi.seed) and
+-- minibatches of ppo.minibatch/K rows. Rank 0 alone writes the store (one run; the episodes of
+-- every rank, instance numbers global) and the checkpoints (every rank's state in each), clones
+-- the demonstrator (pretrain_steps) and evaluates; a resume restores every rank and needs the
+-- same K.
 
 local curriculum = require("lib.curriculum")
 local checkpoint = require("lib.checkpoint")
 local presets = require("lib.presets")
 local schedules = require("lib.schedules")
+local ranks = require("lib.ranks")
 
 local M = {}
 
@@ -128,7 +137,22 @@ function M.main(method, args)
       error(("unknown argument '%s'; known: %s"):format(k, table.concat(names, ", ")), 2)
     end
   end
-  if args.resume ~= nil then args = resumed_args(method, args) end
+  local K, lead = ranks.size, ranks.rank == 0
+  if K > 1 and method ~= "temporal" and method ~= "ppo" then
+    local why = {
+      reward = "reward phasing's AIRL discriminator is trained by each process on its own",
+      rnd = "RND's predictor and intrinsic statistics are per process",
+      her = "the off-policy learners have no data-parallel update",
+      sail = "the off-policy learners have no data-parallel update",
+    }
+    error(("data-parallel training (%d MPI ranks) supports the temporal and ppo methods, not %s: %s; run it as one process (docs/scaling.md)"):format(
+      K, method, why[method] or "it has no data-parallel update"), 2)
+  end
+  -- The store is rank 0's alone: it reads the run's own arguments and hands them on.
+  if args.resume ~= nil then
+    if lead then args = resumed_args(method, args) end
+    args = ranks.share_table(args)
+  end
   -- The arguments that define the run, as given (before the lists below are parsed), for its
   -- checkpoints.
   local own_args = {}
@@ -150,6 +174,11 @@ function M.main(method, args)
     error(("steps=%d must be a multiple of n=%d (each instance runs steps/n per rollout)"):format(steps, n), 2)
   end
   local budget = positive_int(args, "budget", p.budget)
+  if K > 1 then
+    if n % K ~= 0 then
+      error(("n=%d instances cannot be shared by %d ranks: give n= a multiple of %d"):format(n, K, K), 2)
+    end
+  end
   local threads = positive_int(args, "threads", 2)
   local db_path = args.db or "results.db"
   if args.final_eval ~= nil then
@@ -242,42 +271,68 @@ function M.main(method, args)
     p.phase_window = k
   end
   local env_opts = copy(p.env)
-  env_opts.n, env_opts.seed, env_opts.threads = n, seed, threads
+  -- Each rank its share of the instances and its own episodes (rank 0: the run's seed itself).
+  env_opts.n, env_opts.seed, env_opts.threads = n // K, taskphase.mpi.seed(seed), threads
   local env = taskphase.make(domain, env_opts)
   local ppo_opts = copy(p.ppo)
-  ppo_opts.seed = seed
+  ppo_opts.seed = seed  -- the same on every rank: one network
+  if K > 1 then
+    local mb = ppo_opts.minibatch
+    if math.type(mb) ~= "integer" or mb % K ~= 0 then
+      error(("ppo.minibatch=%s must be a multiple of the %d ranks (each takes minibatch/%d rows of it)"):format(
+        tostring(mb), K, K), 2)
+    end
+    ppo_opts.minibatch = mb // K
+  end
   local config = { method = method, domain = domain, preset = preset, seed = seed, n = n,
     steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl), her = copy(p.her), sail = copy(p.sail),
     mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc), demo_random_prob = demo_random_prob,
     fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps, phase_every = p.phase_every,
-    phase_window = p.phase_window }
+    phase_window = p.phase_window, ranks = K > 1 and K or nil }
 
-  local db = taskphase.store.open(db_path)
+  -- PPO's agents are given the MPI world (one rank outside mpirun: no collective is made).
+  local world = not off_policy and taskphase.mpi.world or nil
+  local db = lead and taskphase.store.open(db_path) or nil
   local run, resume_state, agent, airl
   if args.resume then
-    run = db:resume(args.resume)
-    local iter, blob = run:latest_checkpoint()
-    if not iter then error(("run %d has no checkpoint to resume from"):format(args.resume), 2) end
-    resume_state = checkpoint.unpack(blob)
-    -- Iterations logged after the checkpoint are replayed from it (bit-identically: every random
-    -- stream is in the checkpoint), so their rows are removed first and written again.
-    run:rewind(iter)
-    if off_policy then
-      agent = taskphase.load_off_policy(resume_state.agent, env)
-    else
-      agent = taskphase.load(resume_state.agent, env)
+    local iter, blob
+    if lead then
+      -- Read before the run is taken over, so a refusal below leaves it as it was.
+      iter, blob = db:latest_checkpoint(args.resume)
+      if not iter then error(("run %d has no checkpoint to resume from"):format(args.resume), 2) end
     end
-    env:load_state(resume_state.env)
+    resume_state = checkpoint.unpack(ranks.share_string(blob))
+    local stored_ranks = resume_state.ranks and #resume_state.ranks + 1 or 1
+    if stored_ranks ~= K then
+      error(("resume=%d: the run was trained on %d rank%s and this is %d: resume it with mpirun -np %d%s"):format(
+        args.resume, stored_ranks, stored_ranks == 1 and "" or "s", K, stored_ranks,
+        stored_ranks == 1 and " (or without mpirun)" or ""), 2)
+    end
+    if lead then
+      run = db:resume(args.resume)
+      -- Iterations logged after the checkpoint are replayed from it (bit-identically: every
+      -- random stream is in the checkpoint), so their rows are removed first and written again.
+      run:rewind(iter)
+    end
+    local mine = lead and resume_state or resume_state.ranks[ranks.rank]
+    if off_policy then
+      agent = taskphase.load_off_policy(mine.agent, env)
+    else
+      agent = taskphase.load(mine.agent, env, world)
+    end
+    env:load_state(mine.env)
     if method == "reward" then
       -- The saved state holds the demonstrations, so nothing is collected again.
       airl = taskphase.load_airl(resume_state.airl, env)
     end
-    print(("resuming run %d from iteration %d"):format(run.id, iter))
-  else
+    if lead then print(("resuming run %d from iteration %d"):format(run.id, iter)) end
+  elseif lead then
     run = db:new_run {
       name = args.name or ("%s-%s-%s-s%d"):format(method, domain, preset, seed),
       domain = domain, algorithm = method, seed = seed, experiment = args.experiment, config = config,
     }
+  end
+  if not args.resume then
     if method == "her" then
       local her_opts = copy(p.her)
       her_opts.seed = seed
@@ -287,15 +342,16 @@ function M.main(method, args)
       sail_opts.seed = seed
       agent = taskphase.sail(env, sail_opts)
     else
-      agent = taskphase.ppo(env, ppo_opts)
+      agent = taskphase.ppo(env, ppo_opts, world)
     end
     if method == "reward" then
       local airl_opts = copy(p.airl)
       airl_opts.seed = seed
       airl = taskphase.airl(env, airl_opts)
     end
-    if p.pretrain_steps then
-      -- Training on the initial task K_s (beta = 0): behaviour cloning of the demonstrator.
+    if p.pretrain_steps and lead then
+      -- Training on the initial task K_s (beta = 0): behaviour cloning of the demonstrator
+      -- (on rank 0 alone; agent:share_learner below gives the clone to the other ranks).
       local bc_opts = copy(p.bc)
       bc_opts.steps = p.pretrain_steps
       local bc = agent:bc(bc_opts)
@@ -308,20 +364,31 @@ function M.main(method, args)
           p.pretrain_steps, bc.val_agreement, bc_eval.eval_score))
       end
     end
-    -- The demonstrator's level, measured on the same evaluation episodes as the agent.
-    local demo = curriculum.evaluate(env, "demonstrator", args.eval_episodes or p.eval_episodes, 1000003)
-    run:log(0, { demo_level = demo.eval_score }, { env_steps = 0 })
+    if p.pretrain_steps then agent:share_learner() end
+    if lead then
+      -- The demonstrator's level, measured on the same evaluation episodes as the agent.
+      local demo = curriculum.evaluate(env, "demonstrator", args.eval_episodes or p.eval_episodes, 1000003)
+      run:log(0, { demo_level = demo.eval_score }, { env_steps = 0 })
+    end
   end
 
+  local schedule = p.schedule()
   local final, loop = curriculum.run {
-    method = method, env = env, agent = agent, airl = airl, schedule = p.schedule(), run = run,
-    steps = steps, budget = budget, mixer = args.mixer or "random_step", block = args.block,
+    method = method, env = env, agent = agent, airl = airl, schedule = schedule, run = run,
+    steps = steps // K, budget = budget, mixer = args.mixer or "random_step", block = args.block,
     demo_random_prob = demo_random_prob, anneal = p.anneal, eval_every = positive_int(args, "eval_every", p.eval_every),
     eval_episodes = positive_int(args, "eval_episodes", p.eval_episodes), eval_seed = 1000003,
     checkpoint_every = positive_int(args, "checkpoint_every", p.checkpoint_every), resume = resume_state,
     args = own_args, replace_checkpoints = p.replace_checkpoints,
     label = ("%s %s s%d"):format(method, domain, seed),
   }
+  if K > 1 and not args.quiet then
+    -- One line per rank: what each holds at the end (the ranks were checked to agree); beta is
+    -- the schedule's after its last decision (the store's last phase).
+    print(("rank %d of %d: %d iterations, %d env steps, beta %.6f, policy checksum %.17g"):format(
+      ranks.rank, K, loop.iter, loop.env_steps, schedule:value(), agent:checksum()))
+  end
+  if not lead then return nil, final end
   if p.final_eval then
     -- The headline measurement at the end of the run: the agent alone on fresh episodes of the
     -- paper's length (tank: 20480-step games, whatever length the training games had).

@@ -42,6 +42,16 @@ class ThreadRanks {
         std::memcpy(&all[r * mine.size()], o_->slots_[r], sizeof(double) * mine.size());
       o_->bar_.arrive_and_wait();
     }
+    std::vector<std::vector<uint8_t>> allgather_bytes(std::span<const uint8_t> mine) override {
+      publish(&mine);
+      std::vector<std::vector<uint8_t>> out;
+      for (int r = 0; r < size(); ++r) {
+        const auto* s = static_cast<const std::span<const uint8_t>*>(o_->slots_[r]);
+        out.emplace_back(s->begin(), s->end());
+      }
+      o_->bar_.arrive_and_wait();
+      return out;
+    }
     void broadcast(std::span<uint8_t> bytes) override {
       publish(bytes.data());
       if (k_ != 0) std::memcpy(bytes.data(), o_->slots_[0], bytes.size());

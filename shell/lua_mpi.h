@@ -1,0 +1,16 @@
+// Lua binding of the MPI world (taskphase.mpi) and how learners' bindings find its communicator.
+#pragma once
+
+#include <lua.hpp>
+
+#include <memory>
+
+#include "parallel/communicator.h"
+
+namespace tp::lua {
+
+// The communicator behind the Lua value at `idx` (taskphase.mpi.world), or nullptr for any other
+// value.
+std::shared_ptr<Communicator> test_communicator(lua_State* L, int idx);
+
+}  // namespace tp::lua
