@@ -88,23 +88,29 @@ kill)
   DB=$DIR/run.db
   mpi 2 "$TP" run "$SCRIPT" $ARGS db="$DB" > "$DIR/killed.log" 2>&1 &
   JOB=$!
-  # Wait for a checkpoint and an iteration past it (so the resume has to replay), then kill rank
-  # 1, found among mpirun's children by the rank Open MPI gives it.
+  # Rank 1, found among the job's processes (the shell running mpi(), mpirun, the ranks) by the
+  # rank Open MPI gives it; then a checkpoint and an iteration past it (so the resume has to
+  # replay), and the kill at once.
+  victim=""
+  for _ in $(seq 1 600); do
+    for pid in $(pgrep -P $JOB) $(for c in $(pgrep -P $JOB); do pgrep -P $c; done); do
+      if tr '\0' '\n' < /proc/$pid/environ 2>/dev/null | grep -qx "OMPI_COMM_WORLD_RANK=1"; then victim=$pid; fi
+    done
+    [ -n "$victim" ] && break
+    sleep 0.05
+  done
+  [ -n "$victim" ] || fail "rank 1 not found among the job's processes"
   ready=0
   for _ in $(seq 1 1200); do
     ahead=$(q "$DB" "SELECT (SELECT max(iter) FROM metrics WHERE run = 1) > (SELECT max(iter) FROM checkpoints WHERE run = 1)" 2>/dev/null || echo 0)
     [ "$ahead" = 1 ] && { ready=1; break; }
     kill -0 $JOB 2>/dev/null || break
-    sleep 0.05
+    sleep 0.02
   done
   [ $ready = 1 ] || fail "the run ended before it could be killed: $(tail -n 5 "$DIR/killed.log")"
-  victim=""
-  for pid in $(pgrep -P $JOB); do
-    if tr '\0' '\n' < /proc/$pid/environ 2>/dev/null | grep -qx "OMPI_COMM_WORLD_RANK=1"; then victim=$pid; fi
-  done
-  [ -n "$victim" ] || fail "rank 1 not found among mpirun's children ($(pgrep -P $JOB | tr '\n' ' '))"
   kill -9 "$victim"
   if wait $JOB; then fail "the job whose rank 1 was killed ended without an error"; fi
+  grep -q "rank 1 .* exited on signal 9" "$DIR/killed.log" || fail "mpirun did not say which rank died: $(tail -n 5 "$DIR/killed.log")"
   [ "$(q "$DB" "PRAGMA integrity_check")" = ok ] || fail "integrity_check after the kill: $(q "$DB" "PRAGMA integrity_check")"
   logged=$(q "$DB" "SELECT max(iter) FROM metrics WHERE run = 1")
   ckpt=$(q "$DB" "SELECT max(iter) FROM checkpoints WHERE run = 1")
