@@ -31,7 +31,8 @@ std::shared_ptr<Communicator> open_world() {
     return std::shared_ptr<Communicator>(&single_process(), [](Communicator*) {});
   }
   if (!mpi_built()) {
-    if (launched == 1) return std::shared_ptr<Communicator>(&single_process(), [](Communicator*) {});
+    if (launched == 1)
+      return std::shared_ptr<Communicator>(&single_process(), [](Communicator*) {});
     // K copies of one run would each write the same results as if alone.
     std::fprintf(stderr,
                  "taskphase: started by an MPI launcher with %d processes, but this taskphase was "
@@ -109,7 +110,8 @@ int l_sum(lua_State* L) {
   std::vector<double> lens(size_t(w.size()));
   w.allgather(len, lens);
   for (double x : lens)
-    if (x != double(n)) luaL_error(L, "taskphase.mpi.sum: the ranks passed lists of different lengths");
+    if (x != double(n))
+      luaL_error(L, "taskphase.mpi.sum: the ranks passed lists of different lengths");
   w.allreduce_sum(std::span<double>(v));
   lua_createtable(L, static_cast<int>(n), 0);
   for (lua_Integer k = 1; k <= n; ++k) {
