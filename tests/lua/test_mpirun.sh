@@ -27,9 +27,10 @@ fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 mpi() { np=$1; shift; "$MPIEXEC" -np "$np" --oversubscribe --bind-to none "$@"; }
 
-# A short temporal-phasing run on the tank: behaviour cloning, 10 iterations of 2048 steps (a
-# threshold check every iteration: 4 episodes), evaluations and checkpoints every 3.
-ARGS="domain=tank preset=quick seed=5 budget=20480 n=4 steps=2048 phase_window=4 pretrain_steps=8192 eval_every=3 eval_episodes=2 checkpoint_every=3 final_eval=2 threads=1"
+# A short temporal-phasing run on the tank: behaviour cloning, 10 iterations of 2048 steps (the 4
+# instances finish their 2048-step games every 4th iteration, and the schedule checks each such
+# window of 4 episodes), evaluations and checkpoints every 3.
+ARGS="domain=tank preset=quick env.episode_steps=2048 seed=5 budget=20480 n=4 steps=2048 phase_window=4 pretrain_steps=8192 eval_every=3 eval_episodes=2 checkpoint_every=3 final_eval=2 threads=1"
 SCRIPT=$REPO/scripts/temporal.lua
 
 # every_rank LOG K: the K "rank r of K" closing lines agree on everything but the rank.

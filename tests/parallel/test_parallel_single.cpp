@@ -31,6 +31,10 @@ class CountingSingle final : public Communicator {
     ++calls;
     std::copy(mine.begin(), mine.end(), all.begin());
   }
+  std::vector<std::vector<uint8_t>> allgather_bytes(std::span<const uint8_t> mine) override {
+    ++calls;
+    return {std::vector<uint8_t>(mine.begin(), mine.end())};
+  }
   void broadcast(std::span<uint8_t>) override { ++calls; }
   void barrier() override { ++calls; }
 };
