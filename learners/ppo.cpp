@@ -669,13 +669,18 @@ std::unique_ptr<Ppo> Ppo::load(const std::vector<uint8_t>& bytes, ThreadPool* po
   const int n_envs = r.get<int32_t>();
   // Sizes are checked before anything is allocated from them: a damaged file must be refused,
   // not turned into a multi-gigabyte allocation.
-  if (n_envs < 1 || n_envs > (1 << 24))
+  // The reward normaliser stores one return per instance, so a true count fits in the bytes left.
+  if (n_envs < 1 || n_envs > (1 << 24) || size_t(n_envs) > r.left() / sizeof(double))
     throw std::runtime_error("PPO checkpoint: instance count " + std::to_string(n_envs) +
-                             " is out of range [1, 16777216] (damaged file?)");
+                             " is out of range [1, 16777216] or larger than the file (damaged file?)");
   {
+    // Every layer of the actor, its output included (the critic's are as many again at least):
+    // the parameters, then Adam's two moments, follow in the file, so a true network fits thrice.
     size_t params = 0, prev = static_cast<size_t>(def.net.obs_dim);
     for (int h : def.net.hidden) params += (prev + 1) * static_cast<size_t>(h), prev = size_t(h);
-    if (def.net.obs_dim < 1 || def.net.act_dim < 1 || params > r.left() / sizeof(float))
+    params += (prev + 1) * static_cast<size_t>(std::max(def.net.act_dim, 0));
+    if (def.net.obs_dim < 1 || def.net.act_dim < 1 || def.net.hidden.empty() ||
+        params > r.left() / (3 * sizeof(float)))
       throw std::runtime_error(
           "PPO checkpoint: its network is larger than the parameters it holds (damaged file?)");
   }
