@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -286,12 +287,8 @@ int db_resume(lua_State* L) {
   return 1;
 }
 
-// A run's latest checkpoint read without taking the run over (db:resume marks it running), so a
-// script can check a resume's arguments before anything in the store changes.
-int db_latest_checkpoint(lua_State* L) {
-  ResultsStore& s = check_db(L);
-  const lua_Integer id = luaL_checkinteger(L, 2);
-  const auto c = s.latest_checkpoint(id);
+// latest_checkpoint's Lua results: iteration and blob, or nil when the run has none.
+int push_checkpoint(lua_State* L, const std::optional<store::Checkpoint>& c) {
   if (!c) {
     lua_pushnil(L);
     return 1;
@@ -299,6 +296,14 @@ int db_latest_checkpoint(lua_State* L) {
   lua_pushinteger(L, c->iter);
   lua_pushlstring(L, c->blob.data(), c->blob.size());
   return 2;
+}
+
+// A run's latest checkpoint read without taking the run over (db:resume marks it running), so a
+// script can check a resume's arguments before anything in the store changes.
+int db_latest_checkpoint(lua_State* L) {
+  ResultsStore& s = check_db(L);
+  const lua_Integer id = luaL_checkinteger(L, 2);
+  return push_checkpoint(L, s.latest_checkpoint(id));
 }
 
 int db_query(lua_State* L) {
@@ -456,14 +461,7 @@ int run_rewind(lua_State* L) {
 
 int run_latest_checkpoint(lua_State* L) {
   RunBox& r = check_run(L);
-  const auto c = r.store->latest_checkpoint(r.id);
-  if (!c) {
-    lua_pushnil(L);
-    return 1;
-  }
-  lua_pushinteger(L, c->iter);
-  lua_pushlstring(L, c->blob.data(), c->blob.size());
-  return 2;
+  return push_checkpoint(L, r.store->latest_checkpoint(r.id));
 }
 
 void end(lua_State* L, RunBox& r, const char* status, const std::string& error) {

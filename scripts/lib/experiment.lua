@@ -88,6 +88,7 @@ end
 -- so `resume=ID` alone continues it as it was (a default such as budget= is not silently taken
 -- from the preset instead). An argument given again must agree with the run's own; budget= may
 -- move the run's end and final_eval= change the closing evaluation played there.
+-- Returns the arguments and the checkpoint it read (iteration, blob), which the resume loads.
 local function resumed_args(method, given)
   local id = given.resume
   if math.type(id) ~= "integer" or id < 1 then error("argument resume must be a run id (an integer >= 1)", 3) end
@@ -106,7 +107,7 @@ local function resumed_args(method, given)
     if not given.quiet then
       print(("note: run %d's checkpoint does not hold its arguments; it goes on with those given here"):format(id))
     end
-    return given
+    return given, iter, blob
   end
   local out = copy(stored)
   local differ = {}
@@ -123,7 +124,7 @@ local function resumed_args(method, given)
     error(("resume=%d: a resumed run keeps its own arguments, and these differ: %s; give only resume=, db=, threads=, quiet=, budget= and final_eval="):format(
       id, table.concat(differ, "; ")), 3)
   end
-  return out
+  return out, iter, blob
 end
 
 -- Runs `method` with the script arguments `args`; returns the run id and the final metrics.
@@ -149,8 +150,9 @@ function M.main(method, args)
       K, method, why[method] or "it has no data-parallel update"), 2)
   end
   -- The store is rank 0's alone: it reads the run's own arguments and hands them on.
+  local resume_iter, resume_blob
   if args.resume ~= nil then
-    if lead then args = resumed_args(method, args) end
+    if lead then args, resume_iter, resume_blob = resumed_args(method, args) end
     args = ranks.share_table(args)
   end
   -- The arguments that define the run, as given (before the lists below are parsed), for its
@@ -295,12 +297,8 @@ function M.main(method, args)
   local db = lead and taskphase.store.open(db_path) or nil
   local run, resume_state, agent, airl
   if args.resume then
-    local iter, blob
-    if lead then
-      -- Read before the run is taken over, so a refusal below leaves it as it was.
-      iter, blob = db:latest_checkpoint(args.resume)
-      if not iter then error(("run %d has no checkpoint to resume from"):format(args.resume), 2) end
-    end
+    -- Read (by resumed_args) before the run is taken over, so a refusal below leaves it as it was.
+    local iter, blob = resume_iter, resume_blob
     resume_state = checkpoint.unpack(ranks.share_string(blob))
     local stored_ranks = resume_state.ranks and #resume_state.ranks + 1 or 1
     if stored_ranks ~= K then
