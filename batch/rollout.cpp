@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "core/bytes.h"
+#include "core/memory_limit.h"
 
 namespace tp {
 namespace {
@@ -23,6 +24,8 @@ void Rollout::resize(int T_, int N_, int obs_dim_, int act_dim_) {
   obs_dim = obs_dim_;
   act_dim = act_dim_;
   const size_t steps = static_cast<size_t>(T) * N;
+  // Per step: observation and action floats, five more floats or ints, three flags.
+  check_memory(double(steps) * (4.0 * (obs_dim + act_dim + 5) + 3.0), "rollout buffer");
   obs.resize(steps * obs_dim);
   actions.resize(steps * act_dim);
   logp.resize(steps);

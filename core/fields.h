@@ -11,8 +11,10 @@
 // form and its Lua form.
 #pragma once
 
+#include <cmath>
 #include <concepts>
 #include <cstdint>
+#include <cstdio>
 #include <map>
 #include <optional>
 #include <set>
@@ -161,6 +163,41 @@ void write_field_record(ByteWriter& w, const D& d) {
   w.bytes().insert(w.bytes().end(), b.begin(), b.end());
 }
 
+// Integers as integers, other numbers to 6 significant digits (for error messages).
+inline std::string format_number(double x) {
+  char buf[32];
+  if (x == std::floor(x) && std::fabs(x) < 1e15)
+    std::snprintf(buf, sizeof buf, "%.0f", x);
+  else
+    std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
+// Every number of `d` (each element of a list) inside the [lo, hi] its list gives (lo == hi means
+// unbounded), every enum one of its names: what a Config reading guarantees, checked on a
+// definition decoded from bytes, so a damaged checkpoint cannot order a billion epochs.
+template <class D>
+void check_field_ranges(const D& d, const std::string& what) {
+  visit_fields(d, [&](const char* name, const char*, const auto& v, auto lo, auto hi) {
+    using V = std::decay_t<decltype(v)>;
+    const auto check = [&](double x) {
+      if (double(lo) == double(hi)) return;
+      if (!(x >= double(lo) && x <= double(hi)))
+        throw std::runtime_error(what + " field '" + name + "' = " + format_number(x) +
+                                 " is outside [" + format_number(double(lo)) + ", " +
+                                 format_number(double(hi)) + "] (damaged file?)");
+    };
+    if constexpr (NamedEnum<V>) {
+      if (static_cast<size_t>(v) >= field_names(V{}).size())
+        throw std::runtime_error(what + " field '" + name + "' holds no known value");
+    } else if constexpr (std::is_same_v<V, std::vector<int>>) {
+      for (int x : v) check(double(x));
+    } else if constexpr (std::is_arithmetic_v<V> && !std::is_same_v<V, bool>) {
+      check(double(v));
+    }
+  });
+}
+
 // `what` names the record in errors ("PPO checkpoint: network").
 template <class D>
 void read_field_record(ByteReader& r, D& d, const std::string& what) {
@@ -188,6 +225,7 @@ void read_field_record(ByteReader& r, D& d, const std::string& what) {
   for (const auto& [name, bytes] : values)
     if (!known.count(name))
       throw std::runtime_error(what + ": unknown field '" + name + "' (written by a newer build?)");
+  check_field_ranges(d, what);
 }
 
 // ---- Config values (a definition as a table of options, e.g. for the results store) ----

@@ -85,7 +85,11 @@ int check_magic(ByteReader& r) {
 }
 
 AirlDef read_def(ByteReader& r, int version) {
-  if (version < 3) return read_def_v1_v2(r, version);
+  if (version < 3) {
+    const AirlDef d = read_def_v1_v2(r, version);
+    check_field_ranges(d, "AIRL state");
+    return d;
+  }
   AirlDef d;
   read_field_record(r, d, "AIRL state");
   return d;
@@ -320,8 +324,8 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
     // catch up before it sharpens further. The loss is still reported.
     for (int j = 0; j < 2 * M; ++j) {
       double dl;
-      acc.loss += AirlDiscriminator<float>::bce(lg[j], label_[j] != 0, 1.0 / M,
-                                                def_.label_smoothing, &dl);
+      acc.loss +=
+          AirlDiscriminator<float>::bce(lg[j], label_[j] != 0, 1.0 / M, def_.label_smoothing, &dl);
     }
     acc.skipped = true;
     return acc;
@@ -335,8 +339,8 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
     run_lanes([&](int lane) {
       const int b = lane == 0 ? 0 : split_, n = lane == 0 ? split_ : 2 * M - split_;
       AirlDiscriminator<float>& d = lane == 0 ? disc_ : lane1_;
-      lane_loss[lane] = d.loss_and_grad(&done_[b], &label_[b], n, 1.0 / M, 1.0 / M,
-                                        def_.label_smoothing);
+      lane_loss[lane] =
+          d.loss_and_grad(&done_[b], &label_[b], n, 1.0 / M, 1.0 / M, def_.label_smoothing);
     });
     acc.loss = lane_loss[0] + lane_loss[1];
     float* g = disc_.grads().data();
@@ -364,7 +368,8 @@ double Airl::gp_step(int M) {
   // Perturbed inputs and their logits.
   for (size_t k = 0; k < rows; ++k) s_[k] = s_base_[k] + float(eps * noise_rng_.normal());
   for (size_t k = 0; k < rows; ++k) s2_[k] = s2_base_[k] + float(eps * noise_rng_.normal());
-  std::vector<float> s_pert(s_.begin(), s_.begin() + rows), s2_pert(s2_.begin(), s2_.begin() + rows);
+  std::vector<float> s_pert(s_.begin(), s_.begin() + rows),
+      s2_pert(s2_.begin(), s2_.begin() + rows);
   forward_lanes(n);
   std::vector<double> c(n), dl(n);
   double loss = 0.0, pen = 0.0;
@@ -379,8 +384,8 @@ double Airl::gp_step(int M) {
   forward_lanes(n);
   for (int j = 0; j < n; ++j) {
     double g;
-    loss += AirlDiscriminator<float>::bce(logit_[j], label_[j] != 0, 1.0 / M,
-                                          def_.label_smoothing, &g);
+    loss +=
+        AirlDiscriminator<float>::bce(logit_[j], label_[j] != 0, 1.0 / M, def_.label_smoothing, &g);
     dl[j] = g - c[j];
   }
   gp_grads_.assign(disc_.grads().size(), 0.0f);
@@ -515,10 +520,9 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
     }
     if (def_.auc_expert > 0 && total > 0) {
       expert_scores(policy, def_.auc_expert, auc_r_, auc_f_);
-      stats_.dense_auc = ranking_auc(auc_r_.data(), int64_t(auc_r_.size()), raw_.data(),
-                                     int64_t(total));
-      stats_.f_auc = ranking_auc(auc_f_.data(), int64_t(auc_f_.size()), fr_.data(),
-                                 int64_t(total));
+      stats_.dense_auc =
+          ranking_auc(auc_r_.data(), int64_t(auc_r_.size()), raw_.data(), int64_t(total));
+      stats_.f_auc = ranking_auc(auc_f_.data(), int64_t(auc_f_.size()), fr_.data(), int64_t(total));
     }
   }
   mixer_.mix(ro.T, beta, dense_.data(), ro.env_rewards.data(), ro.rewards.data());

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/memory_limit.h"
+
 namespace tp {
 
 int ExpertBuffer::default_demos(int max_episode_steps) {
@@ -22,6 +24,8 @@ ExpertBuffer ExpertBuffer::collect(VecEnv& env, int64_t transitions) {
     throw std::invalid_argument("expert buffer: " + std::to_string(transitions) +
                                 " transitions over " + std::to_string(N) +
                                 " instances is too many");
+  check_memory(double(steps) * N * (4.0 * (od + ad + 5) + 3.0),
+               std::to_string(transitions) + " demonstration transitions");
   ExpertBuffer b;
   Rollout& r = b.data_;
   r.resize(static_cast<int>(steps), N, od, ad);

@@ -666,13 +666,19 @@ std::unique_ptr<Ppo> Ppo::load(const std::vector<uint8_t>& bytes, ThreadPool* po
     throw std::runtime_error("PPO checkpoint version " + std::to_string(version) +
                              " is not supported (expected " + std::to_string(kPpoVersion) + ")");
   const PpoDef def = version >= 4 ? decode_ppo_def(r) : decode_ppo_def_v1_to_v3(r, version);
+  if (version < 4) {  // the record reader checks its own; legacy layouts are checked here
+    check_field_ranges(def.net, "PPO checkpoint: network");
+    check_field_ranges(def.loss, "PPO checkpoint: loss");
+    check_field_ranges(def, "PPO checkpoint");
+  }
   const int n_envs = r.get<int32_t>();
   // Sizes are checked before anything is allocated from them: a damaged file must be refused,
   // not turned into a multi-gigabyte allocation.
   // The reward normaliser stores one return per instance, so a true count fits in the bytes left.
   if (n_envs < 1 || n_envs > (1 << 24) || size_t(n_envs) > r.left() / sizeof(double))
-    throw std::runtime_error("PPO checkpoint: instance count " + std::to_string(n_envs) +
-                             " is out of range [1, 16777216] or larger than the file (damaged file?)");
+    throw std::runtime_error(
+        "PPO checkpoint: instance count " + std::to_string(n_envs) +
+        " is out of range [1, 16777216] or larger than the file (damaged file?)");
   {
     // Every layer of the actor, its output included (the critic's are as many again at least):
     // the parameters, then Adam's two moments, follow in the file, so a true network fits thrice.

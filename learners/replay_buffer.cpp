@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/memory_limit.h"
+
 namespace tp {
 namespace {
 
@@ -30,6 +32,9 @@ void append(std::vector<T>& v, const T* p, int n) {
 ReplayBuffer::ReplayBuffer(const ReplayShape& shape) : shape_(shape) {
   check_shape(shape_);
   const size_t c = size_t(shape_.capacity);
+  check_memory(
+      double(c) * (4.0 * (2 * shape_.obs_dim + shape_.act_dim + shape_.goal_dim + 1) + 5.0),
+      "a replay buffer of " + std::to_string(c) + " transitions");
   obs_.assign(c * shape_.obs_dim, 0.0f);
   next_obs_.assign(c * shape_.obs_dim, 0.0f);
   act_.assign(c * shape_.act_dim, 0.0f);

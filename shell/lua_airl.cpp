@@ -104,6 +104,17 @@ SavedAirl parse_state(lua_State* L, int idx) {
                              std::to_string(out.demo.envs) + ", transitions " +
                              std::to_string(out.demo.transitions) + ") are out of range");
   }
+  // The discriminator's part records how many transitions it was trained with: a count that
+  // disagrees with the collection the outer part orders is damage, found before collecting.
+  int64_t expert_size = 0;
+  Airl::peek_def(out.inner, &expert_size);
+  const int64_t steps = (out.demo.transitions + out.demo.envs - 1) / out.demo.envs;
+  if (expert_size != steps * out.demo.envs)
+    throw std::runtime_error(
+        "AIRL state is corrupt: it orders " + std::to_string(out.demo.transitions) +
+        " demonstration transitions (" + std::to_string(steps * out.demo.envs) + " over " +
+        std::to_string(out.demo.envs) + " instances) but its discriminator was trained with " +
+        std::to_string(expert_size));
   return out;
 }
 

@@ -101,6 +101,12 @@ TEST(AirlLua, BadOptionsAreRejectedByName) {
   EXPECT_NE(run(L, "agent:iterate{steps = 4, reward = {}, reward_beta = 0}").find("taskphase.airl"),
             std::string::npos);
   EXPECT_NE(run(L, "taskphase.load_airl('junk', env)").find("AIRL"), std::string::npos);
+  // Terabytes of demonstrations (inside the accepted range) are refused before anything is
+  // allocated, with the size asked for and the limit, not by the out-of-memory killer.
+  const std::string big =
+      run(L, "taskphase.airl(env, {demos = 4, demo_envs = 4096, demo_transitions = 2^34})");
+  EXPECT_NE(big.find("17179869184 demonstration transitions needs "), std::string::npos) << big;
+  EXPECT_NE(big.find("MB, more than the"), std::string::npos) << big;
 }
 
 }  // namespace

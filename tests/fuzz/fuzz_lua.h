@@ -18,6 +18,10 @@ namespace tp::fuzz {
 // libFuzzer runs millions of inputs and a fresh state per input would dominate the time.
 inline void run_lua_input(const char* setup, const uint8_t* data, size_t size) {
   static lua_State* L = [setup] {
+    // Buffers sized from the input are refused above this (core/memory_limit.h), well inside
+    // libFuzzer's -rss_limit_mb=2048 with the sanitizers' overhead, so a saved state that orders
+    // gigabytes is an error to the harness, as it is to a user, not an out-of-memory finding.
+    setenv("TASKPHASE_MEMORY_MB", "512", 0);
     lua_State* s = shell::new_lua_state().release();
     if (luaL_dostring(s, setup) != LUA_OK) {
       std::fprintf(stderr, "fuzz setup failed: %s\n", lua_tostring(s, -1));
