@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "core/bytes.h"
+#include "parallel/rank_seed.h"
 
 namespace tp {
 namespace {
@@ -183,9 +184,8 @@ Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int t
       lane1_(def.obs_dim, def.hidden, def.gamma),
       pool_(threads >= 2 ? std::make_unique<ThreadPool>(2) : nullptr),
       norm_(def.obs_dim, def.normalize_obs, def.obs_clip),
-      rng_(Rng::stream(def.seed, 0x4149524C, 0x53414D50)),
-      mixer_(def.n_envs, derive_seed(def.seed, 0x4149524C, 0x4D4958), enum_name(def.mixer)),
-      noise_rng_(Rng::stream(def.seed, 0x4149524C, 0x4E4F4953)) {
+      mixer_(def.n_envs, derive_seed(def.seed, 0x4149524C, 0x4D4958), enum_name(def.mixer)) {
+  seed_streams(0);
   if (!expert_ || expert_->size() < 1) throw std::invalid_argument("AIRL needs demonstrations");
   if (expert_->obs_dim() != def.obs_dim || expert_->act_dim() != def.act_dim) {
     throw std::invalid_argument("AIRL: demonstrations have obs/act size " +
@@ -202,6 +202,63 @@ Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int t
   // step (so features constant in the demonstrations do not blow up) and they are frozen after.
   const Rollout& e = expert_->data();
   norm_.update(e.obs.data(), static_cast<int>(expert_->size()), static_cast<int>(expert_->size()));
+}
+
+void Airl::seed_streams(int rank) {
+  const uint64_t seed = rank_seed(def_.seed, rank);
+  rng_ = Rng::stream(seed, 0x4149524C, 0x53414D50);
+  mixer_ = RewardMixer(def_.n_envs, derive_seed(seed, 0x4149524C, 0x4D4958), enum_name(def_.mixer));
+  noise_rng_ = Rng::stream(seed, 0x4149524C, 0x4E4F4953);
+}
+
+void Airl::set_communicator(Communicator* comm) {
+  Communicator* c = comm ? comm : &single_process();
+  if (def_.batch % c->size() != 0)
+    throw std::invalid_argument("AIRL: batch " + std::to_string(def_.batch) +
+                                " must be a multiple of the " + std::to_string(c->size()) +
+                                " ranks (each takes batch / ranks transitions per side)");
+  comm_ = c;
+  if (comm_->size() > 1 && updates_ == 0 && rollouts_ == 0 && !norm_fitted_)
+    seed_streams(comm_->rank());
+}
+
+void Airl::average_gradient() {
+  if (comm_->size() == 1) return;
+  std::span<float> g(disc_.grads().data(), disc_.grads().size());
+  comm_->allreduce_sum(g);
+  const float inv = 1.0f / float(comm_->size());
+  for (float& x : g) x *= inv;
+}
+
+void Airl::average_stats() {
+  if (comm_->size() == 1) return;
+  AirlStats& s = stats_;
+  // The AUCs are -1 (off) on every rank alike.
+  double v[] = {s.disc_loss,
+                s.disc_acc_expert,
+                s.disc_acc_policy,
+                s.logit_expert,
+                s.logit_policy,
+                s.dense_reward_mean,
+                s.dense_raw_mean,
+                s.mixed_reward_mean,
+                s.disc_gp,
+                s.dense_auc,
+                s.f_auc};
+  comm_->allreduce_sum(std::span<double>(v));
+  const double inv = 1.0 / comm_->size();
+  double* out[] = {&s.disc_loss,
+                   &s.disc_acc_expert,
+                   &s.disc_acc_policy,
+                   &s.logit_expert,
+                   &s.logit_policy,
+                   &s.dense_reward_mean,
+                   &s.dense_raw_mean,
+                   &s.mixed_reward_mean,
+                   &s.disc_gp,
+                   &s.dense_auc,
+                   &s.f_auc};
+  for (size_t k = 0; k < std::size(v); ++k) *out[k] = v[k] * inv;
 }
 
 void Airl::gather_policy(const Rollout& ro, const int64_t* idx, int M) {
@@ -290,7 +347,9 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
     throw std::invalid_argument("AIRL: the policy's obs/act sizes differ from the discriminator's");
   const int64_t total = int64_t(ro.T) * ro.N;
   if (total < 1) throw std::invalid_argument("AIRL: empty rollout");
-  const int M = static_cast<int>(std::min<int64_t>({def_.batch, total, expert_->size()}));
+  // `batch` is the whole step's, over the ranks: each takes its share.
+  const int M =
+      static_cast<int>(std::min<int64_t>({def_.batch / comm_->size(), total, expert_->size()}));
   const size_t od = size_t(def_.obs_dim);
   s_.resize(2 * od * M);
   s2_.resize(2 * od * M);
@@ -317,6 +376,13 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
   }
   acc.policy /= M;
   acc.expert /= M;
+  if (comm_->size() > 1) {
+    // The skip decision must be the same on every rank: each makes the same collectives.
+    double a[] = {acc.policy, acc.expert};
+    comm_->allreduce_sum(std::span<double>(a));
+    acc.policy = a[0] / comm_->size();
+    acc.expert = a[1] / comm_->size();
+  }
   stats_.logit_policy += sp / M;
   stats_.logit_expert += se / M;
   if (def_.skip_above > 0 && 0.5 * (acc.expert + acc.policy) >= def_.skip_above) {
@@ -347,6 +413,7 @@ AirlAccuracy Airl::train_step(const Rollout& ro, BatchPolicy& policy) {
     const float* g1 = lane1_.grads().data();
     for (size_t k = 0; k < disc_.grads().size(); ++k) g[k] += g1[k];
   }
+  average_gradient();
   adam_.step(disc_.params().data(), disc_.grads().data(), 1.0,
              AdamDef{def_.lr, 0.9, 0.999, def_.adam_eps});
   ++updates_;
@@ -470,7 +537,7 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
   dense_.assign(total, 0.0f);
   if (1.0 - beta > 0.0) {
     if (updates_ == 0 && !norm_fitted_) {
-      norm_.update(ro.obs.data(), static_cast<int>(total), static_cast<int>(total));
+      norm_.update(ro.obs.data(), static_cast<int>(total), static_cast<int>(total), comm_);
       norm_fitted_ = true;
     }
     // update_every = k trains on every k-th rollout only (the first one included).
@@ -502,7 +569,16 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
     stats_.dense_raw_mean = total ? raw_sum / double(total) : 0.0;
     double shift = 0.0, inv = 1.0;
     if (def_.dense_norm == DenseNorm::running && total > 0) {
-      dense_rms_.update(raw_.data(), static_cast<int>(total));
+      if (comm_->size() == 1) {
+        dense_rms_.update(raw_.data(), static_cast<int>(total));
+      } else {
+        // Every rank's rollout as one batch, in rank order.
+        double mine[3];
+        RunningMeanStd::summarize(raw_.data(), static_cast<int>(total), 1, mine);
+        std::vector<double> all(3 * size_t(comm_->size()));
+        comm_->allgather(std::span<const double>(mine), all);
+        dense_rms_.merge_summaries(all.data(), comm_->size());
+      }
       shift = dense_rms_.mean()[0];
       inv = 1.0 / std::sqrt(dense_rms_.var()[0] + 1e-8);
     }
@@ -530,6 +606,7 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
   for (size_t k = 0; k < total; ++k) mixed += ro.rewards[k];
   stats_.mixed_reward_mean = total ? mixed / double(total) : 0.0;
   stats_.updates = updates_;
+  average_stats();
 }
 
 void Airl::reward(const float* obs, const float* next_obs, const uint8_t* done, const float* logp,

@@ -23,6 +23,7 @@
 #include "learners/mlp.h"
 #include "learners/normalizer.h"
 #include "learners/reward_hook.h"
+#include "parallel/communicator.h"
 
 namespace tp {
 
@@ -228,30 +229,30 @@ inline std::span<const char* const> field_names(DenseNorm) {
 //                    demonstrator's (AUC < 0.5) and would hand that policy an arbitrary reward
 // A field added here is one line; its default must keep the behaviour from before it (older
 // states load without it).
-#define TP_AIRL_FIELDS(X)                                                              \
-  X(int, obs_dim, nullptr, 0, 0, 0)                                                    \
-  X(int, act_dim, nullptr, 0, 0, 0)                                                    \
-  X(int, n_envs, nullptr, 1, 0, 0)                                                     \
-  X(std::vector<int>, hidden, nullptr, (std::vector<int>{128, 128}), 1, 4096)          \
-  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                                  \
-  X(double, adam_eps, "adam_eps", 1e-8, 0.0, 1.0)                                      \
-  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                            \
-  X(int, batch, "batch", 1024, 1, 1 << 22)                                             \
-  X(int, steps_per_update, "steps_per_update", 4, 0, 1000)                             \
-  X(DenseForm, dense_form, "dense_form", DenseForm::softplus, 0, 0)                    \
-  X(double, dense_scale, "dense_scale", 1.0, 0.0, 1e6)                                 \
-  X(RewardMix, mixer, "mixer", RewardMix::constant, 0, 0)                              \
-  X(bool, normalize_obs, "normalize_obs", true, 0, 0)                                  \
-  X(double, obs_clip, "obs_clip", 10.0, 0.1, 1e6)                                      \
-  X(uint64_t, seed, "seed", 0, 0, int64_t(1) << 53)                                    \
-  X(double, label_smoothing, "label_smoothing", 0.0, 0.0, 0.49)                        \
-  X(double, input_noise, "input_noise", 0.0, 0.0, 100.0)                               \
-  X(double, skip_above, "skip_above", 0.0, 0.0, 1.0)                                   \
-  X(int, update_every, "update_every", 1, 1, 1000000)                                  \
-  X(double, grad_penalty, "grad_penalty", 0.0, 0.0, 1e6)                               \
-  X(double, gp_eps, "gp_eps", 0.1, 1e-4, 10.0)                                         \
-  X(DenseNorm, dense_norm, "dense_norm", DenseNorm::none, 0, 0)                        \
-  X(int, auc_expert, "auc_expert", 2048, 0, 1 << 24)                                   \
+#define TP_AIRL_FIELDS(X)                                                     \
+  X(int, obs_dim, nullptr, 0, 0, 0)                                           \
+  X(int, act_dim, nullptr, 0, 0, 0)                                           \
+  X(int, n_envs, nullptr, 1, 0, 0)                                            \
+  X(std::vector<int>, hidden, nullptr, (std::vector<int>{128, 128}), 1, 4096) \
+  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                         \
+  X(double, adam_eps, "adam_eps", 1e-8, 0.0, 1.0)                             \
+  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                   \
+  X(int, batch, "batch", 1024, 1, 1 << 22)                                    \
+  X(int, steps_per_update, "steps_per_update", 4, 0, 1000)                    \
+  X(DenseForm, dense_form, "dense_form", DenseForm::softplus, 0, 0)           \
+  X(double, dense_scale, "dense_scale", 1.0, 0.0, 1e6)                        \
+  X(RewardMix, mixer, "mixer", RewardMix::constant, 0, 0)                     \
+  X(bool, normalize_obs, "normalize_obs", true, 0, 0)                         \
+  X(double, obs_clip, "obs_clip", 10.0, 0.1, 1e6)                             \
+  X(uint64_t, seed, "seed", 0, 0, int64_t(1) << 53)                           \
+  X(double, label_smoothing, "label_smoothing", 0.0, 0.0, 0.49)               \
+  X(double, input_noise, "input_noise", 0.0, 0.0, 100.0)                      \
+  X(double, skip_above, "skip_above", 0.0, 0.0, 1.0)                          \
+  X(int, update_every, "update_every", 1, 1, 1000000)                         \
+  X(double, grad_penalty, "grad_penalty", 0.0, 0.0, 1e6)                      \
+  X(double, gp_eps, "gp_eps", 0.1, 1e-4, 10.0)                                \
+  X(DenseNorm, dense_norm, "dense_norm", DenseNorm::none, 0, 0)               \
+  X(int, auc_expert, "auc_expert", 2048, 0, 1 << 24)                          \
   X(int, warmup, "warmup", 0, 0, 1 << 30)
 
 struct AirlDef {
@@ -327,6 +328,17 @@ class Airl : public RewardHook {
 
   void set_lr(double lr) { def_.lr = lr; }
 
+  // Data-parallel training over K > 1 ranks (not owned; must outlive this), each with the same
+  // options and demonstrations and its own rollout, and `batch` (a multiple of K) the whole
+  // step's, batch / K transitions per side on each rank: every step's gradient is averaged over the
+  // ranks (so the parameters stay the same bits everywhere), the skip decision and the reported
+  // statistics are the ranks' means, the first rollout's input statistics and the running R_d
+  // statistics merge every rank's rows in rank order, and each rank draws its samples, noise and
+  // mixing from its own streams (rank_seed; rank 0 keeps the single-process ones). Called on a
+  // fresh discriminator it seeds those streams; on a loaded one they are the rank's saved ones.
+  void set_communicator(Communicator* comm);
+  Communicator& communicator() const { return *comm_; }
+
   // The AUC of R_d and of f for demonstrator transitions against the given transitions (e.g. a
   // random policy's): the same statistic process() logs against the agent's rollout.
   struct RankingAuc {
@@ -366,7 +378,15 @@ class Airl : public RewardHook {
   template <class F>
   void run_lanes(const F& fn);  // fn(lane) for lanes 0 and 1
 
+  // Averages the gradient in disc_.grads() over the ranks (nothing on one rank).
+  void average_gradient();
+  // The ranks' means of a process() call's statistics (nothing on one rank).
+  void average_stats();
+  // The streams of rank `rank` (sampling, mixing, noise): rank 0's are the single-process ones.
+  void seed_streams(int rank);
+
   AirlDef def_;
+  Communicator* comm_ = &single_process();
   std::shared_ptr<const ExpertBuffer> expert_;
   AirlDiscriminator<float> disc_;   // lane 0; owns the parameters Adam updates
   AirlDiscriminator<float> lane1_;  // lane 1: a copy of the networks, synced before each use
@@ -379,11 +399,11 @@ class Airl : public RewardHook {
   RewardMixer mixer_;
   AirlStats stats_;
   int64_t updates_ = 0;
-  int64_t rollouts_ = 0;      // process() calls that trained (or would have, for update_every)
-  Rng noise_rng_;             // input noise and the penalty's directions (own stream: the
-                              // sampling stream stays as it was without them)
+  int64_t rollouts_ = 0;         // process() calls that trained (or would have, for update_every)
+  Rng noise_rng_;                // input noise and the penalty's directions (own stream: the
+                                 // sampling stream stays as it was without them)
   RunningMeanStd dense_rms_{1};  // statistics of raw R_d for dense_norm = running
-  bool norm_fitted_ = false;  // the first rollout's states are merged into the statistics
+  bool norm_fitted_ = false;     // the first rollout's states are merged into the statistics
   // Batch buffers: rows [0, M) are policy transitions, [M, 2M) expert ones.
   void size_rows(int M);
   std::vector<float> s_, s2_, logp_, act_, dense_;

@@ -15,6 +15,7 @@
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
 #include "shell/lua_modules.h"
+#include "shell/lua_mpi.h"
 #include "shell/lua_util.h"
 
 namespace tp::lua {
@@ -41,6 +42,7 @@ struct DemoEnv {
 };
 
 struct LuaAirl {
+  std::shared_ptr<Communicator> comm;  // data-parallel (declared first: it outlives the learner)
   std::shared_ptr<Airl> airl;
   DemoSource demo;
   DemoEnv env;
@@ -67,9 +69,11 @@ std::shared_ptr<const ExpertBuffer> collect_demos(const DemoEnv& e, const DemoSo
   return std::make_shared<const ExpertBuffer>(ExpertBuffer::collect(*env, d.transitions));
 }
 
-void push_airl(lua_State* L, std::shared_ptr<Airl> airl, const DemoSource& d, DemoEnv env) {
+void push_airl(lua_State* L, std::shared_ptr<Airl> airl, const DemoSource& d, DemoEnv env,
+               std::shared_ptr<Communicator> comm) {
+  if (comm) airl->set_communicator(comm.get());
   void* mem = lua_newuserdatauv(L, sizeof(LuaAirl), 0);
-  new (mem) LuaAirl{std::move(airl), d, std::move(env)};
+  new (mem) LuaAirl{std::move(comm), std::move(airl), d, std::move(env)};
   luaL_setmetatable(L, kAirlMeta);
 }
 
@@ -118,10 +122,12 @@ SavedAirl parse_state(lua_State* L, int idx) {
   return out;
 }
 
-// ---- taskphase.airl(env, {demos=, demo_transitions=, demo_envs=, demo_seed=, <AIRL options>}) --
+// ---- taskphase.airl(env, {demos=, demo_transitions=, demo_envs=, demo_seed=, <AIRL options>}
+//      [, taskphase.mpi.world]) ----
 int l_airl(lua_State* L) {
   LuaEnv& e = check_env(L, 1);
   Config cfg = config_from_table(L, 2);
+  auto comm = optional_communicator(L, 3, "taskphase.airl");
   VecEnv& env = *e.env;
   DemoSource d;
   // demos counts episodes; demo_transitions (default demos x T) overrides the size directly.
@@ -135,7 +141,7 @@ int l_airl(lua_State* L) {
                   int64_t(1) << 53));
   cfg.reject_unknown("taskphase.airl");
   auto airl = std::make_shared<Airl>(def, collect_demos(demo_env(e), d), disc_threads(e));
-  push_airl(L, std::move(airl), d, demo_env(e));
+  push_airl(L, std::move(airl), d, demo_env(e), std::move(comm));
   return 1;
 }
 
@@ -154,14 +160,15 @@ void check_fits(const SavedAirl& saved, const LuaEnv& e) {
                              " with n=" + std::to_string(e.env->size()));
 }
 
-// ---- taskphase.load_airl(bytes, env) ----
+// ---- taskphase.load_airl(bytes, env[, taskphase.mpi.world]) ----
 int l_load_airl(lua_State* L) {
   const SavedAirl saved = parse_state(L, 1);
   LuaEnv& e = check_env(L, 2);
+  auto comm = optional_communicator(L, 3, "taskphase.load_airl");
   check_fits(saved, e);
   std::shared_ptr<Airl> airl =
       Airl::load(saved.inner, collect_demos(demo_env(e), saved.demo), disc_threads(e));
-  push_airl(L, std::move(airl), saved.demo, demo_env(e));
+  push_airl(L, std::move(airl), saved.demo, demo_env(e), std::move(comm));
   return 1;
 }
 
@@ -182,9 +189,18 @@ int a_load(lua_State* L) {
   auto expert = saved.demo == a.demo ? a.airl->expert_ptr() : collect_demos(a.env, saved.demo);
   std::shared_ptr<Airl> loaded =
       Airl::load(saved.inner, std::move(expert), std::min(a.env.threads, 2));
+  if (a.comm) loaded->set_communicator(a.comm.get());
   a.airl = std::move(loaded);
   a.demo = saved.demo;
   return 0;
+}
+
+// airl:checksum(): the discriminator's parameters summed in double (ranks must agree on it).
+int a_checksum(lua_State* L) {
+  double sum = 0.0;
+  for (float p : check_airl(L, 1).airl->discriminator().params()) sum += p;
+  lua_pushnumber(L, sum);
+  return 1;
 }
 
 void set_number(lua_State* L, const char* k, double v) {
@@ -352,6 +368,7 @@ void open_airl_module(lua_State* L) {
     TP_LUA_FIELD(L, "set_lr", a_set_lr);
     TP_LUA_FIELD(L, "set", a_set);
     TP_LUA_FIELD(L, "load", a_load);
+    TP_LUA_FIELD(L, "checksum", a_checksum);
   }
   lua_pop(L, 1);
   push_taskphase_table(L);

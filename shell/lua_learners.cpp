@@ -45,14 +45,6 @@ void push_agent(lua_State* L, std::shared_ptr<Agent> agent, int env_idx,
   lua_setiuservalue(L, -2, 1);
 }
 
-// The optional communicator argument at `idx` (taskphase.mpi.world): data-parallel training.
-std::shared_ptr<Communicator> optional_communicator(lua_State* L, int idx, const char* fn) {
-  if (lua_isnoneornil(L, idx)) return nullptr;
-  auto comm = test_communicator(L, idx);
-  if (!comm) luaL_error(L, "%s: argument %d must be taskphase.mpi.world", fn, idx);
-  return comm;
-}
-
 // ---- taskphase.ppo(env, {hidden=, lr=, ..., rnd = {...} or true}[, taskphase.mpi.world]) ----
 int l_ppo(lua_State* L) {
   LuaEnv& e = check_env(L, 1);

@@ -148,6 +148,13 @@ std::shared_ptr<Communicator> test_communicator(lua_State* L, int idx) {
   return w ? w->comm : nullptr;
 }
 
+std::shared_ptr<Communicator> optional_communicator(lua_State* L, int idx, const char* fn) {
+  if (lua_isnoneornil(L, idx)) return nullptr;
+  auto comm = test_communicator(L, idx);
+  if (!comm) luaL_error(L, "%s: argument %d must be taskphase.mpi.world", fn, idx);
+  return comm;
+}
+
 }  // namespace tp::lua
 
 namespace tp::shell {

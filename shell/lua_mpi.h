@@ -13,4 +13,8 @@ namespace tp::lua {
 // value.
 std::shared_ptr<Communicator> test_communicator(lua_State* L, int idx);
 
+// The optional communicator argument at `idx` of `fn` (taskphase.mpi.world, for data-parallel
+// training): nullptr when absent or nil; any other value is a Lua error naming the argument.
+std::shared_ptr<Communicator> optional_communicator(lua_State* L, int idx, const char* fn);
+
 }  // namespace tp::lua

@@ -34,10 +34,12 @@ local function serialize(v, out)
   end
 end
 
--- parts.ranks (data-parallel runs only): the states of ranks 1..K-1, {agent =, env =} each,
--- after the five parts of rank 0 (whose agent part taskphase.evaluate{policy = "DB:RUN"} reads);
--- a run of one rank writes exactly the five parts.
-local RANKS_MAGIC = "TPRANKS1"
+-- parts.ranks (data-parallel runs only): the states of ranks 1..K-1, {agent =, env =, airl =}
+-- each (airl with reward phasing), after the five parts of rank 0 (whose agent part
+-- taskphase.evaluate{policy = "DB:RUN"} reads); a run of one rank writes exactly the five parts.
+-- TPRANKS1, from before reward phasing ran data-parallel, has no airl part and still reads.
+local RANKS_MAGIC = "TPRANKS2"
+local RANKS_MAGIC_V1 = "TPRANKS1"
 
 function M.pack(parts)
   local lua_part = {}
@@ -46,7 +48,7 @@ function M.pack(parts)
     parts.env or "", parts.airl or "")
   if parts.ranks == nil then return blob end
   local out = { blob, string.pack("<s4I4", RANKS_MAGIC, #parts.ranks) }
-  for _, r in ipairs(parts.ranks) do out[#out + 1] = string.pack("<s4s4", r.agent, r.env) end
+  for _, r in ipairs(parts.ranks) do out[#out + 1] = string.pack("<s4s4s4", r.agent, r.env, r.airl or "") end
   return table.concat(out)
 end
 
@@ -148,12 +150,16 @@ function M.unpack(blob)
   if pos <= #blob then
     local read, list = pcall(function()
       local m, n, p = string.unpack("<s4I4", blob, pos)
-      if m ~= RANKS_MAGIC then error("bad magic") end
+      if m ~= RANKS_MAGIC and m ~= RANKS_MAGIC_V1 then error("bad magic") end
       local out = {}
       for r = 1, n do
-        local a, e
-        a, e, p = string.unpack("<s4s4", blob, p)
-        out[r] = { agent = a, env = e }
+        local a, e, d = nil, nil, ""
+        if m == RANKS_MAGIC then
+          a, e, d, p = string.unpack("<s4s4s4", blob, p)
+        else
+          a, e, p = string.unpack("<s4s4", blob, p)
+        end
+        out[r] = { agent = a, env = e, airl = d ~= "" and d or nil }
       end
       if p <= #blob then error("trailing bytes") end
       return out

@@ -199,9 +199,10 @@ function M.run(o)
       if ranks.size > 1 then
         -- Identical learners are what the gradient average promises; checked where a resume
         -- would start from.
-        ranks.check_same("the learner's parameters", { checksum = agent:checksum() })
+        ranks.check_same("the learner's parameters", { checksum = agent:checksum(),
+          discriminator = o.airl and o.airl:checksum() or 0 })
       end
-      local others = ranks.gather_states(agent, env)  -- collective: every rank takes part
+      local others = ranks.gather_states(agent, env, o.airl)  -- collective: every rank takes part
       if run then
         run:checkpoint(loop.iter, checkpoint.pack {
           loop = loop, schedule = schedule:state(), args = o.args, agent = agent:checkpoint(),

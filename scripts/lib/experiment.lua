@@ -26,7 +26,7 @@
 --   phase_window=K: temporal phasing checks its threshold over (and raises beta at most once
 --     per) K units of its schedule (episodes on the tank, rollouts on the arm)
 --
--- Data-parallel (mpirun -np K taskphase run scripts/temporal.lua ...; temporal and ppo only,
+-- Data-parallel (mpirun -np K taskphase run scripts/temporal.lua ...; temporal, reward and ppo,
 -- docs/scaling.md): n=, steps= and ppo.minibatch= are the run's totals, each rank stepping n/K
 -- instances for steps/K steps per iteration with its own seed (taskphase.mpi.seed) and
 -- minibatches of ppo.minibatch/K rows. Rank 0 alone writes the store (one run; the episodes of
@@ -139,14 +139,13 @@ function M.main(method, args)
     end
   end
   local K, lead = ranks.size, ranks.rank == 0
-  if K > 1 and method ~= "temporal" and method ~= "ppo" then
+  if K > 1 and method ~= "temporal" and method ~= "ppo" and method ~= "reward" then
     local why = {
-      reward = "reward phasing's AIRL discriminator is trained by each process on its own",
       rnd = "RND's predictor and intrinsic statistics are per process",
       her = "the off-policy learners have no data-parallel update",
       sail = "the off-policy learners have no data-parallel update",
     }
-    error(("data-parallel training (%d MPI ranks) supports the temporal and ppo methods, not %s: %s; run it as one process (docs/scaling.md)"):format(
+    error(("data-parallel training (%d MPI ranks) supports the temporal, reward and ppo methods, not %s: %s; run it as one process (docs/scaling.md)"):format(
       K, method, why[method] or "it has no data-parallel update"), 2)
   end
   -- The store is rank 0's alone: it reads the run's own arguments and hands them on.
@@ -320,8 +319,8 @@ function M.main(method, args)
     end
     env:load_state(mine.env)
     if method == "reward" then
-      -- The saved state holds the demonstrations, so nothing is collected again.
-      airl = taskphase.load_airl(resume_state.airl, env)
+      -- Each rank its own discriminator state (the same parameters, its own sampling streams).
+      airl = taskphase.load_airl(mine.airl, env, world)
     end
     if lead then print(("resuming run %d from iteration %d"):format(run.id, iter)) end
   elseif lead then
@@ -345,7 +344,7 @@ function M.main(method, args)
     if method == "reward" then
       local airl_opts = copy(p.airl)
       airl_opts.seed = seed
-      airl = taskphase.airl(env, airl_opts)
+      airl = taskphase.airl(env, airl_opts, world)  -- the same seed on every rank: one network
     end
     if p.pretrain_steps and lead then
       -- Training on the initial task K_s (beta = 0): behaviour cloning of the demonstrator
@@ -383,8 +382,9 @@ function M.main(method, args)
   if K > 1 and not args.quiet then
     -- One line per rank: what each holds at the end (the ranks were checked to agree); beta is
     -- the schedule's after its last decision (the store's last phase).
-    print(("rank %d of %d: %d iterations, %d env steps, beta %.6f, policy checksum %.17g"):format(
-      ranks.rank, K, loop.iter, loop.env_steps, schedule:value(), agent:checksum()))
+    print(("rank %d of %d: %d iterations, %d env steps, beta %.6f, policy checksum %.17g%s"):format(
+      ranks.rank, K, loop.iter, loop.env_steps, schedule:value(), agent:checksum(),
+      airl and (", discriminator checksum %.17g"):format(airl:checksum()) or ""))
   end
   if not lead then return nil, final end
   if p.final_eval then

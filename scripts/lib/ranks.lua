@@ -146,16 +146,18 @@ function M.check_same(what, values)
   end
 end
 
--- Every rank's resumable state (its agent's checkpoint and its env's), for rank 0's
--- checkpoint; nil on the other ranks and with one rank (whose state is the checkpoint's own).
-function M.gather_states(agent, env)
+-- Every rank's resumable state (its agent's checkpoint, its env's and, with reward phasing, its
+-- discriminator's, whose sampling streams are its own), for rank 0's checkpoint; nil on the
+-- other ranks and with one rank (whose state is the checkpoint's own).
+function M.gather_states(agent, env, airl)
   if M.size == 1 then return nil end
-  local all = mpi.allgather(string.pack("<s4s4", agent:checkpoint(), env:save_state()))
+  local all = mpi.allgather(string.pack("<s4s4s4", agent:checkpoint(), env:save_state(),
+    airl and airl:save() or ""))
   if M.rank ~= 0 then return nil end
   local states = {}
   for r = 2, M.size do
-    local a, e = string.unpack("<s4s4", all[r])
-    states[r - 1] = { agent = a, env = e }
+    local a, e, d = string.unpack("<s4s4s4", all[r])
+    states[r - 1] = { agent = a, env = e, airl = d ~= "" and d or nil }
   end
   return states
 end

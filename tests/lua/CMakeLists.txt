@@ -100,7 +100,7 @@ set_tests_properties(lua.sail_script PROPERTIES LABELS slow TIMEOUT 300)
 # `mpirun -np K taskphase run`: one data-parallel run over K processes (docs/scaling.md). Only
 # with MPI built; label mpi like tests/parallel's parallel_mpi. About 15-40 s each.
 if(TP_MPI)
-  foreach(mode np1 np2 kill)
+  foreach(mode np1 np2 reward kill)
     add_test(NAME lua.mpirun_${mode}
              COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_mpirun.sh ${mode} $<TARGET_FILE:taskphase>
                      ${CMAKE_SOURCE_DIR} ${MPIEXEC_EXECUTABLE})

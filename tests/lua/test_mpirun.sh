@@ -6,6 +6,11 @@
 #           store's phases), the same np and seed twice give identical rows; bad input refused
 #           (a method without a data-parallel update, instances not shared evenly, a resume on
 #           another rank count) before the store changes;
+#   reward  reward phasing (AIRL) on two ranks, on pick-and-place: both ranks end with the same
+#           policy and discriminator, the same np and seed give identical rows, mpirun -np 1
+#           gives the rows of a run without mpirun, and a finished run extended with budget=
+#           (every rank's discriminator restored from the checkpoint) has the rows of a run given
+#           that budget from the start; a discriminator batch the ranks cannot share is refused;
 #   kill    rank 1 killed with SIGKILL after a checkpoint: the job ends with an error, the store
 #           passes integrity_check and keeps the committed iterations, and resume=1 on two ranks
 #           finishes the run with the rows of an uninterrupted two-rank run.
@@ -74,8 +79,8 @@ np2)
   awk -v a="$last" -v b="$ranked" 'BEGIN { exit !(a + 0 == b + 0) }' || fail "the store's last beta $last, the ranks' $ranked"
 
   # Refused before anything is written: no data-parallel update, uneven instances, another K.
-  if mpi 2 "$TP" run "$REPO/scripts/reward.lua" domain=tank db="$DIR/bad.db" > "$DIR/bad.log" 2>&1; then fail "reward phasing on 2 ranks was accepted"; fi
-  grep -q "data-parallel training (2 MPI ranks) supports the temporal and ppo methods, not reward" "$DIR/bad.log" || fail "no clear refusal of reward phasing: $(tail -n 5 "$DIR/bad.log")"
+  if mpi 2 "$TP" run "$REPO/scripts/rnd.lua" domain=tank db="$DIR/bad.db" > "$DIR/bad.log" 2>&1; then fail "RND on 2 ranks was accepted"; fi
+  grep -q "data-parallel training (2 MPI ranks) supports the temporal, reward and ppo methods, not rnd" "$DIR/bad.log" || fail "no clear refusal of RND: $(tail -n 5 "$DIR/bad.log")"
   if mpi 2 "$TP" run "$SCRIPT" domain=tank n=3 steps=3072 db="$DIR/bad.db" > "$DIR/bad.log" 2>&1; then fail "n=3 on 2 ranks was accepted"; fi
   grep -q "n=3 instances cannot be shared by 2 ranks" "$DIR/bad.log" || fail "no clear refusal of n=3: $(tail -n 5 "$DIR/bad.log")"
   [ ! -e "$DIR/bad.db" ] || fail "a refused run created its store"
@@ -83,6 +88,39 @@ np2)
   grep -q "the run was trained on 2 ranks and this is 1: resume it with mpirun -np 2" "$DIR/bad.log" || fail "no clear refusal of the resume on 1 rank: $(tail -n 5 "$DIR/bad.log")"
   [ "$(q "$DIR/a.db" "SELECT status FROM runs")" = finished ] || fail "the refused resume changed the run"
   echo "np=2: one run, $phases phases, the same beta and policy on both ranks, identical rows twice; bad input refused"
+  ;;
+reward)
+  # 8 iterations of 16 instances x 64 steps (two 50-step episodes each), 4 discriminator steps
+  # of 1024 transitions per side each, checkpoints every 3; final_eval=0 so that a finished run
+  # extended with budget= compares row for row.
+  RARGS="domain=pickplace preset=quick seed=5 eval_every=3 eval_episodes=2 checkpoint_every=3 final_eval=0 threads=1"
+  RSCRIPT=$REPO/scripts/reward.lua
+  "$TP" run "$RSCRIPT" $RARGS budget=8192 db="$DIR/ref.db" > "$DIR/ref.log" 2>&1 || fail "the run without mpirun failed: $(tail -n 5 "$DIR/ref.log")"
+  mpi 1 "$TP" run "$RSCRIPT" $RARGS budget=8192 db="$DIR/np1.db" > "$DIR/np1.log" 2>&1 || fail "reward phasing under mpirun -np 1 failed: $(tail -n 5 "$DIR/np1.log")"
+  same_rows "$DIR/ref.db" "$DIR/np1.db"
+  for k in a b; do
+    mpi 2 "$TP" run "$RSCRIPT" $RARGS budget=8192 db="$DIR/$k.db" > "$DIR/$k.log" 2>&1 || fail "np=2 reward run $k failed: $(tail -n 8 "$DIR/$k.log")"
+    every_rank "$DIR/$k.log" 2
+    grep -q "^rank 1 of 2: .*, discriminator checksum " "$DIR/$k.log" || fail "no discriminator checksum in the ranks' lines: $(grep '^rank' "$DIR/$k.log")"
+  done
+  same_rows "$DIR/a.db" "$DIR/b.db"
+  # The discriminator trained: 4 steps in each of the 8 iterations, on both ranks' rows.
+  [ "$(q "$DIR/a.db" "SELECT CAST(sum(value) AS INTEGER) FROM metrics WHERE key = 'disc_steps'")" = 32 ] ||
+    fail "discriminator steps: $(q "$DIR/a.db" "SELECT iter, value FROM metrics WHERE key = 'disc_steps'")"
+  # Two ranks are not one: their discriminator saw other samples than the single process's.
+  [ "$(q "$DIR/ref.db" "SELECT printf('%.17g', value) FROM metrics WHERE iter = 8 AND key = 'disc_loss'")" != \
+    "$(q "$DIR/a.db" "SELECT printf('%.17g', value) FROM metrics WHERE iter = 8 AND key = 'disc_loss'")" ] ||
+    fail "the 2-rank run's discriminator loss equals the single process's"
+  # Extending a finished 2-rank run restores each rank's discriminator (its own sampling streams).
+  # It ends at iteration 3, where the uninterrupted run evaluates and checkpoints as well.
+  mpi 2 "$TP" run "$RSCRIPT" $RARGS budget=3072 db="$DIR/c.db" > "$DIR/c1.log" 2>&1 || fail "the short np=2 run failed: $(tail -n 8 "$DIR/c1.log")"
+  mpi 2 "$TP" run "$RSCRIPT" resume=1 budget=8192 db="$DIR/c.db" > "$DIR/c2.log" 2>&1 || fail "the extension on 2 ranks failed: $(tail -n 8 "$DIR/c2.log")"
+  every_rank "$DIR/c2.log" 2
+  same_rows "$DIR/a.db" "$DIR/c.db"
+  # A discriminator batch of 1025 transitions cannot be cut in two.
+  if mpi 2 "$TP" run "$RSCRIPT" $RARGS budget=2048 airl.batch=1025 db="$DIR/bad.db" > "$DIR/bad.log" 2>&1; then fail "airl.batch=1025 on 2 ranks was accepted"; fi
+  grep -q "batch 1025 must be a multiple of the 2 ranks" "$DIR/bad.log" || fail "no clear refusal of airl.batch=1025: $(tail -n 5 "$DIR/bad.log")"
+  echo "reward phasing on 2 ranks: one policy and discriminator, identical rows twice, np=1 as without mpirun, the extension row for row"
   ;;
 kill)
   mpi 2 "$TP" run "$SCRIPT" $ARGS db="$DIR/ref.db" > "$DIR/ref.log" 2>&1 || fail "the uninterrupted np=2 run failed: $(tail -n 8 "$DIR/ref.log")"

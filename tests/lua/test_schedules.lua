@@ -139,6 +139,25 @@ t.test("schedule state survives a checkpoint round trip", function()
   t.raises(function() checkpoint.unpack(blob_with("{[\"a]=1,}")) end, "damaged")
 end)
 
+t.test("the other ranks' states round-trip, and checkpoints from before reward ran on ranks read", function()
+  local parts = { loop = { iter = 3 }, schedule = { beta = 0.5 }, agent = "A0", env = "E0", airl = "D0",
+    ranks = { { agent = "A1", env = "E1", airl = "D1" }, { agent = "A2", env = "E2" } } }
+  local back = checkpoint.unpack(checkpoint.pack(parts))
+  t.eq(back.airl, "D0", "rank 0's discriminator")
+  t.eq(#back.ranks, 2, "two other ranks")
+  t.eq(back.ranks[1].agent .. back.ranks[1].env .. back.ranks[1].airl, "A1E1D1", "rank 1's three parts")
+  t.eq(back.ranks[2].airl, nil, "a rank without a discriminator")
+  -- TPRANKS1: agent and env per rank, as temporal and ppo runs on ranks wrote them before.
+  local one = checkpoint.pack { loop = { iter = 3 }, schedule = {}, agent = "A0", env = "E0" }
+  local old = one .. string.pack("<s4I4s4s4", "TPRANKS1", 1, "A1", "E1")
+  local r = checkpoint.unpack(old).ranks
+  t.eq(#r, 1, "one other rank")
+  t.eq(r[1].agent .. r[1].env, "A1E1", "its agent and env")
+  t.eq(r[1].airl, nil, "no discriminator")
+  t.raises(function() checkpoint.unpack(one .. string.pack("<s4I4s4", "TPRANKS2", 1, "A1")) end,
+    "other ranks is damaged")
+end)
+
 t.test("the checkpoint's Lua part reads back every value it can hold", function()
   local weird = "q\"\\\n\r\0\0012\255\t end"
   local loop = { i = -9007199254740993, f = 0.1, big = 1e300, tiny = -5e-324, inf = math.huge,
