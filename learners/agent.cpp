@@ -53,6 +53,10 @@ void Agent::share_learner() {
   ppo_ = std::move(ppo);
 }
 
+void Agent::init_from(const std::vector<uint8_t>& checkpoint) {
+  ppo_->init_from(*Ppo::load(checkpoint, &env_->pool()));
+}
+
 std::unique_ptr<Agent> Agent::load(const std::vector<uint8_t>& bytes, VecEnv& env,
                                    Communicator* comm) {
   std::unique_ptr<Agent> a(new Agent());

@@ -110,6 +110,10 @@ class Agent {
   // a warm start that ran on rank 0 alone.
   void share_learner();
 
+  // Starts the learner from the network of another agent's checkpoint (Ppo::init_from): a new
+  // run that fine-tunes a trained policy under its own options.
+  void init_from(const std::vector<uint8_t>& checkpoint);
+
   // The iteration options read from `c` (keys: steps, beta, mixer, block, fixed_rule,
   // demo_random_prob, demo_density, random_density, deterministic, reward_beta); options not
   // given keep this agent's current mixer settings. `reward` is set by the caller.

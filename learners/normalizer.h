@@ -93,6 +93,9 @@ class RewardNormalizer {
              const uint8_t* truncated, float* out, Communicator* comm = nullptr);
   double var() const { return rms_.var()[0]; }
   const RunningMeanStd& stats() const { return rms_; }
+  // Takes another normaliser's return statistics (its scale), keeping this one's per-instance
+  // returns: a learner started from another one's network scales rewards as it did.
+  void set_stats(const RunningMeanStd& s) { rms_ = s; }
 
   void save(ByteWriter& w) const;
   void load(ByteReader& r);

@@ -202,6 +202,30 @@ void Ppo::set_communicator(Communicator* comm) {
   comm_ = c;
 }
 
+namespace {
+
+std::string describe_network(const ActorCriticDef& n) {
+  std::string h;
+  for (int w : n.hidden) h += (h.empty() ? "" : ",") + std::to_string(w);
+  return "obs " + std::to_string(n.obs_dim) + ", act " + std::to_string(n.act_dim) + ", hidden " +
+         h + (n.shared ? ", shared" : ", separate") + (n.int_value ? ", intrinsic head" : "");
+}
+
+}  // namespace
+
+void Ppo::init_from(const Ppo& from) {
+  const ActorCriticDef &a = from.def_.net, &b = def_.net;
+  if (a.obs_dim != b.obs_dim || a.act_dim != b.act_dim || a.hidden != b.hidden ||
+      a.shared != b.shared || a.int_value != b.int_value ||
+      from.policy_.params().size() != policy_.params().size())
+    throw std::runtime_error("the network to start from (" + describe_network(a) +
+                             ") is not this learner's (" + describe_network(b) + ")");
+  policy_.params() = from.policy_.params();
+  policy_.obs_normalizer().stats() = from.policy_.obs_normalizer().stats();
+  policy_.obs_normalizer().refresh();
+  reward_norm_.set_stats(from.reward_norm_.stats());
+}
+
 void Ppo::sum_over_ranks(std::span<double> v) {
   if (comm_->size() > 1) comm_->allreduce_sum(v);
 }

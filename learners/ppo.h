@@ -199,6 +199,12 @@ class Ppo {
   void set_communicator(Communicator* comm);
   Communicator& communicator() const { return *comm_; }
 
+  // Starts this learner from `from`'s network (a fine-tune under other options): its parameters,
+  // observation statistics and reward scale; this learner keeps its own options, a fresh Adam and
+  // its streams. The networks must have the same shape (sizes, layers, topology, heads), else
+  // std::runtime_error says how they differ.
+  void init_from(const Ppo& from);
+
   const Adam<float>& optimizer() const { return adam_; }
   const RewardNormalizer& reward_normalizer() const { return reward_norm_; }
   // The RND module, or null without `rnd`.

@@ -159,6 +159,15 @@ int a_set(lua_State* L) {
   return 0;
 }
 
+// ---- agent:init_from(checkpoint bytes): start from another agent's network (a fine-tune) ----
+int a_init_from(lua_State* L) {
+  Agent& a = check_agent(L, 1);
+  size_t n = 0;
+  const char* s = luaL_checklstring(L, 2, &n);
+  a.init_from(std::vector<uint8_t>(s, s + n));
+  return 0;
+}
+
 // ---- agent:act(obs [, {deterministic = true}]) -> actions [n x act], values [n] ----
 int a_act(lua_State* L) {
   ActorCritic& pi = check_agent(L, 1).policy();
@@ -330,6 +339,7 @@ void open_learners_module(lua_State* L) {
     TP_LUA_FIELD(L, "save", a_save);
     TP_LUA_FIELD(L, "checkpoint", a_checkpoint);
     TP_LUA_FIELD(L, "share_learner", a_share_learner);
+    TP_LUA_FIELD(L, "init_from", a_init_from);
     TP_LUA_FIELD(L, "checksum", a_checksum);
     TP_LUA_FIELD(L, "info", a_info);
     lua_setfield(L, -2, "__index");

@@ -20,6 +20,10 @@
 --     steps; arm: 100 episodes; 0: none)
 --   pretrain_steps=N: behaviour-clone the demonstrator on N of its steps before the first update
 --     (any method; 0: no warm start); bc.KEY=VALUE then sets the cloning options
+--   init=PATH:RUN: a new run whose agent starts from the network of run RUN's latest checkpoint
+--     in the results database PATH (its parameters, observation statistics and reward scale;
+--     fresh Adam, this run's own options), e.g. to fine-tune a trained policy with other learner
+--     settings (PPO methods; replaces the preset's behaviour-cloning warm start)
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
 --   phase_every=K: reward phasing raises beta every K units of its schedule (iterations on the
 --     arm, episodes on the tank) instead of the preset's; e.g. with larger rollouts
@@ -46,7 +50,7 @@ local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = t
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
   ppo = true, env = true, bc = true, airl = true, rnd = true, her = true, sail = true, fixed_beta = true, demo_random_prob = true,
-  final_eval = true, pretrain_steps = true, phase_every = true, phase_window = true }
+  final_eval = true, pretrain_steps = true, phase_every = true, phase_window = true, init = true }
 
 local function copy(t)
   local out = {}
@@ -125,6 +129,31 @@ local function resumed_args(method, given)
       id, table.concat(differ, "; ")), 3)
   end
   return out, iter, blob
+end
+
+-- init=PATH:RUN: the agent part of that run's latest checkpoint, and where it came from
+-- ("PATH:RUN@ITER"). Read only; refused with a clear error before this run's store changes.
+local function init_source(method, domain, spec)
+  local path, id = tostring(spec):match("^(.+):(%d+)$")
+  if not path then
+    error(("argument init=%s must be PATH:RUN (a results database and the id of a run in it)"):format(tostring(spec)), 3)
+  end
+  id = math.tointeger(tonumber(id))
+  local f = io.open(path, "rb")
+  if not f then error(("init=%s: no results database at %s"):format(spec, path), 3) end
+  f:close()
+  local src <close> = taskphase.store.open(path)
+  local runs = src:query("SELECT algorithm, domain FROM runs WHERE id = ?1", id)
+  if #runs == 0 then error(("init=%s: no run with id %d in %s"):format(spec, id, path), 3) end
+  if runs[1].algorithm == "her" or runs[1].algorithm == "sail" then
+    error(("init=%s: run %d is a %s run; init= starts a PPO agent from a PPO agent's network"):format(spec, id, runs[1].algorithm), 3)
+  end
+  if runs[1].domain ~= domain then
+    error(("init=%s: run %d was trained on %s, this run is on %s"):format(spec, id, runs[1].domain, domain), 3)
+  end
+  local iter, blob = src:latest_checkpoint(id)
+  if not iter then error(("init=%s: run %d has no checkpoint"):format(spec, id), 3) end
+  return checkpoint.unpack(blob).agent, ("%s:%d@%d"):format(path, id, iter)
 end
 
 -- Runs `method` with the script arguments `args`; returns the run id and the final metrics.
@@ -226,6 +255,13 @@ function M.main(method, args)
       p.bc = p.bc or { loss = "nll_clipped" }
     end
   end
+  if args.init ~= nil then
+    if off_policy then error(("argument init= starts a PPO agent; the %s method has none"):format(method), 2) end
+    if args.pretrain_steps ~= nil or args.bc ~= nil then
+      error("arguments init= and pretrain_steps= (or bc.KEY=) both give the agent its start; give one", 2)
+    end
+    p.pretrain_steps, p.bc = nil, nil  -- the network comes from the run named, not from cloning
+  end
   if args.bc then
     if not p.pretrain_steps then error("bc.KEY=VALUE: this method and preset have no behaviour-cloning warm start (add pretrain_steps=N)", 2) end
     p.bc = p.bc or {}
@@ -291,6 +327,19 @@ function M.main(method, args)
     fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps, phase_every = p.phase_every,
     phase_window = p.phase_window, ranks = K > 1 and K or nil }
 
+  -- init=: read (by rank 0) and tried on a probe agent before the run is created, so a source
+  -- that is missing or does not fit changes nothing. A resumed run goes on from its own state.
+  local init_blob
+  if args.init ~= nil and not args.resume then
+    local from
+    if lead then init_blob, from = init_source(method, domain, args.init) end
+    init_blob = ranks.share_string(init_blob)
+    local probe = taskphase.ppo(env, ppo_opts)
+    local ok, err = pcall(probe.init_from, probe, init_blob)
+    if not ok then error(("init=%s: %s"):format(args.init, tostring(err)), 2) end
+    config.init = from
+  end
+
   -- PPO's agents are given the MPI world (one rank outside mpirun: no collective is made).
   local world = not off_policy and taskphase.mpi.world or nil
   local db = lead and taskphase.store.open(db_path) or nil
@@ -340,6 +389,10 @@ function M.main(method, args)
       agent = taskphase.sail(env, sail_opts)
     else
       agent = taskphase.ppo(env, ppo_opts, world)
+      if init_blob then
+        agent:init_from(init_blob)
+        if lead and not args.quiet then print(("the agent starts from the network of %s"):format(config.init)) end
+      end
     end
     if method == "reward" then
       local airl_opts = copy(p.airl)

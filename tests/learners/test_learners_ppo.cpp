@@ -109,6 +109,39 @@ TEST(Ppo, CheckpointRoundTripContinuesBitIdentically) {
   EXPECT_THROW(Ppo::load(cut, nullptr), std::runtime_error);
 }
 
+// init_from: the trained network, its input statistics and reward scale, under the new learner's
+// own options with a fresh Adam; another network shape is refused, saying how they differ.
+TEST(Ppo, InitFromTakesTheNetworkAndKeepsItsOwnOptions) {
+  Agent s(TinyKind::reach, 32, base_config(), 1, 0.5);
+  s.iterate(32);
+  s.iterate(32);
+  Config c = base_config();
+  c.set("lr", 0.0);
+  c.set("seed", 99.0);
+  Ppo fine(read_ppo_def(c, s.ppo->policy().obs_dim(), s.ppo->policy().act_dim()), 8, nullptr);
+  ASSERT_NE(fine.policy().params(), s.ppo->policy().params());
+  fine.init_from(*s.ppo);
+  EXPECT_EQ(fine.policy().params(), s.ppo->policy().params());
+  EXPECT_EQ(fine.policy().obs_normalizer().stats().mean(),
+            s.ppo->policy().obs_normalizer().stats().mean());
+  EXPECT_EQ(fine.reward_normalizer().var(), s.ppo->reward_normalizer().var());
+  EXPECT_EQ(fine.def().lr, 0.0);
+  EXPECT_EQ(fine.optimizer().steps(), 0);
+  EXPECT_GT(s.ppo->optimizer().steps(), 0);
+
+  Config other = base_config();
+  other.set("hidden", std::vector<double>{16, 32});
+  Ppo small(read_ppo_def(other, s.ppo->policy().obs_dim(), s.ppo->policy().act_dim()), 8, nullptr);
+  try {
+    small.init_from(*s.ppo);
+    FAIL() << "a network of another shape was taken";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("hidden 32,32, shared) is not this learner's"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // The checkpoint's definition is the field lists' record: every option, set away from its
 // default, comes back as it was; a field this build does not know is refused by name.
 TEST(Ppo, CheckpointKeepsEveryOptionOfTheFieldLists) {

@@ -24,6 +24,12 @@ add_test(NAME lua.evaluate_script
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.evaluate_script PROPERTIES LABELS slow TIMEOUT 300)
 
+# init=PATH:RUN starts a new run from another run's network (a fine-tune; a few seconds).
+add_test(NAME lua.init_from
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_init_from.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.init_from PROPERTIES LABELS slow TIMEOUT 300)
+
 # resume=ID alone continues a run with its own arguments; conflicting ones are refused by name
 # and change nothing; budget= extends a finished run as if given at the start (a few seconds).
 add_test(NAME lua.resume_args
