@@ -27,6 +27,7 @@
 
 #include "core/bytes.h"
 #include "core/config.h"
+#include "core/json.h"
 
 // The struct members of a field list: TP_SOME_FIELDS(TP_FIELD_DECLARE) inside the struct.
 #define TP_FIELD_DECLARE(type, name, key, init, lo, hi) type name = init;
@@ -163,16 +164,6 @@ void write_field_record(ByteWriter& w, const D& d) {
   w.bytes().insert(w.bytes().end(), b.begin(), b.end());
 }
 
-// Integers as integers, other numbers to 6 significant digits (for error messages).
-inline std::string format_number(double x) {
-  char buf[32];
-  if (x == std::floor(x) && std::fabs(x) < 1e15)
-    std::snprintf(buf, sizeof buf, "%.0f", x);
-  else
-    std::snprintf(buf, sizeof buf, "%.6g", x);
-  return buf;
-}
-
 // Every number of `d` (each element of a list) inside the [lo, hi] its list gives (lo == hi means
 // unbounded), every enum one of its names: what a Config reading guarantees, checked on a
 // definition decoded from bytes, so a damaged checkpoint cannot order a billion epochs.
@@ -183,9 +174,9 @@ void check_field_ranges(const D& d, const std::string& what) {
     const auto check = [&](double x) {
       if (double(lo) == double(hi)) return;
       if (!(x >= double(lo) && x <= double(hi)))
-        throw std::runtime_error(what + " field '" + name + "' = " + format_number(x) +
-                                 " is outside [" + format_number(double(lo)) + ", " +
-                                 format_number(double(hi)) + "] (damaged file?)");
+        throw std::runtime_error(what + " field '" + name + "' = " + shortest_number(x) +
+                                 " is outside [" + shortest_number(double(lo)) + ", " +
+                                 shortest_number(double(hi)) + "] (damaged file?)");
     };
     if constexpr (NamedEnum<V>) {
       if (static_cast<size_t>(v) >= field_names(V{}).size())

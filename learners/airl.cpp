@@ -184,8 +184,8 @@ Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int t
       lane1_(def.obs_dim, def.hidden, def.gamma),
       pool_(threads >= 2 ? std::make_unique<ThreadPool>(2) : nullptr),
       norm_(def.obs_dim, def.normalize_obs, def.obs_clip),
-      mixer_(def.n_envs, derive_seed(def.seed, 0x4149524C, 0x4D4958), enum_name(def.mixer)) {
-  seed_streams(0);
+      mixer_(def.n_envs, 0, enum_name(def.mixer)) {
+  seed_streams(0);  // the sampling, noise and mixing streams, from def.seed
   if (!expert_ || expert_->size() < 1) throw std::invalid_argument("AIRL needs demonstrations");
   if (expert_->obs_dim() != def.obs_dim || expert_->act_dim() != def.act_dim) {
     throw std::invalid_argument("AIRL: demonstrations have obs/act size " +
@@ -234,31 +234,22 @@ void Airl::average_stats() {
   if (comm_->size() == 1) return;
   AirlStats& s = stats_;
   // The AUCs are -1 (off) on every rank alike.
-  double v[] = {s.disc_loss,
-                s.disc_acc_expert,
-                s.disc_acc_policy,
-                s.logit_expert,
-                s.logit_policy,
-                s.dense_reward_mean,
-                s.dense_raw_mean,
-                s.mixed_reward_mean,
-                s.disc_gp,
-                s.dense_auc,
-                s.f_auc};
+  double* const fields[] = {&s.disc_loss,
+                            &s.disc_acc_expert,
+                            &s.disc_acc_policy,
+                            &s.logit_expert,
+                            &s.logit_policy,
+                            &s.dense_reward_mean,
+                            &s.dense_raw_mean,
+                            &s.mixed_reward_mean,
+                            &s.disc_gp,
+                            &s.dense_auc,
+                            &s.f_auc};
+  double v[std::size(fields)];
+  for (size_t k = 0; k < std::size(fields); ++k) v[k] = *fields[k];
   comm_->allreduce_sum(std::span<double>(v));
   const double inv = 1.0 / comm_->size();
-  double* out[] = {&s.disc_loss,
-                   &s.disc_acc_expert,
-                   &s.disc_acc_policy,
-                   &s.logit_expert,
-                   &s.logit_policy,
-                   &s.dense_reward_mean,
-                   &s.dense_raw_mean,
-                   &s.mixed_reward_mean,
-                   &s.disc_gp,
-                   &s.dense_auc,
-                   &s.f_auc};
-  for (size_t k = 0; k < std::size(v); ++k) *out[k] = v[k] * inv;
+  for (size_t k = 0; k < std::size(fields); ++k) *fields[k] = v[k] * inv;
 }
 
 void Airl::gather_policy(const Rollout& ro, const int64_t* idx, int M) {

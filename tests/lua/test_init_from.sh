@@ -11,7 +11,7 @@ REPO=$2
 DIR=$(mktemp -d)
 trap 'rm -rf "$DIR"' EXIT
 fail() { echo "FAIL: $*"; echo "0 passed, 1 failed"; exit 1; }
-q() { "$TP" sql --csv "$1" "$2" | tail -n +2; }
+. "$REPO/tests/lua/run_rows.sh"
 S=$REPO/scripts/temporal.lua
 COMMON="domain=tank env.episode_steps=2048 steps=2048 n=4 eval_every=2 eval_episodes=1 checkpoint_every=2 final_eval=0 ppo.hidden=32,32 threads=1"
 "$TP" run "$S" $COMMON budget=8192 seed=2 db="$DIR/src.db" > "$DIR/src.log" 2>&1 || fail "source run: $(tail -n 3 "$DIR/src.log")"
