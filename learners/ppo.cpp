@@ -245,6 +245,10 @@ void Ppo::set_ent_coef(double c) {
   if (!(c >= -1 && c <= 10)) throw ConfigError("config key 'ent_coef' must be in [-1, 10]");
   def_.loss.ent_coef = c;
 }
+void Ppo::set_guide_coef(double c) {
+  if (!(c >= 0 && c <= 1e6)) throw ConfigError("config key 'guide_coef' must be in [0, 1e6]");
+  def_.guide_coef = c;
+}
 void Ppo::set_clip(double c) {
   if (!(c >= 1e-4 && c <= 10)) throw ConfigError("config key 'clip' must be in [0.0001, 10]");
   def_.loss.clip = c;

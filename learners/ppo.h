@@ -178,6 +178,8 @@ class Ppo {
   void set_lr(double lr);
   void set_ent_coef(double c);
   void set_clip(double c);
+  // The guide term's base weight from the next update on (its decay keeps counting updates).
+  void set_guide_coef(double c);
 
   // Everything needed to continue bit-identically: options, parameters, Adam moments and step,
   // normalisers, the minibatch RNG, the iteration counter, and caller-owned extras (e.g. the

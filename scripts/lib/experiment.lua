@@ -24,6 +24,9 @@
 --     in the results database PATH (its parameters, observation statistics and reward scale;
 --     fresh Adam, this run's own options), e.g. to fine-tune a trained policy with other learner
 --     settings (PPO methods; replaces the preset's behaviour-cloning warm start)
+--   anneal.KEY=VALUE: once beta reaches anneal.after (default 1), set the learner's lr,
+--     ent_coef, clip or guide_coef (and reward phasing's disc_lr) to the values given, once;
+--     e.g. anneal.guide_coef=0.01 weakens the tank preset's guide term when the curriculum ends
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
 --   phase_every=K: reward phasing raises beta every K units of its schedule (iterations on the
 --     arm, episodes on the tank) instead of the preset's; e.g. with larger rollouts
@@ -50,7 +53,13 @@ local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = t
   n = true, threads = true, eval_every = true, eval_episodes = true, mixer = true, block = true,
   name = true, experiment = true, resume = true, quiet = true, checkpoint_every = true,
   ppo = true, env = true, bc = true, airl = true, rnd = true, her = true, sail = true, fixed_beta = true, demo_random_prob = true,
-  final_eval = true, pretrain_steps = true, phase_every = true, phase_window = true, init = true }
+  final_eval = true, pretrain_steps = true, phase_every = true, phase_window = true, init = true,
+  anneal = true }
+
+-- What anneal.KEY=VALUE may set and its range (those of agent:set and airl:set, checked here
+-- because curriculum.run applies them only when beta gets there, perhaps hours later).
+local ANNEAL_KEYS = { after = { 0, 1 }, lr = { 0, 1 }, ent_coef = { -1, 10 }, clip = { 1e-4, 10 },
+  guide_coef = { 0, 1e6 }, disc_lr = { 0, 1 } }
 
 local function copy(t)
   local out = {}
@@ -286,6 +295,23 @@ function M.main(method, args)
     if not p.airl then error("airl.KEY=VALUE: only reward phasing has a discriminator", 2) end
     for k, v in pairs(args.airl) do p.airl[k] = v end
   end
+  if args.anneal ~= nil then
+    if type(args.anneal) ~= "table" then error("argument anneal must be given as anneal.KEY=VALUE", 2) end
+    if off_policy then error(("anneal.KEY=VALUE sets PPO's options; the %s method has none"):format(method), 2) end
+    p.anneal = copy(p.anneal)
+    for k, v in pairs(args.anneal) do
+      if not ANNEAL_KEYS[k] then
+        error(("anneal.%s: unknown; anneal takes after, lr, ent_coef, clip, guide_coef, disc_lr"):format(tostring(k)), 2)
+      end
+      local lo, hi = ANNEAL_KEYS[k][1], ANNEAL_KEYS[k][2]
+      if type(v) ~= "number" or not (v >= lo and v <= hi) then
+        error(("argument anneal.%s must be a number in [%g, %g]"):format(k, lo, hi), 2)
+      end
+      p.anneal[k] = v
+    end
+    if p.anneal.after == nil then p.anneal.after = 1 end
+    if p.anneal.disc_lr and method ~= "reward" then error("anneal.disc_lr: only reward phasing has a discriminator", 2) end
+  end
   if args.fixed_beta ~= nil then
     local b = args.fixed_beta
     if method ~= "temporal" or type(b) ~= "number" or b < 0 or b > 1 then
@@ -325,7 +351,7 @@ function M.main(method, args)
     steps = steps, budget = budget, env = copy(p.env), ppo = copy(p.ppo), airl = copy(p.airl), her = copy(p.her), sail = copy(p.sail),
     mixer = args.mixer or "random_step", block = args.block, bc = copy(p.bc), demo_random_prob = demo_random_prob,
     fixed_beta = args.fixed_beta, pretrain_steps = p.pretrain_steps, phase_every = p.phase_every,
-    phase_window = p.phase_window, ranks = K > 1 and K or nil }
+    phase_window = p.phase_window, anneal = copy(p.anneal), ranks = K > 1 and K or nil }
 
   -- init=: read (by rank 0) and tried on a probe agent before the run is created, so a source
   -- that is missing or does not fit changes nothing. A resumed run goes on from its own state.
