@@ -99,6 +99,30 @@ t.test("phase_window sets the temporal-phasing window and is stored with the run
     "phase_window in the stored config")
 end)
 
+t.test("anneal.KEY=VALUE sets the learner's options once beta reaches anneal.after", function()
+  -- fixed_beta = 1: beta is 1 from the first iteration, so the release lands after it.
+  local id = experiment.main("temporal", { domain = "tank", preset = "quick", seed = 2, db = db_path,
+    env = { episode_steps = 2048 }, budget = 3 * 2048, n = 4, steps = 2048, pretrain_steps = 0, fixed_beta = 1,
+    anneal = { guide_coef = 0.01, lr = 1e-4 }, eval_every = 100, eval_episodes = 1, final_eval = 0, threads = 1, quiet = true })
+  local db = taskphase.store.open(db_path)
+  local g = db:query("SELECT iter, value FROM metrics WHERE run = ? AND key = 'guide_coef' ORDER BY iter", id)
+  t.eq(#g, 3, "one guide weight per update")
+  t.eq(g[1].value, 1.0, "the preset's guide weight in the update before the release")
+  t.near(g[2].value, 0.01, 1e-15, "the released weight from the next update on")
+  t.near(g[3].value, 0.01, 1e-15, "and it stays")
+  t.eq(one(db, "SELECT iter FROM metrics WHERE run = ? AND key = 'annealed'", id).iter, 1, "the release is logged once")
+  local cfg = one(db, [[SELECT json_extract(config, '$."anneal.guide_coef"') AS g, json_extract(config, '$."anneal.after"') AS a
+    FROM runs WHERE id = ?]], id)
+  t.near(cfg.g, 0.01, 1e-15, "anneal in the stored config")
+  t.eq(cfg.a, 1, "anneal.after defaults to 1")
+  -- A threshold run that never gets there keeps the preset's weight.
+  local id2 = experiment.main("temporal", { domain = "tank", preset = "quick", seed = 2, db = db_path,
+    env = { episode_steps = 2048 }, budget = 2 * 2048, n = 4, steps = 2048, pretrain_steps = 0,
+    anneal = { guide_coef = 0.01 }, eval_every = 100, eval_episodes = 1, final_eval = 0, threads = 1, quiet = true })
+  t.eq(one(db, "SELECT max(value) AS v FROM metrics WHERE run = ? AND key = 'guide_coef'", id2).v, 1.0,
+    "beta < 1: no release")
+end)
+
 t.test("bad arguments are rejected by name", function()
   t.raises(function() experiment.main("temporal", { domain = "tank", budgett = 5 }) end, "budgett")
   t.raises(function() experiment.main("temporal", { domain = "chess" }) end, "chess")
@@ -108,6 +132,13 @@ t.test("bad arguments are rejected by name", function()
   t.raises(function() experiment.main("temporal", { domain = "tank", phase_every = 4, db = db_path }) end, "with reward phasing")
   t.raises(function() experiment.main("reward", { domain = "tank", phase_window = 4, db = db_path }) end, "with temporal phasing")
   t.raises(function() experiment.main("temporal", { domain = "tank", phase_window = 0.5, db = db_path }) end, "phase_window must be an integer >= 1")
+  -- anneal is checked before anything runs, though it applies only when beta gets there.
+  t.raises(function() experiment.main("temporal", { domain = "tank", anneal = { guide = 0.1 }, db = db_path }) end, "anneal.guide: unknown")
+  t.raises(function() experiment.main("temporal", { domain = "tank", anneal = { guide_coef = -1 }, db = db_path }) end, "anneal.guide_coef must be a number in")
+  t.raises(function() experiment.main("temporal", { domain = "tank", anneal = { after = 1.5 }, db = db_path }) end, "anneal.after must be a number in")
+  t.raises(function() experiment.main("temporal", { domain = "tank", anneal = 3, db = db_path }) end, "anneal.KEY=VALUE")
+  t.raises(function() experiment.main("temporal", { domain = "tank", anneal = { disc_lr = 1e-4 }, db = db_path }) end, "only reward phasing")
+  t.raises(function() experiment.main("her", { domain = "reach", anneal = { lr = 1e-4 }, db = db_path }) end, "has none")
 end)
 
 os.remove(db_path)
