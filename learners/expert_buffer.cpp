@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "core/memory_limit.h"
 
@@ -14,6 +15,14 @@ int ExpertBuffer::default_demos(int max_episode_steps) {
   const int64_t min_transitions = 50 * 1024;
   return static_cast<int>(
       std::max<int64_t>(50, (min_transitions + max_episode_steps - 1) / max_episode_steps));
+}
+
+ExpertBuffer ExpertBuffer::from_rollout(Rollout demonstrations) {
+  if (int64_t(demonstrations.T) * demonstrations.N < 1)
+    throw std::invalid_argument("expert buffer needs at least 1 transition");
+  ExpertBuffer b;
+  b.data_ = std::move(demonstrations);
+  return b;
 }
 
 ExpertBuffer ExpertBuffer::collect(VecEnv& env, int64_t transitions) {

@@ -19,6 +19,9 @@ class ExpertBuffer {
 
   // Resets `env` and runs the demonstrator for ceil(transitions / N) steps on all N instances.
   static ExpertBuffer collect(VecEnv& env, int64_t transitions);
+  // Demonstrations recorded elsewhere (e.g. one rank's share of a collected buffer): the
+  // rollout's observations, actions and end flags are the demonstrator's transitions.
+  static ExpertBuffer from_rollout(Rollout demonstrations);
 
   // The default number of demonstration episodes (phasing.md §3.1): 50, but never fewer than
   // 50 x 1024 transitions. Tank (T = 20480): 50 whole games. Arm (T = 50): 1024 episodes, the

@@ -12,3 +12,5 @@ if(TP_MPI)
   set_tests_properties(parallel_mpi PROPERTIES LABELS mpi TIMEOUT 300)
 endif()
 tp_add_gtest(test_parallel_threads test_parallel_threads.cpp LIBS tp_learners tp_batch LABELS fast)
+# The AIRL discriminator the same way.
+tp_add_gtest(test_parallel_airl test_parallel_airl.cpp LIBS tp_learners tp_batch LABELS fast)
