@@ -299,11 +299,14 @@ int push_checkpoint(lua_State* L, const std::optional<store::Checkpoint>& c) {
 }
 
 // A run's latest checkpoint read without taking the run over (db:resume marks it running), so a
-// script can check a resume's arguments before anything in the store changes.
+// script can check a resume's arguments before anything in the store changes;
+// db:latest_checkpoint(id, iter) the latest at or before iteration iter.
 int db_latest_checkpoint(lua_State* L) {
   ResultsStore& s = check_db(L);
   const lua_Integer id = luaL_checkinteger(L, 2);
-  return push_checkpoint(L, s.latest_checkpoint(id));
+  std::optional<int64_t> at;
+  if (!lua_isnoneornil(L, 3)) at = luaL_checkinteger(L, 3);
+  return push_checkpoint(L, s.latest_checkpoint(id, at));
 }
 
 int db_query(lua_State* L) {

@@ -315,10 +315,12 @@ void ResultsStore::checkpoint(int64_t run, int64_t iter, const std::string& blob
   t.commit();
 }
 
-std::optional<Checkpoint> ResultsStore::latest_checkpoint(int64_t run) {
-  auto q =
-      db_.prepare("SELECT iter, blob FROM checkpoints WHERE run = ?1 ORDER BY iter DESC LIMIT 1");
-  q.bind(1, run);
+std::optional<Checkpoint> ResultsStore::latest_checkpoint(int64_t run,
+                                                          std::optional<int64_t> at_or_before) {
+  auto q = db_.prepare(
+      "SELECT iter, blob FROM checkpoints WHERE run = ?1 AND (?2 IS NULL OR iter <= ?2) "
+      "ORDER BY iter DESC LIMIT 1");
+  q.bind(1, run).bind(2, at_or_before ? SqlValue{*at_or_before} : SqlValue{});
   if (!q.step()) return std::nullopt;
   const int64_t iter = q.integer(0);
   const SqlValue v = q.value(1);

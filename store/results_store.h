@@ -92,7 +92,10 @@ class ResultsStore {
   // iterations are deleted in the same transaction (an off-policy learner's checkpoint holds its
   // replay buffer, hundreds of MB: only the latest is kept, the one a resume uses).
   void checkpoint(int64_t run, int64_t iter, const std::string& blob, bool replace_older = false);
-  std::optional<Checkpoint> latest_checkpoint(int64_t run);
+  // The run's latest checkpoint, or with at_or_before its latest at or before that iteration
+  // (to start from a point inside a run); nullopt when there is none.
+  std::optional<Checkpoint> latest_checkpoint(int64_t run,
+                                              std::optional<int64_t> at_or_before = std::nullopt);
 
   // Ends a run: status is one of 'finished', 'failed', 'interrupted'.
   void end_run(int64_t run, const std::string& status, const std::string& error = "");

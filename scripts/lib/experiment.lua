@@ -20,8 +20,8 @@
 --     steps; arm: 100 episodes; 0: none)
 --   pretrain_steps=N: behaviour-clone the demonstrator on N of its steps before the first update
 --     (any method; 0: no warm start); bc.KEY=VALUE then sets the cloning options
---   init=PATH:RUN: a new run whose agent starts from the network of run RUN's latest checkpoint
---     in the results database PATH (its parameters, observation statistics and reward scale;
+--   init=PATH:RUN[@ITER]: a new run whose agent starts from the network of run RUN's latest
+--     checkpoint (at or before iteration ITER) in the results database PATH (its parameters, observation statistics and reward scale;
 --     fresh Adam, this run's own options), e.g. to fine-tune a trained policy with other learner
 --     settings (PPO methods; replaces the preset's behaviour-cloning warm start)
 --   anneal.KEY=VALUE: once beta reaches anneal.after (default 1), set the learner's lr,
@@ -143,11 +143,13 @@ end
 -- init=PATH:RUN: the agent part of that run's latest checkpoint, and where it came from
 -- ("PATH:RUN@ITER"). Read only; refused with a clear error before this run's store changes.
 local function init_source(method, domain, spec)
-  local path, id = tostring(spec):match("^(.+):(%d+)$")
+  -- PATH:RUN or PATH:RUN@ITER (the run's latest checkpoint at or before iteration ITER).
+  local path, id, at = tostring(spec):match("^(.+):(%d+)@(%d+)$")
+  if not path then path, id = tostring(spec):match("^(.+):(%d+)$") end
   if not path then
-    error(("argument init=%s must be PATH:RUN (a results database and the id of a run in it)"):format(tostring(spec)), 3)
+    error(("argument init=%s must be PATH:RUN or PATH:RUN@ITER (a results database, the id of a run in it and optionally an iteration)"):format(tostring(spec)), 3)
   end
-  id = math.tointeger(tonumber(id))
+  id, at = math.tointeger(tonumber(id)), at and math.tointeger(tonumber(at))
   local f = io.open(path, "rb")
   if not f then error(("init=%s: no results database at %s"):format(spec, path), 3) end
   f:close()
@@ -160,8 +162,10 @@ local function init_source(method, domain, spec)
   if runs[1].domain ~= domain then
     error(("init=%s: run %d was trained on %s, this run is on %s"):format(spec, id, runs[1].domain, domain), 3)
   end
-  local iter, blob = src:latest_checkpoint(id)
-  if not iter then error(("init=%s: run %d has no checkpoint"):format(spec, id), 3) end
+  local iter, blob = src:latest_checkpoint(id, at)
+  if not iter then
+    error(("init=%s: run %d has no checkpoint%s"):format(spec, id, at and (" at or before iteration %d"):format(at) or ""), 3)
+  end
   return checkpoint.unpack(blob).agent, ("%s:%d@%d"):format(path, id, iter)
 end
 

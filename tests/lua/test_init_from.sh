@@ -1,5 +1,5 @@
 #!/bin/sh
-# init=PATH:RUN: a new run whose agent starts from another run's network. With lr 0 and frozen
+# init=PATH:RUN[@ITER]: a new run whose agent starts from another run's network. With lr 0 and frozen
 # observation statistics the new run's policy is the source's (the same evaluation, game for
 # game); the new run records where it started; a source that is missing, absent, of another
 # domain or of another network shape, and init= with pretrain_steps=, are refused by name before
@@ -21,6 +21,9 @@ FROZEN="ppo.lr=0 ppo.norm_obs_update=false"
 "$TP" run "$P" $COMMON budget=8192 seed=9 $FROZEN init="$DIR/src.db:1" db="$DIR/ft.db" > "$DIR/ft.log" 2>&1 || fail "fine-tune run: $(tail -n 3 "$DIR/ft.log")"
 grep -q "the agent starts from the network of $DIR/src.db:1@4" "$DIR/ft.log" || fail "no start line: $(head -n 3 "$DIR/ft.log")"
 [ "$(q "$DIR/ft.db" "SELECT json_extract(config, '\$.init') FROM runs WHERE id = 1")" = "$DIR/src.db:1@4" ] || fail "the run's config does not say where it started"
+# PATH:RUN@ITER: the source's latest checkpoint at or before ITER (checkpoints at 2 and 4).
+"$TP" run "$P" $COMMON budget=2048 seed=9 $FROZEN init="$DIR/src.db:1@3" db="$DIR/ft_at.db" > "$DIR/ft_at.log" 2>&1 || fail "fine-tune @3: $(tail -n 3 "$DIR/ft_at.log")"
+[ "$(q "$DIR/ft_at.db" "SELECT json_extract(config, '\$.init') FROM runs WHERE id = 1")" = "$DIR/src.db:1@2" ] || fail "init=...@3 did not start from the checkpoint at iteration 2"
 E=$REPO/scripts/evaluate.lua
 "$TP" run "$E" db="$DIR/src.db" run=1 episodes=2 lengths=512 > "$DIR/e_src.log" 2>&1 || fail "evaluate source: $(tail -n 3 "$DIR/e_src.log")"
 "$TP" run "$E" db="$DIR/ft.db" run=1 episodes=2 lengths=512 > "$DIR/e_ft.log" 2>&1 || fail "evaluate fine-tune: $(tail -n 3 "$DIR/e_ft.log")"
@@ -47,6 +50,7 @@ bad() {
 bad "init=$DIR/none.db:1: no results database at $DIR/none.db" init="$DIR/none.db:1"
 bad "init=$DIR/src.db:7: no run with id 7" init="$DIR/src.db:7"
 bad "must be PATH:RUN" init="$DIR/src.db"
+bad "run 1 has no checkpoint at or before iteration 1" init="$DIR/src.db:1@1"
 bad "is not this learner's (obs" init="$DIR/src.db:1" ppo.topology=shared
 bad "init= and pretrain_steps=" init="$DIR/src.db:1" pretrain_steps=2048
 if "$TP" run "$P" domain=pickplace budget=2048 init="$DIR/src.db:1" db="$DIR/bad2.db" > "$DIR/bad.log" 2>&1; then fail "a tank source for pickplace was accepted"; fi

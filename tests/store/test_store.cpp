@@ -157,6 +157,12 @@ TEST(StoreRun, FullRoundTrip) {
   EXPECT_EQ(cp->iter, 5);
   EXPECT_EQ(cp->blob, "later");
   EXPECT_EQ(s.next_iter(run), 6);
+  // At or before an iteration: the latest such one, none before the first.
+  EXPECT_EQ(s.latest_checkpoint(run, 4)->iter, 4);
+  EXPECT_EQ(s.latest_checkpoint(run, 4)->blob, std::string("state\0bytes", 11));
+  EXPECT_EQ(s.latest_checkpoint(run, 5)->iter, 5);
+  EXPECT_EQ(s.latest_checkpoint(run, 99)->iter, 5);
+  EXPECT_FALSE(s.latest_checkpoint(run, 3).has_value());
 
   // Logging an iteration again replaces its values instead of duplicating them.
   s.log(run, 5, {{"loss", 42.0}}, {});
