@@ -84,7 +84,8 @@ end
 --   budget = total env steps, mixer = "random_step" | "random_block" | "fixed_step", block = m,
 --   demo_random_prob = share of demonstrator steps replaced by a random action (nil: domain's),
 --   airl = (reward phasing), anneal = {after = 0.75, lr =, ent_coef =, clip =, guide_coef =, disc_lr =}
---   (each given option set once, when beta first reaches `after`),
+--   (each given option set once, when beta first reaches `after` with at least `after_steps`
+--   env steps done),
 --   eval_every = iterations, eval_episodes = K, eval_seed = S,
 --   checkpoint_every = iterations, replace_checkpoints = true (keep only the latest checkpoint),
 --   label = progress label, resume = checkpoint table or nil,
@@ -182,7 +183,8 @@ function M.run(o)
       agreed.iter, agreed.env_steps = loop.iter, loop.env_steps
       ranks.check_same("the schedule", agreed)
     end
-    if o.anneal and not loop.annealed and schedule:value() >= o.anneal.after - 1e-12 then
+    if o.anneal and not loop.annealed and schedule:value() >= o.anneal.after - 1e-12
+        and loop.env_steps >= (o.anneal.after_steps or 0) then
       agent:set { lr = o.anneal.lr, ent_coef = o.anneal.ent_coef, clip = o.anneal.clip,
         guide_coef = o.anneal.guide_coef }
       if o.airl and o.anneal.disc_lr then o.airl:set { lr = o.anneal.disc_lr } end

@@ -24,9 +24,10 @@
 --     checkpoint (at or before iteration ITER) in the results database PATH (its parameters, observation statistics and reward scale;
 --     fresh Adam, this run's own options), e.g. to fine-tune a trained policy with other learner
 --     settings (PPO methods; replaces the preset's behaviour-cloning warm start)
---   anneal.KEY=VALUE: once beta reaches anneal.after (default 1), set the learner's lr,
---     ent_coef, clip or guide_coef (and reward phasing's disc_lr) to the values given, once;
---     e.g. anneal.guide_coef=0.01 weakens the tank preset's guide term when the curriculum ends
+--   anneal.KEY=VALUE: once beta reaches anneal.after (default 1) and the run has made
+--     anneal.after_steps env steps (default 0), set the learner's lr, ent_coef, clip or
+--     guide_coef (and reward phasing's disc_lr) to the values given, once; e.g.
+--     anneal.guide_coef=0.01 weakens the tank preset's guide term when the curriculum ends
 --   fixed_beta=B: temporal phasing held at control share B (a learning-health run, no schedule)
 --   phase_every=K: reward phasing raises beta every K units of its schedule (iterations on the
 --     arm, episodes on the tank) instead of the preset's; e.g. with larger rollouts
@@ -58,7 +59,7 @@ local KNOWN = { domain = true, seed = true, preset = true, db = true, budget = t
 
 -- What anneal.KEY=VALUE may set and its range (those of agent:set and airl:set, checked here
 -- because curriculum.run applies them only when beta gets there, perhaps hours later).
-local ANNEAL_KEYS = { after = { 0, 1 }, lr = { 0, 1 }, ent_coef = { -1, 10 }, clip = { 1e-4, 10 },
+local ANNEAL_KEYS = { after = { 0, 1 }, after_steps = { 0, 2 ^ 53 }, lr = { 0, 1 }, ent_coef = { -1, 10 }, clip = { 1e-4, 10 },
   guide_coef = { 0, 1e6 }, disc_lr = { 0, 1 } }
 
 local function copy(t)
@@ -305,7 +306,7 @@ function M.main(method, args)
     p.anneal = copy(p.anneal)
     for k, v in pairs(args.anneal) do
       if not ANNEAL_KEYS[k] then
-        error(("anneal.%s: unknown; anneal takes after, lr, ent_coef, clip, guide_coef, disc_lr"):format(tostring(k)), 2)
+        error(("anneal.%s: unknown; anneal takes after, after_steps, lr, ent_coef, clip, guide_coef, disc_lr"):format(tostring(k)), 2)
       end
       local lo, hi = ANNEAL_KEYS[k][1], ANNEAL_KEYS[k][2]
       if type(v) ~= "number" or not (v >= lo and v <= hi) then

@@ -121,6 +121,14 @@ t.test("anneal.KEY=VALUE sets the learner's options once beta reaches anneal.aft
     anneal = { guide_coef = 0.01 }, eval_every = 100, eval_episodes = 1, final_eval = 0, threads = 1, quiet = true })
   t.eq(one(db, "SELECT max(value) AS v FROM metrics WHERE run = ? AND key = 'guide_coef'", id2).v, 1.0,
     "beta < 1: no release")
+  -- after_steps: beta is 1 at once, the release waits until 4096 env steps are done (iteration 2).
+  local id3 = experiment.main("temporal", { domain = "tank", preset = "quick", seed = 2, db = db_path,
+    env = { episode_steps = 2048 }, budget = 3 * 2048, n = 4, steps = 2048, pretrain_steps = 0, fixed_beta = 1,
+    anneal = { guide_coef = 0.01, after_steps = 4096 }, eval_every = 100, eval_episodes = 1, final_eval = 0, threads = 1, quiet = true })
+  local g3 = db:query("SELECT value FROM metrics WHERE run = ? AND key = 'guide_coef' ORDER BY iter", id3)
+  t.eq(g3[1].value, 1.0, "no release before after_steps")
+  t.eq(g3[2].value, 1.0, "no release before after_steps (the update that reaches them)")
+  t.near(g3[3].value, 0.01, 1e-15, "released once after_steps are done")
 end)
 
 t.test("bad arguments are rejected by name", function()
