@@ -21,9 +21,10 @@
 --   pretrain_steps=N: behaviour-clone the demonstrator on N of its steps before the first update
 --     (any method; 0: no warm start); bc.KEY=VALUE then sets the cloning options
 --   init=PATH:RUN[@ITER]: a new run whose agent starts from the network of run RUN's latest
---     checkpoint (at or before iteration ITER) in the results database PATH (its parameters, observation statistics and reward scale;
---     fresh Adam, this run's own options), e.g. to fine-tune a trained policy with other learner
---     settings (PPO methods; replaces the preset's behaviour-cloning warm start)
+--     checkpoint (at or before iteration ITER) in the results database PATH (its parameters,
+--     observation statistics and reward scale; fresh Adam, this run's own options), e.g. to
+--     fine-tune a trained policy with other learner settings (PPO methods; replaces the
+--     preset's behaviour-cloning warm start)
 --   anneal.KEY=VALUE: once beta reaches anneal.after (default 1) and the run has made
 --     anneal.after_steps env steps (default 0), set the learner's lr, ent_coef, clip or
 --     guide_coef (and reward phasing's disc_lr) to the values given, once; e.g.
@@ -141,7 +142,7 @@ local function resumed_args(method, given)
   return out, iter, blob
 end
 
--- init=PATH:RUN: the agent part of that run's latest checkpoint, and where it came from
+-- init=PATH:RUN[@ITER]: the agent part of that run's latest checkpoint (at or before ITER), and where it came from
 -- ("PATH:RUN@ITER"). Read only; refused with a clear error before this run's store changes.
 local function init_source(method, domain, spec)
   -- PATH:RUN or PATH:RUN@ITER (the run's latest checkpoint at or before iteration ITER).
@@ -306,7 +307,10 @@ function M.main(method, args)
     p.anneal = copy(p.anneal)
     for k, v in pairs(args.anneal) do
       if not ANNEAL_KEYS[k] then
-        error(("anneal.%s: unknown; anneal takes after, after_steps, lr, ent_coef, clip, guide_coef, disc_lr"):format(tostring(k)), 2)
+        local names = {}
+        for name in pairs(ANNEAL_KEYS) do names[#names + 1] = name end
+        table.sort(names)
+        error(("anneal.%s: unknown; anneal takes %s"):format(tostring(k), table.concat(names, ", ")), 2)
       end
       local lo, hi = ANNEAL_KEYS[k][1], ANNEAL_KEYS[k][2]
       if type(v) ~= "number" or not (v >= lo and v <= hi) then
