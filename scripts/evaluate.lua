@@ -1,7 +1,9 @@
 -- The agent of a run's latest checkpoint alone on fresh episodes, with its mean action and its samples.
 --
---   taskphase run scripts/evaluate.lua db=PATH run=ID [episodes=K] [lengths=2048,20480] [seed=S]
---     [threads=T] [env.KEY=VALUE ...]
+--   taskphase run scripts/evaluate.lua db=PATH run=ID [iter=I] [episodes=K] [lengths=2048,20480]
+--     [seed=S] [threads=T] [env.KEY=VALUE ...]
+--
+-- iter=I takes the run's latest checkpoint at or before iteration I instead of its last.
 --
 -- Nothing is written: the database is only read. `lengths` (tank: episode_steps) plays each game
 -- length with as many games as cover the steps of K games of the longest one, so every length is
@@ -15,10 +17,10 @@ package.path = here .. "/?.lua;" .. package.path
 local checkpoint = require("lib.checkpoint")
 local curriculum = require("lib.curriculum")
 
-local KNOWN = { db = true, run = true, episodes = true, lengths = true, seed = true, threads = true, env = true }
+local KNOWN = { db = true, run = true, iter = true, episodes = true, lengths = true, seed = true, threads = true, env = true }
 for k in pairs(arg) do
   if type(k) == "string" and not KNOWN[k] then
-    error(("unknown argument '%s'; known: db, env.KEY, episodes, lengths, run, seed, threads"):format(k), 0)
+    error(("unknown argument '%s'; known: db, env.KEY, episodes, iter, lengths, run, seed, threads"):format(k), 0)
   end
 end
 if type(arg.db) ~= "string" then error("argument db=PATH is required", 0) end
@@ -43,8 +45,13 @@ local db <close> = taskphase.store.open(arg.db)
 local runs = db:query("SELECT domain, algorithm, json_extract(config, '$.n') AS n FROM runs WHERE id = ?1", id)
 if #runs == 0 then error(("no run with id %d in %s"):format(id, arg.db), 0) end
 local domain, algorithm = runs[1].domain, runs[1].algorithm
-local iter, blob = db:latest_checkpoint(id)
-if not iter then error(("run %d has no checkpoint"):format(id), 0) end
+if arg.iter ~= nil and (math.type(arg.iter) ~= "integer" or arg.iter < 0) then
+  error("argument iter must be an iteration (an integer >= 0)", 0)
+end
+local iter, blob = db:latest_checkpoint(id, arg.iter)
+if not iter then
+  error(("run %d has no checkpoint%s"):format(id, arg.iter and (" at or before iteration %d"):format(arg.iter) or ""), 0)
+end
 local state = checkpoint.unpack(blob)
 
 -- The agent keeps per-instance state (its normalisers' reward streams), so the env it is loaded

@@ -24,6 +24,12 @@ head -n 1 "$DIR/e1.log" | grep -q "^run 1 (temporal, tank), checkpoint of iterat
 [ "$(wc -l < "$DIR/e1.log")" = "5" ] || fail "expected a header and 4 lines: $(cat "$DIR/e1.log")"
 # The mean action and the samples are different policies: their 512-step lines differ.
 [ "$(grep '512 steps' "$DIR/e1.log" | sed 's/^[a-z]* *//' | sort -u | wc -l)" = "2" ] || fail "mean and sampled gave the same games"
+# iter=3: the checkpoint at iteration 2, another policy than the last one's.
+"$TP" run "$E" db="$DIR/r.db" run=1 iter=3 episodes=2 lengths=512,1024 > "$DIR/e3.log" 2>&1 || fail "evaluate iter=3: $(tail -n 3 "$DIR/e3.log")"
+head -n 1 "$DIR/e3.log" | grep -q "^run 1 (temporal, tank), checkpoint of iteration 2$" || fail "iter=3 header: $(head -n 1 "$DIR/e3.log")"
+if cmp -s "$DIR/e1.log" "$DIR/e3.log"; then fail "the checkpoints of iterations 2 and 4 gave the same output"; fi
+if "$TP" run "$E" db="$DIR/r.db" run=1 iter=1 > "$DIR/bad.log" 2>&1; then fail "iter=1 accepted"; fi
+grep -q "run 1 has no checkpoint at or before iteration 1" "$DIR/bad.log" || fail "iter=1: $(head -n 1 "$DIR/bad.log")"
 if "$TP" run "$E" db="$DIR/r.db" run=7 > "$DIR/bad.log" 2>&1; then fail "run=7 accepted"; fi
 grep -q "no run with id 7" "$DIR/bad.log" || fail "run=7: $(head -n 1 "$DIR/bad.log")"
 if "$TP" run "$E" db="$DIR/r.db" run=1 lengths=0,x > "$DIR/bad.log" 2>&1; then fail "lengths=0,x accepted"; fi
