@@ -78,12 +78,10 @@ local function tank(method, preset)
       -- No entropy bonus: it inflates sigma on the dimensions the policy saturates.
       p.ppo.guide_on, p.ppo.guide_coef = "all", 1
       p.ppo.ent_coef = 0
-      -- The release (docs/results.md, "Tank: releasing the guide term"): with the guide at 1
-      -- the agent stays at the demonstrator's level however long it trains; after 60 M steps
-      -- the guide drops to 0.01 and the learning rate to the paper's 3e-5, and PPO's own gradient
-      -- takes the agent past the demonstrator. Released earlier (at beta = 1, or 20 M steps) it
-      -- fell below it; at lr 3e-4 it swung. anneal.KEY=VALUE changes single values of it.
-      p.anneal = { after = 1, after_steps = 60000000, guide_coef = 0.01, lr = 3e-5 }
+      -- The guide stays at 1 to the end. Releasing it after 60 M steps (anneal.after_steps=60000000
+      -- anneal.guide_coef=0.01 anneal.lr=3e-5) raises the training score and gives the best
+      -- agents (+2.4 to +2.5 per game), but the agent alone ends anywhere from -0.9 to +2.5
+      -- (9 runs; docs/results.md, "Tank: releasing the guide term"), so it is not the default.
     end
     if method == "temporal" then
       p.phase_window = preset == "paper" and 50 or 10  -- phase_window= on the command line overrides it

@@ -100,8 +100,7 @@ t.test("phase_window sets the temporal-phasing window and is stored with the run
 end)
 
 t.test("anneal.KEY=VALUE sets the learner's options once beta reaches anneal.after", function()
-  -- fixed_beta = 1: beta is 1 from the first iteration, so the release lands after it
-  -- (after_steps = 0 replaces the preset's 60 M).
+  -- fixed_beta = 1: beta is 1 from the first iteration, so the release lands after it.
   local id = experiment.main("temporal", { domain = "tank", preset = "quick", seed = 2, db = db_path,
     env = { episode_steps = 2048 }, budget = 3 * 2048, n = 4, steps = 2048, pretrain_steps = 0, fixed_beta = 1,
     anneal = { guide_coef = 0.01, lr = 1e-4, after_steps = 0 }, eval_every = 100, eval_episodes = 1, final_eval = 0, threads = 1, quiet = true })

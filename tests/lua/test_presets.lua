@@ -65,15 +65,11 @@ t.test("her on the tank: the flag goal, whole games per iteration, checkpoints S
   t.eq(presets.get("her", "pickplace", "quick").env.flag_goal, nil, "the arm has no flag goal")
 end)
 
-t.test("the quick tank temporal preset releases its guide term after 60 M steps; paper has no anneal", function()
-  local q = presets.get("temporal", "tank", "quick")
-  t.eq(q.ppo.guide_coef, 1, "guide weight during the curriculum")
-  t.eq(q.anneal.after, 1, "released once beta = 1")
-  t.eq(q.anneal.after_steps, 60000000, "and 60 M steps are done")
-  t.eq(q.anneal.guide_coef, 0.01, "released guide weight")
-  t.eq(q.anneal.lr, 3e-5, "the paper's learning rate after the release")
-  t.eq(presets.get("temporal", "tank", "paper").anneal, nil, "the paper preset is the appendix's")
-  t.eq(presets.get("ppo", "tank", "quick").anneal, nil, "plain PPO has no guide to release")
+t.test("no preset anneals the tank's temporal phasing (the release is an option, measured)", function()
+  for _, preset in ipairs { "quick", "paper", "paper_batched" } do
+    t.eq(presets.get("temporal", "tank", preset).anneal, nil, preset)
+  end
+  t.eq(presets.get("temporal", "tank", "quick").ppo.guide_coef, 1, "the guide at 1 to the end")
 end)
 
 t.finish()
