@@ -86,8 +86,7 @@ TEST(ParallelAirl, RanksEqualOneProcessOnTheConcatenatedBatch) {
         a.set_communicator(&comm);
         out[k].loss = a.train_step(mine, policy).loss;
         out[k].grads.assign(a.discriminator().grads().begin(), a.discriminator().grads().end());
-        out[k].params.assign(a.discriminator().params().begin(),
-                             a.discriminator().params().end());
+        out[k].params.assign(a.discriminator().params().begin(), a.discriminator().params().end());
       });
       for (int k = 1; k < K; ++k) {
         EXPECT_EQ(out[k].params, out[0].params) << "rank " << k << " of " << K << ", gp " << gp;
