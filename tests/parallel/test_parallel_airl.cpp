@@ -42,6 +42,15 @@ AirlDef def_for(int batch, double grad_penalty, bool normalize_obs = false) {
   return d;
 }
 
+// The policy whose log-probabilities enter the discriminator's logits: the same on every rank.
+ActorCriticDef policy_def() {
+  ActorCriticDef d;
+  d.obs_dim = d.act_dim = 1;
+  d.hidden = {16, 16};
+  d.seed = 12;
+  return d;
+}
+
 struct Result {
   std::vector<float> grads, params;
   double loss = 0;
@@ -52,11 +61,7 @@ struct Result {
 TEST(ParallelAirl, RanksEqualOneProcessOnTheConcatenatedBatch) {
   auto env = track_env(kN, 11);
   env->reset();
-  ActorCriticDef pd;
-  pd.obs_dim = pd.act_dim = 1;
-  pd.hidden = {16, 16};
-  pd.seed = 12;
-  ActorCritic policy(pd, nullptr);
+  ActorCritic policy(policy_def(), nullptr);
   RolloutCollector collector(kN, 1, 13);
   Rollout ro;
   collector.collect(*env, policy, nullptr, kT, ro);
@@ -116,11 +121,7 @@ TEST(ParallelAirl, RanksWithTheSameDemonstrationsKeepOneDiscriminator) {
   ranks.run([&](int k, Communicator& comm) {
     auto env = track_env(kN / K, 100 + k);  // each rank its own episodes
     env->reset();
-    ActorCriticDef pd;
-    pd.obs_dim = pd.act_dim = 1;
-    pd.hidden = {16, 16};
-    pd.seed = 12;
-    ActorCritic policy(pd, nullptr);
+    ActorCritic policy(policy_def(), nullptr);
     RolloutCollector collector(kN / K, 1, 200 + k);
     Rollout ro;
     AirlDef d = def_for(256, 0.0, true);
