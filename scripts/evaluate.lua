@@ -1,9 +1,14 @@
 -- The agent of a run's latest checkpoint alone on fresh episodes, with its mean action and its samples.
 --
---   taskphase run scripts/evaluate.lua db=PATH run=ID [iter=I] [episodes=K] [lengths=2048,20480]
---     [seed=S] [threads=T] [env.KEY=VALUE ...]
+--   taskphase run scripts/evaluate.lua db=PATH run=ID [iter=I] [best=true [from_steps=N]]
+--     [episodes=K] [lengths=2048,20480] [seed=S] [threads=T] [env.KEY=VALUE ...]
 --
 -- iter=I takes the run's latest checkpoint at or before iteration I instead of its last.
+-- best=true takes the agent that scored highest in the run's own evaluations during training
+-- (`eval_score`, among the iterations that have a checkpoint; with iter=I only those up to I, with
+-- from_steps=N only those at or after N env steps). That is model selection on the games of
+-- those evaluations, so the episodes played here are the test: keep `seed` away from the run's
+-- evaluation seeds (the default is).
 --
 -- Nothing is written: the database is only read. `lengths` (tank: episode_steps) plays each game
 -- length with as many games as cover the steps of K games of the longest one, so every length is
@@ -14,13 +19,14 @@
 
 local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/?.lua;" .. package.path
-local checkpoint = require("lib.checkpoint")
 local curriculum = require("lib.curriculum")
+local selection = require("lib.selection")
 
-local KNOWN = { db = true, run = true, iter = true, episodes = true, lengths = true, seed = true, threads = true, env = true }
+local KNOWN = { db = true, run = true, iter = true, best = true, from_steps = true, episodes = true, lengths = true,
+  seed = true, threads = true, env = true }
 for k in pairs(arg) do
   if type(k) == "string" and not KNOWN[k] then
-    error(("unknown argument '%s'; known: db, env.KEY, episodes, iter, lengths, run, seed, threads"):format(k), 0)
+    error(("unknown argument '%s'; known: best, db, env.KEY, episodes, from_steps, iter, lengths, run, seed, threads"):format(k), 0)
   end
 end
 if type(arg.db) ~= "string" then error("argument db=PATH is required", 0) end
@@ -48,24 +54,35 @@ local domain, algorithm = runs[1].domain, runs[1].algorithm
 if arg.iter ~= nil and (math.type(arg.iter) ~= "integer" or arg.iter < 0) then
   error("argument iter must be an iteration (an integer >= 0)", 0)
 end
-local iter, blob = db:latest_checkpoint(id, arg.iter)
-if not iter then
-  error(("run %d has no checkpoint%s"):format(id, arg.iter and (" at or before iteration %d"):format(arg.iter) or ""), 0)
+if arg.best ~= nil and type(arg.best) ~= "boolean" then error("argument best must be true or false", 0) end
+if arg.from_steps ~= nil and (math.type(arg.from_steps) ~= "integer" or arg.from_steps < 0) then
+  error("argument from_steps must be a number of env steps (an integer >= 0)", 0)
 end
-local state = checkpoint.unpack(blob)
+if arg.from_steps ~= nil and not arg.best then error("argument from_steps needs best=true", 0) end
+local at = arg.iter
+local selected
+if arg.best then
+  selected = selection.best(db, id, arg.from_steps, arg.iter)
+  if not selected then
+    error(("run %d has no evaluation at an iteration with a checkpoint%s%s"):format(id,
+      arg.from_steps and (" at or after %d env steps"):format(arg.from_steps) or "",
+      arg.iter and (" up to iteration %d"):format(arg.iter) or ""), 0)
+  end
+  at = selected.iter
+end
+local iter, blob = db:latest_checkpoint(id, at)
+if not iter then
+  error(("run %d has no checkpoint%s"):format(id, at and (" at or before iteration %d"):format(at) or ""), 0)
+end
 
 -- The agent keeps per-instance state (its normalisers' reward streams), so the env it is loaded
 -- into has the run's instance count; the evaluation plays its own episodes beside it.
 local env_opts = { n = math.tointeger(runs[1].n) or 1, seed = 1, threads = threads }
 for k, v in pairs(arg.env or {}) do env_opts[k] = v end
 local env = taskphase.make(domain, env_opts)
-local agent
-if algorithm == "her" or algorithm == "sail" then
-  agent = taskphase.load_off_policy(state.agent, env)
-else
-  agent = taskphase.load(state.agent, env)
-end
+local agent = selection.load_agent(blob, env, algorithm)
 print(("run %d (%s, %s), checkpoint of iteration %d"):format(id, algorithm, domain, iter))
+if selected then print("  " .. selection.describe(selected)) end
 
 local function per_game(eps, key)
   local sum, k = 0, 0

@@ -48,6 +48,7 @@ local checkpoint = require("lib.checkpoint")
 local presets = require("lib.presets")
 local schedules = require("lib.schedules")
 local ranks = require("lib.ranks")
+local selection = require("lib.selection")
 
 local M = {}
 
@@ -491,6 +492,30 @@ function M.main(method, args)
     if not args.quiet then
       print(("final evaluation, %d episodes (%s): mean action %.3f ± %.3f, sampled %.3f ± %.3f (standard errors)"):format(
         fe.episodes, fe.label, ev.eval_score, ev.eval_score_se, es.eval_score, es.eval_score_se))
+    end
+    -- The agent the run's own evaluations rated best, on the same closing episodes (which it was
+    -- not chosen on): on the tank the agent's score swings by points per game between
+    -- evaluations once the guide term is released, so the last agent need not be the best one
+    -- training found. Where only the last checkpoint is kept, the best is the last agent.
+    local best = selection.best(db, run.id)
+    if best then
+      local bv, bs = ev, es
+      if best.iter ~= loop.iter then
+        local _, blob = db:latest_checkpoint(run.id, best.iter)
+        local chosen = selection.load_agent(blob, env, method)
+        bv = curriculum.evaluate(env, chosen, fe.episodes, 2000003, fe.env)
+        bs = curriculum.evaluate(env, chosen, fe.episodes, 2000003, fe.env, false)
+      end
+      final.final_best_eval_score, final.final_best_eval_sampled_score = bv.eval_score, bs.eval_score
+      run:log(loop.iter, { final_best_eval_score = bv.eval_score, final_best_eval_se = bv.eval_score_se,
+        final_best_eval_sampled_score = bs.eval_score, final_best_eval_sampled_se = bs.eval_score_se,
+        best_iter = best.iter, best_eval_score = best.score, best_candidates = best.candidates },
+        { env_steps = loop.env_steps })
+      if not args.quiet then
+        print(("  the agent of iteration %d (%s): mean action %.3f ± %.3f, sampled %.3f ± %.3f"):format(best.iter,
+          best.iter == loop.iter and "the last, also the best evaluated" or ("best of %d evaluations, %.3f there"):format(
+            best.candidates, best.score), bv.eval_score, bv.eval_score_se, bs.eval_score, bs.eval_score_se))
+      end
     end
   end
   run:finish()

@@ -1,6 +1,7 @@
 #!/bin/sh
 # scripts/evaluate.lua: the agent of a run's checkpoint alone at two game lengths, mean action and
-# samples, the same output twice, the database's rows unchanged, bad arguments named.
+# samples, the same output twice, the database's rows unchanged, bad arguments named; best=true
+# picks the best-evaluated iteration that has a checkpoint, as the run's own closing evaluation does.
 # usage: test_evaluate_script.sh TASKPHASE REPO
 set -eu
 TP=$1
@@ -36,4 +37,41 @@ if "$TP" run "$E" db="$DIR/r.db" run=1 lengths=0,x > "$DIR/bad.log" 2>&1; then f
 grep -q "lengths=0,x must be positive integers" "$DIR/bad.log" || fail "lengths: $(head -n 1 "$DIR/bad.log")"
 if "$TP" run "$E" db="$DIR/r.db" run=1 budget=5 > "$DIR/bad.log" 2>&1; then fail "budget=5 accepted"; fi
 grep -q "unknown argument 'budget'" "$DIR/bad.log" || fail "budget: $(head -n 1 "$DIR/bad.log")"
+# Model selection. Run 2 evaluates every iteration but keeps checkpoints at even ones only: best=true
+# must choose among those (the highest eval_score, ties to the earliest), computed here from the rows.
+# (20480-step games, so the untrained agent's scores differ from one evaluation to the next.)
+"$TP" run "$REPO/scripts/temporal.lua" domain=tank seed=6 budget=16384 steps=2048 n=4 eval_every=1 eval_episodes=1 \
+  checkpoint_every=2 final_eval=1 pretrain_steps=0 ppo.hidden=32,32 threads=1 db="$DIR/r.db" > "$DIR/train2.log" 2>&1 ||
+  fail "training run 2: $(tail -n 3 "$DIR/train2.log")"
+q() { "$TP" sql --csv "$DIR/r.db" "$1" | tail -n 1; }
+want=$(q "SELECT iter FROM metrics WHERE run = 2 AND key = 'eval_score' AND iter % 2 = 0 ORDER BY value DESC, iter LIMIT 1")
+overall=$(q "SELECT iter FROM metrics WHERE run = 2 AND key = 'eval_score' ORDER BY value DESC, iter LIMIT 1")
+worst=$(q "SELECT iter FROM metrics WHERE run = 2 AND key = 'eval_score' AND iter % 2 = 0 ORDER BY value ASC, iter LIMIT 1")
+# The fixture must exercise the choice: the overall best has no checkpoint, and the best with one
+# is neither the worst nor the last agent.
+[ "$overall" != "$want" ] && [ "$worst" != "$want" ] && [ "$want" != "8" ] ||
+  fail "fixture: best $overall, best with a checkpoint $want, worst $worst; pick another seed"
+"$TP" run "$E" db="$DIR/r.db" run=2 best=true episodes=1 lengths=1024 > "$DIR/b.log" 2>&1 || fail "best=true: $(tail -n 3 "$DIR/b.log")"
+head -n 1 "$DIR/b.log" | grep -q "^run 2 (temporal, tank), checkpoint of iteration $want$" || fail "best=true chose $(head -n 1 "$DIR/b.log"), expected iteration $want"
+sed -n 2p "$DIR/b.log" | grep -q "at iteration $want (.*best of 4 evaluations with a checkpoint, of 8)" || fail "best=true line: $(sed -n 2p "$DIR/b.log")"
+# The run's closing evaluation made the same choice and stored it.
+[ "$(q "SELECT value FROM metrics WHERE run = 2 AND key = 'best_iter'")" = "$want" ] || fail "the run's best_iter is not $want"
+[ "$(q "SELECT value FROM metrics WHERE run = 2 AND key = 'best_candidates'")" = "4" ] || fail "the run's best_candidates is not 4"
+[ "$(q "SELECT count(*) FROM metrics WHERE run = 2 AND key IN ('final_best_eval_score', 'final_best_eval_sampled_score')")" = "2" ] || fail "no final_best_* rows"
+# Its closing score is the chosen agent's, not the last one's: evaluate.lua on the closing episodes
+# (seed 2000003, one 20480-step game) gives the same numbers.
+"$TP" run "$E" db="$DIR/r.db" run=2 best=true episodes=1 seed=2000003 > "$DIR/bf.log" 2>&1 || fail "best=true seed=2000003: $(tail -n 3 "$DIR/bf.log")"
+got=$(q "SELECT printf('%.3f %.3f', (SELECT value FROM metrics WHERE run = 2 AND key = 'final_best_eval_score'), (SELECT value FROM metrics WHERE run = 2 AND key = 'final_best_eval_sampled_score'))")
+exp=$(grep -o '^[a-z]* *1 episodes: [-0-9.]*' "$DIR/bf.log" | sed 's/.*: //' | tr '\n' ' ' | sed 's/ $//')
+[ "\"$exp\"" = "$got" ] || [ "$exp" = "$got" ] || fail "the run's final_best_* ($got) are not the chosen agent's closing scores ($exp)"
+# iter= bounds the choice: up to iteration 3, only the checkpoint of iteration 2 is a candidate.
+"$TP" run "$E" db="$DIR/r.db" run=2 best=true iter=3 episodes=1 lengths=1024 > "$DIR/b3.log" 2>&1 || fail "best=true iter=3: $(tail -n 3 "$DIR/b3.log")"
+head -n 1 "$DIR/b3.log" | grep -q "checkpoint of iteration 2$" || fail "best=true iter=3: $(head -n 1 "$DIR/b3.log")"
+sed -n 2p "$DIR/b3.log" | grep -q "best of 1 evaluations with a checkpoint, of 3)" || fail "best=true iter=3 line: $(sed -n 2p "$DIR/b3.log")"
+if "$TP" run "$E" db="$DIR/r.db" run=2 best=true iter=1 > "$DIR/bad.log" 2>&1; then fail "best=true iter=1 accepted"; fi
+grep -q "run 2 has no evaluation at an iteration with a checkpoint up to iteration 1" "$DIR/bad.log" || fail "best iter=1: $(head -n 1 "$DIR/bad.log")"
+if "$TP" run "$E" db="$DIR/r.db" run=2 from_steps=10 > "$DIR/bad.log" 2>&1; then fail "from_steps without best accepted"; fi
+grep -q "argument from_steps needs best=true" "$DIR/bad.log" || fail "from_steps: $(head -n 1 "$DIR/bad.log")"
+if "$TP" run "$E" db="$DIR/r.db" run=2 best=yes > "$DIR/bad.log" 2>&1; then fail "best=yes accepted"; fi
+grep -q "argument best must be true or false" "$DIR/bad.log" || fail "best=yes: $(head -n 1 "$DIR/bad.log")"
 echo "1 passed, 0 failed"
