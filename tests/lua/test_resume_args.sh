@@ -48,8 +48,9 @@ if "$TP" run "$REPO/scripts/reward.lua" resume=1 db="$DIR/b.db" > "$DIR/b3.log" 
 grep -q "run 1 is a temporal run, not reward" "$DIR/b3.log" || fail "wrong script not named: $(head -n 1 "$DIR/b3.log")"
 
 # 3. The finished run extended with budget=: the same rows as the run given that budget from the
-# start (its closing evaluation at the first end aside).
+# start (its closing evaluations at the first end, of the last and of the best agent, aside).
 "$TP" run "$S" resume=1 db="$DIR/b.db" budget=40960 > "$DIR/b4.log" 2>&1 || fail "extension: $(tail -n 3 "$DIR/b4.log")"
-"$TP" sql --write "$DIR/b.db" "DELETE FROM metrics WHERE run = 1 AND iter = 10 AND key LIKE 'final_eval%'" > /dev/null
+"$TP" sql --write "$DIR/b.db" "DELETE FROM metrics WHERE run = 1 AND iter = 10 AND (key LIKE 'final_eval%'
+  OR key LIKE 'final_best_eval%' OR key IN ('best_iter', 'best_eval_score', 'best_candidates'))" > /dev/null
 same_rows "$DIR/ref.db" "$DIR/b.db"
 echo "1 passed, 0 failed"
