@@ -61,9 +61,9 @@ sed -n 2p "$DIR/b.log" | grep -q "at iteration $want (.*best of 4 evaluations wi
 # Its closing score is the chosen agent's, not the last one's: evaluate.lua on the closing episodes
 # (seed 2000003, one 20480-step game) gives the same numbers.
 "$TP" run "$E" db="$DIR/r.db" run=2 best=true episodes=1 seed=2000003 > "$DIR/bf.log" 2>&1 || fail "best=true seed=2000003: $(tail -n 3 "$DIR/bf.log")"
-got=$(q "SELECT printf('%.3f %.3f', (SELECT value FROM metrics WHERE run = 2 AND key = 'final_best_eval_score'), (SELECT value FROM metrics WHERE run = 2 AND key = 'final_best_eval_sampled_score'))")
+got=$(q "SELECT printf('%.3f %.3f', (SELECT value FROM metrics WHERE run = 2 AND key = 'final_best_eval_score'), (SELECT value FROM metrics WHERE run = 2 AND key = 'final_best_eval_sampled_score'))" | tr -d '"')
 exp=$(grep -o '^[a-z]* *1 episodes: [-0-9.]*' "$DIR/bf.log" | sed 's/.*: //' | tr '\n' ' ' | sed 's/ $//')
-[ "\"$exp\"" = "$got" ] || [ "$exp" = "$got" ] || fail "the run's final_best_* ($got) are not the chosen agent's closing scores ($exp)"
+[ "$exp" = "$got" ] || fail "the run's final_best_* ($got) are not the chosen agent's closing scores ($exp)"
 # iter= bounds the choice: up to iteration 3, only the checkpoint of iteration 2 is a candidate.
 "$TP" run "$E" db="$DIR/r.db" run=2 best=true iter=3 episodes=1 lengths=1024 > "$DIR/b3.log" 2>&1 || fail "best=true iter=3: $(tail -n 3 "$DIR/b3.log")"
 head -n 1 "$DIR/b3.log" | grep -q "checkpoint of iteration 2$" || fail "best=true iter=3: $(head -n 1 "$DIR/b3.log")"
