@@ -218,6 +218,26 @@ void ActorCritic::forward(const float* obs, int M, bool need_mean, bool need_val
   });
 }
 
+void ActorCritic::evaluate(const float* obs, int M, bool need_mean, bool need_value) {
+  if (def_.shared) {  // the shared trunk is already cut into lanes of columns
+    forward(obs, M, need_mean, need_value);
+    return;
+  }
+  const float* p = params_.data();
+  if (need_mean && need_value) {
+    run_lanes(2, [&](int lane) {
+      if (lane == 0)
+        actor_.evaluate(p + actor_off_, obs, M);
+      else
+        critic_.evaluate(p + critic_off_, obs, M);
+    });
+  } else if (need_mean) {
+    actor_.evaluate(p + actor_off_, obs, M);
+  } else if (need_value) {
+    critic_.evaluate(p + critic_off_, obs, M);
+  }
+}
+
 const float* ActorCritic::mean() const {
   return def_.shared ? mean_buf_.data() : actor_.output();
 }
@@ -356,7 +376,7 @@ void ActorCritic::act(const float* obs, int n, const float* noise, bool determin
   const int od = def_.obs_dim, A = def_.act_dim;
   if (obs_buf_.size() < size_t(n) * od) obs_buf_.resize(size_t(n) * od);
   obs_norm_.normalize(obs, n, obs_buf_.data());
-  forward(obs_buf_.data(), n, true, true);
+  evaluate(obs_buf_.data(), n, true, true);
   const float* m = mean();
   const float* v = values();
   const float* ls = log_std();
@@ -382,7 +402,7 @@ void ActorCritic::value(const float* obs, int n, float* value) {
   const int od = def_.obs_dim;
   if (obs_buf_.size() < size_t(n) * od) obs_buf_.resize(size_t(n) * od);
   obs_norm_.normalize(obs, n, obs_buf_.data());
-  forward(obs_buf_.data(), n, false, true);
+  evaluate(obs_buf_.data(), n, false, true);
   std::copy(values(), values() + n, value);
 }
 
@@ -390,6 +410,8 @@ void ActorCritic::log_prob(const float* obs, const float* action, int n, float* 
   const int od = def_.obs_dim, A = def_.act_dim;
   if (obs_buf_.size() < size_t(n) * od) obs_buf_.resize(size_t(n) * od);
   obs_norm_.normalize(obs, n, obs_buf_.data());
+  // The training path on purpose: AIRL's expert term takes these log-probabilities every
+  // discriminator step, and evaluate()'s last-bit differences would change the runs.
   forward(obs_buf_.data(), n, true, false);
   const float* m = mean();
   for (int i = 0; i < n; ++i)

@@ -69,6 +69,9 @@ class ActorCritic : public BatchPolicy {
   // need_int: also the intrinsic value (int_value networks only; collection never asks for it).
   void forward(const float* obs, int M, bool need_mean = true, bool need_value = true,
                bool need_int = false);
+  // forward()'s outputs without the activations a backward() needs: each network in blocks of
+  // columns that stay in cache (Mlp::evaluate): the same values up to the last bits.
+  void evaluate(const float* obs, int M, bool need_mean = true, bool need_value = true);
   const float* mean() const;        // act_dim x M after forward()
   const float* values() const;      // M after forward()
   const float* int_values() const;  // M after forward() with need_int

@@ -93,36 +93,56 @@ class Mlp {
     reserve(n);
     const S* in = x;
     for (int l = 0; l < shape_.layers(); ++l) {
-      const int ni = shape_.layer_in(l), no = shape_.layer_out(l);
-      CMapM W(params + shape_.weight_offset(l), no, ni);
-      CMapV b(params + shape_.bias_offset(l), no);
-      CMapM X(in, ni, n);
-      MapM Y(acts_[l].data(), no, n);
-      if constexpr (std::is_same_v<S, float>) {
-        sgemm(false, false, no, n, ni, W.data(), no, X.data(), ni, Y.data(), no);
-      } else {
-        Y.noalias() = W * X;
-      }
-      if (!shape_.layer_activated(l)) {
-        Y.colwise() += b;
-      } else if (shape_.act == Activation::tanh) {
-        for (int j = 0; j < n; ++j) Y.col(j) = (Y.col(j) + b).array().tanh().matrix();
-      } else {
-        for (int j = 0; j < n; ++j) Y.col(j) = (Y.col(j) + b).cwiseMax(S(0));
-      }
+      layer(params, l, in, acts_[l].data(), n);
       in = acts_[l].data();
     }
+    evaluated_ = false;
+    trained_cols_ = n;
   }
 
-  const S* output() const { return acts_.back().data(); }
-  S* output() { return acts_.back().data(); }
+  // forward()'s outputs (up to the last bits: the BLAS picks its kernels by a product's shape;
+  // deterministic, since the blocks depend only on n and the network), computed in blocks of
+  // columns whose activations stay in the core's cache instead of streaming a
+  // (width x n) matrix through memory per layer: 1.2x on the (512, 512) tank network at batch
+  // 20480 (docs/benchmarks.md). No backward() may follow (the hidden activations are those of
+  // the last block only).
+  void evaluate(const S* params, const S* x, int n) {
+    const size_t column_bytes = sizeof(S) * size_t(shape_.widest());
+    if (column_bytes * size_t(n) <= kEvalCacheBytes) {
+      forward(params, x, n);
+      return;
+    }
+    const int block = std::max<int>(64, int(kEvalCacheBytes / 2 / column_bytes));
+    if (eval_out_.cols() < n) {
+      eval_out_.resize(shape_.out, n);
+      advise_hugepages(eval_out_.data(), sizeof(S) * eval_out_.size());
+    }
+    if (eval_[0].cols() < block)
+      for (auto& m : eval_) m.resize(shape_.widest(), block);
+    const int L = shape_.layers();
+    for (int j0 = 0; j0 < n; j0 += block) {
+      const int nb = std::min(block, n - j0);
+      const S* in = x + size_t(j0) * shape_.in;
+      for (int l = 0; l < L; ++l) {
+        S* y = l + 1 == L ? eval_out_.data() + size_t(j0) * shape_.out : eval_[l & 1].data();
+        layer(params, l, in, y, nb);
+        in = y;
+      }
+    }
+    evaluated_ = true;
+    trained_cols_ = 0;
+  }
+
+  const S* output() const { return evaluated_ ? eval_out_.data() : acts_.back().data(); }
+  S* output() { return evaluated_ ? eval_out_.data() : acts_.back().data(); }
   const S* layer_output(int l) const { return acts_[l].data(); }
 
   // Gradients of a loss with respect to this network's parameters (written, not accumulated)
   // and optionally its input, given dout = dL/d(output) (out x n) and the inputs of the last
   // forward(). dout is overwritten (it becomes the output layer's dZ).
   void backward(const S* params, S* grads, const S* x, int n, S* dout, S* dx) {
-    if (n > capacity_) throw std::logic_error("Mlp::backward: batch larger than the forward's");
+    if (n > trained_cols_)
+      throw std::logic_error("Mlp::backward: batch larger than the last forward()'s");
     if (scratch_[0].cols() < n) {
       int w = 1;
       for (int l = 1; l < shape_.layers(); ++l) w = std::max(w, shape_.layer_in(l));
@@ -165,6 +185,31 @@ class Mlp {
   }
 
  private:
+  // A whole batch's activations up to this size are cache-resident anyway (a core's L2 on the
+  // CPUs measured); beyond it evaluate() works in blocks of half of it.
+  static constexpr size_t kEvalCacheBytes = size_t(1) << 20;
+
+  // Layer l on n columns: y = f(W x + b).
+  void layer(const S* params, int l, const S* in, S* y, int n) {
+    const int ni = shape_.layer_in(l), no = shape_.layer_out(l);
+    CMapM W(params + shape_.weight_offset(l), no, ni);
+    CMapV b(params + shape_.bias_offset(l), no);
+    CMapM X(in, ni, n);
+    MapM Y(y, no, n);
+    if constexpr (std::is_same_v<S, float>) {
+      sgemm(false, false, no, n, ni, W.data(), no, X.data(), ni, Y.data(), no);
+    } else {
+      Y.noalias() = W * X;
+    }
+    if (!shape_.layer_activated(l)) {
+      Y.colwise() += b;
+    } else if (shape_.act == Activation::tanh) {
+      for (int j = 0; j < n; ++j) Y.col(j) = (Y.col(j) + b).array().tanh().matrix();
+    } else {
+      for (int j = 0; j < n; ++j) Y.col(j) = (Y.col(j) + b).cwiseMax(S(0));
+    }
+  }
+
   // d <- d * f'(y_l) in place (when `activated`), reading y_l from layer l's stored output, and
   // db = row sums of the result. Column by column, so every element's sum runs in sample order
   // whatever the buffers' alignment (a vectorised row-wise reduction would peel by address).
@@ -188,8 +233,12 @@ class Mlp {
 
   MlpShape shape_;
   int capacity_ = 0;
-  std::vector<Mat> acts_;  // post-activation output of each layer
-  Mat scratch_[2];         // ping-pong buffers for input gradients, sized by the first backward
+  std::vector<Mat> acts_;   // post-activation output of each layer
+  Mat scratch_[2];          // ping-pong buffers for input gradients, sized by the first backward
+  Mat eval_[2];             // evaluate()'s hidden activations of one block, ping-pong
+  Mat eval_out_;            // evaluate()'s output, out x n
+  bool evaluated_ = false;  // output() is evaluate()'s (copies stay self-contained: no pointers)
+  int trained_cols_ = 0;    // columns of the last forward(), whose activations backward() reads
 };
 
 }  // namespace tp

@@ -56,6 +56,57 @@ struct Workload {
   int reps_upd;
 };
 
+// Seconds per batch of the BLAS alone on the forward's products: each network's layers over the
+// whole batch (no bias, no activation), the actor and the critic on the two lanes as the forward
+// runs them. The best of `reps`: the rate the forward pass is held to.
+double gemm_only_seconds(const Workload& w, ThreadPool& pool, int reps) {
+  struct Net {
+    std::vector<int> dims;
+    std::vector<std::vector<float>> weights;
+    std::vector<float> ping, pong;
+  };
+  Net nets[2];
+  Rng rng = Rng::stream(1, 2, 3);
+  for (int k = 0; k < 2; ++k) {
+    Net& n = nets[k];
+    n.dims.push_back(w.obs);
+    for (int h : w.hidden) n.dims.push_back(h);
+    n.dims.push_back(k == 0 ? w.act : 1);
+    const int widest = *std::max_element(n.dims.begin(), n.dims.end());
+    for (size_t l = 0; l + 1 < n.dims.size(); ++l) {
+      n.weights.emplace_back(size_t(n.dims[l]) * n.dims[l + 1]);
+      for (auto& x : n.weights.back()) x = float(rng.normal() * 0.05);
+    }
+    n.ping.resize(size_t(widest) * w.batch);
+    n.pong.resize(size_t(widest) * w.batch);
+    for (auto& x : n.ping) x = float(rng.normal());
+  }
+  auto lane = [&](int k) {
+    Net& n = nets[k];
+    float* in = n.ping.data();
+    float* out = n.pong.data();
+    for (size_t l = 0; l + 1 < n.dims.size(); ++l) {
+      const int ni = n.dims[l], no = n.dims[l + 1];
+      sgemm(false, false, no, w.batch, ni, n.weights[l].data(), no, in, ni, out, no);
+      std::swap(in, out);
+    }
+  };
+  double best = 1e300;
+  for (int r = 0; r <= reps; ++r) {  // the first is a warm-up
+    const auto t = std::chrono::steady_clock::now();
+    if (pool.size() > 1) {
+      pool.parallel_for(2, 1, [&](int, int b, int e) {
+        for (int k = b; k < e; ++k) lane(k);
+      });
+    } else {
+      lane(0);
+      lane(1);
+    }
+    if (r > 0) best = std::min(best, seconds_since(t));
+  }
+  return best;
+}
+
 void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& pool, std::FILE* out) {
   PpoDef d;
   d.net.obs_dim = w.obs;
@@ -115,12 +166,19 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
     const double load = meter.stop();
     const double cpu = (process_cpu_seconds() - cpu0) / reps;
     const double med = median(times), best = *std::min_element(times.begin(), times.end());
+    // The same products through the BLAS alone (separate networks only: the shared trunk's
+    // lanes split columns instead).
+    const double gemm = opt.shared ? 0.0 : gemm_only_seconds(w, pool, reps);
     std::fprintf(out,
                  "taskphase_fwd_%s_b%d%s samples_per_s=%.6g ms_per_batch=%.6g "
                  "best_samples_per_s=%.6g gflop_per_s=%.6g other_load_cores=%.6g reps=%d "
-                 "cpu_ms_per_batch=%.6g\n",
+                 "cpu_ms_per_batch=%.6g",
                  w.tag.c_str(), B, suffix.c_str(), B / med, med * 1e3, B / best,
                  fwd_flops * B / med / 1e9, load, reps, cpu * 1e3);
+    if (gemm > 0)
+      std::fprintf(out, " gemm_only_gflop_per_s=%.6g of_gemm_only=%.4g", fwd_flops * B / gemm / 1e9,
+                   gemm / med);
+    std::fprintf(out, "\n");
     std::fflush(out);
   }
   if (w.upd) {

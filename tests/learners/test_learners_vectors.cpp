@@ -3,6 +3,7 @@
 
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "learners/adam.h"
 #include "learners/gae.h"
 #include "learners/gemm.h"
+#include "learners/mlp.h"
 #include "learners/normalizer.h"
 #include "learners/ppo_loss.h"
 
@@ -368,6 +370,76 @@ TEST(Gemm, EveryTransposeMatchesDoubleReference) {
       EXPECT_LT((C.cast<double>() - ref).cwiseAbs().maxCoeff(), 1e-4 * ref.cwiseAbs().maxCoeff())
           << gemm_backend() << " ta=" << ta << " tb=" << tb;
     }
+}
+
+}  // namespace
+}  // namespace tp
+
+namespace tp {
+namespace {
+
+// evaluate() works in cache-sized blocks of columns; its outputs are forward()'s up to the last
+// bits the BLAS changes with a product's shape (it picks kernels by size), including a ragged last
+// block, and a block's own results never depend on the rest of the batch.
+void expect_close(const std::vector<float>& a, const std::vector<float>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size());
+  float worst = 0;
+  for (size_t i = 0; i < a.size(); ++i) worst = std::max(worst, std::abs(a[i] - b[i]));
+  float scale = 0;
+  for (float v : a) scale = std::max(scale, std::abs(v));
+  EXPECT_LE(worst, 1e-5f * scale) << what << " " << gemm_backend();
+}
+
+TEST(Mlp, BlockedEvaluateEqualsForwardBitForBit) {
+  for (Activation act : {Activation::tanh, Activation::relu}) {
+    MlpShape shape;
+    shape.in = 19;
+    shape.hidden = {512, 384};
+    shape.out = 3;
+    shape.act = act;
+    std::vector<float> params(shape.param_count());
+    Rng rng(23);
+    for (auto& p : params) p = float(rng.normal() * 0.1);
+    const int n = 1500;  // 512 x 1500 floats is 3 MB: blocks of 512 columns, the last of 476
+    std::vector<float> x(size_t(shape.in) * n);
+    for (auto& v : x) v = float(rng.normal());
+    Mlp<float> a(shape), b(shape);
+    a.forward(params.data(), x.data(), n);
+    b.evaluate(params.data(), x.data(), n);
+    const std::vector<float> fa(a.output(), a.output() + size_t(shape.out) * n);
+    const std::vector<float> fb(b.output(), b.output() + size_t(shape.out) * n);
+    expect_close(fa, fb, act == Activation::tanh ? "tanh" : "relu");
+    // The first 512 columns alone (one block) give the blocked evaluation's first block exactly.
+    Mlp<float> c(shape);
+    c.evaluate(params.data(), x.data(), 512);
+    EXPECT_EQ(std::vector<float>(c.output(), c.output() + size_t(shape.out) * 512),
+              std::vector<float>(fb.begin(), fb.begin() + size_t(shape.out) * 512));
+    // A blocked evaluate keeps one block's activations: a backward must refuse...
+    std::vector<float> grads(params.size()), dout(size_t(shape.out) * n, 1.0f);
+    EXPECT_THROW(b.backward(params.data(), grads.data(), x.data(), n, dout.data(), nullptr),
+                 std::logic_error);
+    // ...until a forward has stored them again.
+    b.forward(params.data(), x.data(), n);
+    EXPECT_NO_THROW(b.backward(params.data(), grads.data(), x.data(), n, dout.data(), nullptr));
+  }
+}
+
+TEST(ActorCritic, ActOnALargeBatchEqualsTheTrainingForward) {
+  ActorCriticDef d;
+  d.obs_dim = 64;
+  d.act_dim = 3;
+  d.hidden = {512, 512};
+  d.shared = false;
+  d.normalize_obs = false;
+  ActorCritic ac(d, nullptr);
+  const int n = 2100;
+  Rng rng(29);
+  std::vector<float> obs(size_t(n) * 64), noise(size_t(n) * 3, 0.0f), act(n * 3), logp(n), v(n);
+  for (auto& x : obs) x = float(rng.normal());
+  ac.act(obs.data(), n, noise.data(), true, act.data(), logp.data(), v.data());
+  ac.forward(obs.data(), n, true, true);
+  expect_close(act, std::vector<float>(ac.mean(), ac.mean() + size_t(n) * 3), "mean");
+  expect_close(v, std::vector<float>(ac.values(), ac.values() + n), "value");
 }
 
 }  // namespace
