@@ -7,5 +7,6 @@ add_library(tp_batch STATIC
   reward_mixer.cpp
   rollout.cpp
   builtin_policies.cpp
-  evaluate.cpp)
+  evaluate.cpp
+  stepping_rate.cpp)
 target_link_libraries(tp_batch PUBLIC tp_core Threads::Threads)

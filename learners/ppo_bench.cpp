@@ -12,6 +12,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -56,55 +57,17 @@ struct Workload {
   int reps_upd;
 };
 
-// Seconds per batch of the BLAS alone on the forward's products: each network's layers over the
-// whole batch (no bias, no activation), the actor and the critic on the two lanes as the forward
-// runs them. The best of `reps`: the rate the forward pass is held to.
+// Seconds per batch of the BLAS alone on the forward's products of the workload's actor and
+// critic.
 double gemm_only_seconds(const Workload& w, ThreadPool& pool, int reps) {
-  struct Net {
-    std::vector<int> dims;
-    std::vector<std::vector<float>> weights;
-    std::vector<float> ping, pong;
-  };
-  Net nets[2];
-  Rng rng = Rng::stream(1, 2, 3);
-  for (int k = 0; k < 2; ++k) {
-    Net& n = nets[k];
-    n.dims.push_back(w.obs);
-    for (int h : w.hidden) n.dims.push_back(h);
-    n.dims.push_back(k == 0 ? w.act : 1);
-    const int widest = *std::max_element(n.dims.begin(), n.dims.end());
-    for (size_t l = 0; l + 1 < n.dims.size(); ++l) {
-      n.weights.emplace_back(size_t(n.dims[l]) * n.dims[l + 1]);
-      for (auto& x : n.weights.back()) x = float(rng.normal() * 0.05);
-    }
-    n.ping.resize(size_t(widest) * w.batch);
-    n.pong.resize(size_t(widest) * w.batch);
-    for (auto& x : n.ping) x = float(rng.normal());
-  }
-  auto lane = [&](int k) {
-    Net& n = nets[k];
-    float* in = n.ping.data();
-    float* out = n.pong.data();
-    for (size_t l = 0; l + 1 < n.dims.size(); ++l) {
-      const int ni = n.dims[l], no = n.dims[l + 1];
-      sgemm(false, false, no, w.batch, ni, n.weights[l].data(), no, in, ni, out, no);
-      std::swap(in, out);
-    }
-  };
-  double best = 1e300;
-  for (int r = 0; r <= reps; ++r) {  // the first is a warm-up
-    const auto t = std::chrono::steady_clock::now();
-    if (pool.size() > 1) {
-      pool.parallel_for(2, 1, [&](int, int b, int e) {
-        for (int k = b; k < e; ++k) lane(k);
-      });
-    } else {
-      lane(0);
-      lane(1);
-    }
-    if (r > 0) best = std::min(best, seconds_since(t));
-  }
-  return best;
+  std::vector<int> actor{w.obs}, critic{w.obs};
+  for (int h : w.hidden) actor.push_back(h), critic.push_back(h);
+  actor.push_back(w.act);
+  critic.push_back(1);
+  double flops = 0;
+  for (const auto& dims : {actor, critic})
+    for (size_t l = 0; l + 1 < dims.size(); ++l) flops += 2.0 * dims[l] * dims[l + 1] * w.batch;
+  return flops / 1e9 / blas_mlp_gflops({actor, critic}, w.batch, pool, reps);
 }
 
 void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& pool, std::FILE* out) {
@@ -211,6 +174,60 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
 }
 
 }  // namespace
+
+double blas_mlp_gflops(const std::vector<std::vector<int>>& nets, int batch, ThreadPool& pool,
+                       int reps) {
+  if (nets.empty() || batch < 1 || reps < 1)
+    throw std::invalid_argument("blas_mlp_gflops: needs a network, batch >= 1 and reps >= 1");
+  struct Net {
+    std::vector<int> dims;
+    std::vector<std::vector<float>> weights;
+    std::vector<float> ping, pong;
+  };
+  std::vector<Net> ws(nets.size());
+  Rng rng = Rng::stream(1, 2, 3);
+  double flops = 0;
+  for (size_t k = 0; k < nets.size(); ++k) {
+    Net& n = ws[k];
+    n.dims = nets[k];
+    if (n.dims.size() < 2) throw std::invalid_argument("blas_mlp_gflops: a network needs 2 widths");
+    for (int d : n.dims)
+      if (d < 1 || d > 65536)
+        throw std::invalid_argument("blas_mlp_gflops: widths must be in [1, 65536]");
+    const int widest = *std::max_element(n.dims.begin(), n.dims.end());
+    for (size_t l = 0; l + 1 < n.dims.size(); ++l) {
+      n.weights.emplace_back(size_t(n.dims[l]) * n.dims[l + 1]);
+      for (auto& x : n.weights.back()) x = float(rng.normal() * 0.05);
+      flops += 2.0 * n.dims[l] * n.dims[l + 1] * batch;
+    }
+    n.ping.resize(size_t(widest) * batch);
+    n.pong.resize(size_t(widest) * batch);
+    for (auto& x : n.ping) x = float(rng.normal());
+  }
+  auto lane = [&](size_t k) {
+    Net& n = ws[k];
+    float* in = n.ping.data();
+    float* out = n.pong.data();
+    for (size_t l = 0; l + 1 < n.dims.size(); ++l) {
+      const int ni = n.dims[l], no = n.dims[l + 1];
+      sgemm(false, false, no, batch, ni, n.weights[l].data(), no, in, ni, out, no);
+      std::swap(in, out);
+    }
+  };
+  double best = 1e300;
+  for (int r = 0; r <= reps; ++r) {  // the first is a warm-up
+    const auto t = std::chrono::steady_clock::now();
+    if (pool.size() > 1 && ws.size() > 1) {
+      pool.parallel_for(int(ws.size()), 1, [&](int, int b, int e) {
+        for (int k = b; k < e; ++k) lane(size_t(k));
+      });
+    } else {
+      for (size_t k = 0; k < ws.size(); ++k) lane(k);
+    }
+    if (r > 0) best = std::min(best, seconds_since(t));
+  }
+  return flops / best / 1e9;
+}
 
 SyntheticPpoBatch make_synthetic_ppo_batch(ActorCritic& pi, int B, uint64_t seed) {
   SyntheticPpoBatch d;

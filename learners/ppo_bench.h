@@ -35,6 +35,13 @@ struct PpoBenchOptions {
 // taskphase_fwd_256x256x256_b1024, taskphase_ppo_update_256x256x256_b1024_mb256_e10.
 void run_ppo_bench(const PpoBenchOptions& opt, std::FILE* out);
 
+// GFLOP/s of the BLAS alone on the forward products of MLPs (each network given by its widths
+// {in, hidden..., out}) over `batch` columns, no bias or activation, the networks spread over the
+// pool's threads as the learners' lanes spread actor and critic: the rate a learner's passes are
+// held to (docs/benchmarks.md). Best of `reps` after a warm-up.
+double blas_mlp_gflops(const std::vector<std::vector<int>>& nets, int batch, ThreadPool& pool,
+                       int reps);
+
 // The instruction set this build targets ("avx512", "avx2", "sse2", ...).
 const char* build_isa();
 

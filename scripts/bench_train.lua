@@ -6,6 +6,7 @@
 -- time went: env stepping, the policy's forward passes during the rollout, the demonstrator and
 -- mixer, the reward hook (AIRL), GAE, PPO's epochs (with their GFLOP/s) and the store. The first
 -- `skip` iterations (default 2) are left out (first-touch allocations, critic warm-up is not).
+-- Then the preset's limit on this machine and the share of it the training reached (below).
 
 local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/?.lua;" .. package.path
@@ -65,10 +66,45 @@ local per_sample = 6 * (nets + last * (probe.act_dim + 1))
 local gflops = update > 0 and per_sample * epochs_samples / update / 1e9 or 0
 
 local n = args.n or p.n
+local threads = args.threads or 1
+
+-- The preset's limit on this machine: its environment stepping alone (random actions, the
+-- preset's instances and threads: `taskphase bench`'s loop) plus the policy's forward passes
+-- during the rollout and PPO's epochs, both at the rate the BLAS reaches alone on the same
+-- products and batch (the networks spread over the threads as the learner's lanes are). The
+-- demonstrator, AIRL, GAE and the store are not in it: a run that spends time there is further
+-- from its limit.
+local function nets_of(batch)
+  local actor, critic = { probe.obs_dim }, { probe.obs_dim }
+  for _, h in ipairs(hidden) do actor[#actor + 1], critic[#critic + 1] = h, h end
+  if ppo.topology == "separate" then
+    actor[#actor + 1], critic[#critic + 1] = probe.act_dim, 1
+    return { actor, critic }, batch
+  end
+  actor[#actor + 1] = probe.act_dim + 1  -- the trunk with its two heads as one product
+  if threads > 1 and batch >= 32 then return { actor, actor }, batch // 2 end  -- column halves
+  return { actor }, batch
+end
+local function blas_rate(batch)
+  local nets, cols = nets_of(batch)
+  return taskphase.bench.blas { nets = nets, batch = cols, threads = threads, reps = 5 }
+end
+local env_opts = { n = n, threads = threads, seconds = 2 }
+for k, v in pairs(p.env or {}) do env_opts[k] = v end
+local env_rate = taskphase.bench.stepping(domain, env_opts).env_steps_per_s
+local minibatch = ppo.minibatch or 1024
+local update_rate, rollout_rate = blas_rate(minibatch), blas_rate(n)
+local limit_env = env_steps / env_rate
+local limit_policy = (per_sample / 3) * env_steps / (rollout_rate * 1e9)
+local limit_update = per_sample * epochs_samples / (update_rate * 1e9)
+local limit = env_steps / (limit_env + limit_policy + limit_update)
+
 local result = { env_steps = env_steps, wall = wall, steps_per_s = env_steps / wall, gflops = gflops,
   stages = { env = envs, policy = pol, demonstrator = demo, collect_rest = collect - envs - pol - demo,
     reward = reward, gae = gae, update = update, store = store,
-    other = wall - collect - reward - gae - update - store } }
+    other = wall - collect - reward - gae - update - store },
+  limit = { steps_per_s = limit, env_steps_per_s = env_rate, update_gflops = update_rate,
+    rollout_gflops = rollout_rate, share = (env_steps / wall) / limit } }
 print(("bench train: %s %s preset=%s, %d iterations of %d steps (%d instances), %d thread(s), first %d left out")
   :format(method, domain, preset, iterations, steps, n, args.threads or 1, skip))
 print(("training: %.0f env-steps/s (%.2f s for %d steps)"):format(env_steps / wall, wall, math.floor(env_steps)))
@@ -84,6 +120,13 @@ row("GAE and batch preparation", gae)
 row("PPO epochs", update, ("%.1f GFLOP/s (%.2f MFLOP per sample)"):format(gflops, per_sample / 1e6))
 row("store and checkpoints", store)
 row("other", wall - collect - reward - gae - update - store)
+print(("limit: %.0f env-steps/s; training runs at %.1f %% of it"):format(limit, 100 * result.limit.share))
+print(("  env stepping alone          %8.3f s  %.0f env-steps/s (random actions, %d instances, %d thread(s))")
+  :format(limit_env, env_rate, n, threads))
+print(("  policy at the BLAS's rate   %8.3f s  %.1f GFLOP/s on batches of %d")
+  :format(limit_policy, rollout_rate, n))
+print(("  PPO epochs at the BLAS's rate %6.3f s  %.1f GFLOP/s on minibatches of %d (the epochs ran at %.0f %% of it)")
+  :format(limit_update, update_rate, minibatch, 100 * gflops / update_rate))
 db:close()
 os.remove(db_path)
 return result

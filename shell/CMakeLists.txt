@@ -31,6 +31,7 @@ add_library(tp_shell STATIC
   lua_airl.cpp       # AIRL for reward phasing
   lua_off_policy.cpp # DDPG, TD3 and HER (off-policy agents)
   lua_mpi.cpp        # taskphase.mpi: the ranks of a data-parallel run
+  lua_bench.cpp      # taskphase.bench: the limits bench_train measures against
 )
 # The shell is the one layer that names domains: it builds them with the engine's registry and
 # hands them to batch/ and learners/.

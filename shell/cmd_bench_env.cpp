@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "batch/builtin_policies.h"
+#include "batch/stepping_rate.h"
 #include "batch/vec_env.h"
 #include "engine/registry.h"
 #include "shell/commands.h"
@@ -102,55 +103,16 @@ int bench_main(int argc, char** argv) {
   for (const auto& [k, v] : a.domain_opts) cfg.set_parsed(k, v);
   try {
     auto env = std::make_unique<VecEnv>(make_domain(name, a.n, cfg), a.seed, a.threads);
-    const int n = env->size(), ad = env->act_dim();
-    // Policies without state (random, idle) are drawn ahead of time into a ring of blocks, so
-    // the timing measures the environment, not the random number generator; the ring is long
-    // enough to avoid repetition effects on any dynamics. The demonstrators read the state and
-    // act on every step, inside the timing (their share is printed).
-    const BuiltinPolicy kind = builtin_policy_from_name(a.policy);
-    auto policy = make_builtin_policy(kind, env->domain(), n, a.seed, &env->pool());
-    const bool per_step =
-        kind == BuiltinPolicy::demonstrator || kind == BuiltinPolicy::stochastic_demonstrator;
-    const int blocks = kind == BuiltinPolicy::random ? 64 : 1;
-    std::vector<float> acts(static_cast<size_t>(blocks) * n * ad, 0.0f), logp(n), value(n);
-    if (!per_step)
-      for (int b = 0; b < blocks; ++b)
-        policy->act(env->obs(), n, nullptr, true, &acts[size_t(b) * n * ad], logp.data(),
-                    value.data());
-    using clock = std::chrono::steady_clock;
-    auto run = [&](double seconds, int64_t& steps, double& demo_s) {
-      steps = 0;
-      demo_s = 0.0;
-      const auto t0 = clock::now();
-      int b = 0;
-      for (;;) {
-        float* block = &acts[static_cast<size_t>(b) * n * ad];
-        if (per_step) {
-          const auto d0 = clock::now();
-          policy->act(env->obs(), n, nullptr, true, block, logp.data(), value.data());
-          demo_s += std::chrono::duration<double>(clock::now() - d0).count();
-        }
-        env->step(block);
-        steps += n;
-        b = (b + 1) % blocks;
-        if ((steps / n) % 8 == 0 &&
-            std::chrono::duration<double>(clock::now() - t0).count() >= seconds)
-          break;
-      }
-      return std::chrono::duration<double>(clock::now() - t0).count();
-    };
-    int64_t steps = 0;
-    double demo_s = 0.0;
-    run(std::min(0.5, a.seconds / 4), steps,
-        demo_s);  // warm-up: caches, page faults, branch history
-    const double elapsed = run(a.seconds, steps, demo_s);
-    (void)env->take_episodes();
+    const SteppingRate r =
+        measure_stepping_rate(*env, builtin_policy_from_name(a.policy), a.seed, a.seconds);
+    const int n = env->size();
     std::printf("# bench %s n=%d threads=%d policy=%s cpu=\"%s\" cores=%u\n", name.c_str(), n,
                 a.threads, a.policy.c_str(), cpu_model().c_str(),
                 std::thread::hardware_concurrency());
-    std::printf("steps=%lld seconds=%.3f demonstrator_share=%.3f\n", static_cast<long long>(steps),
-                elapsed, elapsed > 0 ? demo_s / elapsed : 0.0);
-    std::printf("env_steps_per_s=%.0f\n", static_cast<double>(steps) / elapsed);
+    std::printf("steps=%lld seconds=%.3f demonstrator_share=%.3f\n",
+                static_cast<long long>(r.steps), r.seconds,
+                r.seconds > 0 ? r.policy_seconds / r.seconds : 0.0);
+    std::printf("env_steps_per_s=%.0f\n", r.steps_per_s());
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taskphase %s: %s\n", argv[0], e.what());

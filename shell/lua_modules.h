@@ -18,6 +18,7 @@ void open_airl_module(lua_State* L);      // taskphase.airl/load_airl (shell/lua
 // taskphase.ddpg/td3/her/load_off_policy (shell/lua_off_policy.cpp)
 void open_off_policy_module(lua_State* L);
 void open_mpi_module(lua_State* L);  // taskphase.mpi: rank, size, world (shell/lua_mpi.cpp)
+void open_bench_module(lua_State* L);  // taskphase.bench: stepping, blas (shell/lua_bench.cpp)
 
 // After a script error on one rank of an MPI job of more than one process: ends every rank
 // (MPI_Abort with `code`), since the others would wait for this one forever. Returns at once in

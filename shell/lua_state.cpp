@@ -24,6 +24,7 @@ void open_modules(lua_State* L) {
   open_airl_module(L);
   open_off_policy_module(L);
   open_mpi_module(L);
+  open_bench_module(L);
 }
 
 // Ctrl-C handling, following the approach of the reference `lua` interpreter: the signal handler

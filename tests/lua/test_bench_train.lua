@@ -22,6 +22,28 @@ t.test("temporal phasing on the tank: stages add up to the loop's wall time", fu
   assert(r.stages.demonstrator > 0, "temporal phasing asks the demonstrator on every step")
   t.eq(r.stages.reward, 0.0, "no reward hook in temporal phasing")
   assert(r.gflops > 0 and r.steps_per_s > 0)
+  -- The limit: env stepping alone plus the products at the BLAS's own rate. Timings on a shared
+  -- machine move, so only what holds under any load is asserted.
+  local l = r.limit
+  assert(l.env_steps_per_s > 0 and l.update_gflops > 0 and l.rollout_gflops > 0, "a limit was not measured")
+  assert(l.steps_per_s > 0 and l.steps_per_s < l.env_steps_per_s, "the limit is below stepping alone")
+  t.near(l.share, r.steps_per_s / l.steps_per_s, 1e-12, "share of the limit")
+end)
+
+t.test("taskphase.bench: the two rates, and bad input by name", function()
+  local s = taskphase.bench.stepping("tank", { n = 8, seconds = 0.05 })
+  assert(s.env_steps_per_s > 0 and s.steps > 0 and s.steps % 8 == 0, "stepping measured nothing")
+  t.eq(s.policy_share, 0.0, "random actions are drawn before the timing")
+  local d = taskphase.bench.stepping("tank", { n = 8, seconds = 0.05, policy = "demonstrator" })
+  assert(d.policy_share > 0, "the demonstrator acts inside the timing")
+  assert(taskphase.bench.blas { nets = { { 8, 16, 2 } }, batch = 64, reps = 2 } > 0)
+  t.raises(function() taskphase.bench.stepping("tank", { n = 8, policy = "greedy" }) end, "policy")
+  t.raises(function() taskphase.bench.stepping("tank", { n = 8, speed = 2 }) end, "speed")
+  t.raises(function() taskphase.bench.stepping("nowhere", { n = 8 }) end, "nowhere")
+  t.raises(function() taskphase.bench.blas { nets = { { 8, 16 } }, batch = 0 } end, "batch")
+  t.raises(function() taskphase.bench.blas { nets = { { 8 } } } end, "2 widths")
+  t.raises(function() taskphase.bench.blas { nets = { { 8, 4 } }, threds = 2 } end, "threds")
+  t.raises(function() taskphase.bench.blas { nets = { { 8, 1.5 } } } end, "integer")
 end)
 
 t.test("reward phasing times the discriminator as the reward hook", function()
