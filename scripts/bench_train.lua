@@ -98,12 +98,13 @@ local limit_env = env_steps / env_rate
 local limit_policy = (per_sample / 3) * env_steps / (rollout_rate * 1e9)
 local limit_update = per_sample * epochs_samples / (update_rate * 1e9)
 local limit = env_steps / (limit_env + limit_policy + limit_update)
+local limit_without_policy = env_steps / (limit_env + limit_update)  -- stepping and epochs only
 
 local result = { env_steps = env_steps, wall = wall, steps_per_s = env_steps / wall, gflops = gflops,
   stages = { env = envs, policy = pol, demonstrator = demo, collect_rest = collect - envs - pol - demo,
     reward = reward, gae = gae, update = update, store = store,
     other = wall - collect - reward - gae - update - store },
-  limit = { steps_per_s = limit, env_steps_per_s = env_rate, update_gflops = update_rate,
+  limit = { steps_per_s = limit, without_policy = limit_without_policy, env_steps_per_s = env_rate, update_gflops = update_rate,
     rollout_gflops = rollout_rate, share = (env_steps / wall) / limit } }
 print(("bench train: %s %s preset=%s, %d iterations of %d steps (%d instances), %d thread(s), first %d left out")
   :format(method, domain, preset, iterations, steps, n, args.threads or 1, skip))
@@ -120,7 +121,8 @@ row("GAE and batch preparation", gae)
 row("PPO epochs", update, ("%.1f GFLOP/s (%.2f MFLOP per sample)"):format(gflops, per_sample / 1e6))
 row("store and checkpoints", store)
 row("other", wall - collect - reward - gae - update - store)
-print(("limit: %.0f env-steps/s; training runs at %.1f %% of it"):format(limit, 100 * result.limit.share))
+print(("limit: %.0f env-steps/s; training runs at %.1f %% of it (%.1f %% of %.0f, stepping and epochs alone)")
+  :format(limit, 100 * result.limit.share, 100 * env_steps / wall / limit_without_policy, limit_without_policy))
 print(("  env stepping alone          %8.3f s  %.0f env-steps/s (random actions, %d instances, %d thread(s))")
   :format(limit_env, env_rate, n, threads))
 print(("  policy at the BLAS's rate   %8.3f s  %.1f GFLOP/s on batches of %d")
