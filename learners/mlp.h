@@ -103,7 +103,7 @@ class Mlp {
   // forward()'s outputs (up to the last bits: the BLAS picks its kernels by a product's shape;
   // deterministic, since the blocks depend only on n and the network), computed in blocks of
   // columns whose activations stay in the core's cache instead of streaming a
-  // (width x n) matrix through memory per layer: 1.2x on the (512, 512) tank network at batch
+  // (width x n) matrix through memory per layer: 1.3x on the (512, 512) tank network at batch
   // 20480 (docs/benchmarks.md). No backward() may follow (the hidden activations are those of
   // the last block only).
   void evaluate(const S* params, const S* x, int n) {
