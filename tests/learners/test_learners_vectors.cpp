@@ -390,7 +390,7 @@ void expect_close(const std::vector<float>& a, const std::vector<float>& b, cons
   EXPECT_LE(worst, 1e-5f * scale) << what << " " << gemm_backend();
 }
 
-TEST(Mlp, BlockedEvaluateEqualsForwardBitForBit) {
+TEST(Mlp, BlockedEvaluateMatchesForward) {
   for (Activation act : {Activation::tanh, Activation::relu}) {
     MlpShape shape;
     shape.in = 19;
