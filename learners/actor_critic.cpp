@@ -171,23 +171,7 @@ void ActorCritic::forward(const float* obs, int M, bool need_mean, bool need_val
   const float* p = params_.data();
   const int od = def_.obs_dim, A = def_.act_dim;
   if (!def_.shared) {
-    auto critics = [&] {
-      if (need_value) critic_.forward(p + critic_off_, obs, M);
-      if (need_int) int_critic_.forward(p + int_off_, obs, M);
-    };
-    const bool any_critic = need_value || need_int;
-    if (need_mean && any_critic) {
-      run_lanes(2, [&](int lane) {
-        if (lane == 0)
-          actor_.forward(p + actor_off_, obs, M);
-        else
-          critics();
-      });
-    } else if (need_mean) {
-      actor_.forward(p + actor_off_, obs, M);
-    } else {
-      critics();
-    }
+    separate_passes(obs, M, need_mean, need_value, need_int, false);
     return;
   }
   if (mean_buf_.size() < size_t(M) * A) {
@@ -223,18 +207,33 @@ void ActorCritic::evaluate(const float* obs, int M, bool need_mean, bool need_va
     forward(obs, M, need_mean, need_value);
     return;
   }
+  separate_passes(obs, M, need_mean, need_value, false, true);
+}
+
+void ActorCritic::separate_passes(const float* obs, int M, bool need_mean, bool need_value,
+                                  bool need_int, bool evaluate_only) {
   const float* p = params_.data();
-  if (need_mean && need_value) {
+  auto pass = [&](Mlp<float>& net, size_t off) {
+    if (evaluate_only)
+      net.evaluate(p + off, obs, M);
+    else
+      net.forward(p + off, obs, M);
+  };
+  auto critics = [&] {
+    if (need_value) pass(critic_, critic_off_);
+    if (need_int) pass(int_critic_, int_off_);
+  };
+  if (need_mean && (need_value || need_int)) {
     run_lanes(2, [&](int lane) {
       if (lane == 0)
-        actor_.evaluate(p + actor_off_, obs, M);
+        pass(actor_, actor_off_);
       else
-        critic_.evaluate(p + critic_off_, obs, M);
+        critics();
     });
   } else if (need_mean) {
-    actor_.evaluate(p + actor_off_, obs, M);
-  } else if (need_value) {
-    critic_.evaluate(p + critic_off_, obs, M);
+    pass(actor_, actor_off_);
+  } else {
+    critics();
   }
 }
 

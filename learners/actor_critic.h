@@ -122,6 +122,11 @@ class ActorCritic : public BatchPolicy {
   double train_flops() const;  // forward + weight gradients + input gradients (not the first's)
 
  private:
+  // Separate topology: the actor on lane 0, the critics on lane 1, each a training forward or,
+  // with evaluate_only, Mlp::evaluate.
+  void separate_passes(const float* obs, int M, bool need_mean, bool need_value, bool need_int,
+                       bool evaluate_only);
+
   struct Chunk {
     Mlp<float> trunk, mean_head, value_head, int_head;
     std::vector<float> grad;              // lane 1's private gradient buffer (lane 0 writes grads_)

@@ -57,17 +57,13 @@ struct Workload {
   int reps_upd;
 };
 
-// Seconds per batch of the BLAS alone on the forward's products of the workload's actor and
-// critic.
-double gemm_only_seconds(const Workload& w, ThreadPool& pool, int reps) {
+// The widths of the workload's actor and critic, as blas_mlp_gflops takes them.
+std::vector<std::vector<int>> workload_nets(const Workload& w) {
   std::vector<int> actor{w.obs}, critic{w.obs};
   for (int h : w.hidden) actor.push_back(h), critic.push_back(h);
   actor.push_back(w.act);
   critic.push_back(1);
-  double flops = 0;
-  for (const auto& dims : {actor, critic})
-    for (size_t l = 0; l + 1 < dims.size(); ++l) flops += 2.0 * dims[l] * dims[l + 1] * w.batch;
-  return flops / 1e9 / blas_mlp_gflops({actor, critic}, w.batch, pool, reps);
+  return {actor, critic};
 }
 
 void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& pool, std::FILE* out) {
@@ -131,16 +127,16 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
     const double med = median(times), best = *std::min_element(times.begin(), times.end());
     // The same products through the BLAS alone (separate networks only: the shared trunk's
     // lanes split columns instead).
-    const double gemm = opt.shared ? 0.0 : gemm_only_seconds(w, pool, reps);
+    const double gemm = opt.shared ? 0.0 : blas_mlp_gflops(workload_nets(w), B, pool, reps);
+    const double gflops = fwd_flops * B / med / 1e9;
     std::fprintf(out,
                  "taskphase_fwd_%s_b%d%s samples_per_s=%.6g ms_per_batch=%.6g "
                  "best_samples_per_s=%.6g gflop_per_s=%.6g other_load_cores=%.6g reps=%d "
                  "cpu_ms_per_batch=%.6g",
-                 w.tag.c_str(), B, suffix.c_str(), B / med, med * 1e3, B / best,
-                 fwd_flops * B / med / 1e9, load, reps, cpu * 1e3);
+                 w.tag.c_str(), B, suffix.c_str(), B / med, med * 1e3, B / best, gflops, load, reps,
+                 cpu * 1e3);
     if (gemm > 0)
-      std::fprintf(out, " gemm_only_gflop_per_s=%.6g of_gemm_only=%.4g", fwd_flops * B / gemm / 1e9,
-                   gemm / med);
+      std::fprintf(out, " gemm_only_gflop_per_s=%.6g of_gemm_only=%.4g", gemm, gflops / gemm);
     std::fprintf(out, "\n");
     std::fflush(out);
   }

@@ -4,7 +4,6 @@
 // A thin translation for scripts/bench_train.lua, which turns the two rates into the limit of a
 // preset (docs/benchmarks.md).
 #include <memory>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -47,34 +46,30 @@ int l_stepping(lua_State* L) {
   return 1;
 }
 
-int integer_field(lua_State* L, int idx, const char* key, int def, int lo, int hi) {
-  lua_getfield(L, idx, key);
-  int v = def;
-  if (!lua_isnil(L, -1)) {
-    if (!lua_isinteger(L, -1))
-      luaL_error(L, "taskphase.bench.blas: %s must be an integer in [%d, %d]", key, lo, hi);
-    const lua_Integer x = lua_tointeger(L, -1);
-    if (x < lo || x > hi)
-      luaL_error(L, "taskphase.bench.blas: %s = %d is out of range; allowed [%d, %d]", key, int(x),
-                 lo, hi);
-    v = int(x);
-  }
-  lua_pop(L, 1);
-  return v;
-}
-
 // ---- taskphase.bench.blas{nets = {{in, h1, ..., out}, ...}, batch=, threads=, reps=} ----
 // -> GFLOP/s of the networks' forward products alone (learners/ppo_bench.h blas_mlp_gflops)
 int l_blas(lua_State* L) {
   luaL_checktype(L, 1, LUA_TTABLE);
-  static const std::set<std::string> known{"nets", "batch", "threads", "reps"};
+  // Every option but `nets` (a list of lists, which a Config does not hold) goes through Config,
+  // so ranges and unknown keys are checked and named as everywhere else.
+  lua_newtable(L);
+  const int opts = lua_gettop(L);
   lua_pushnil(L);
   while (lua_next(L, 1) != 0) {
-    lua_pop(L, 1);
-    if (lua_type(L, -1) != LUA_TSTRING || !known.count(lua_tostring(L, -1)))
-      luaL_error(L, "taskphase.bench.blas: unknown key '%s'; known: batch, nets, reps, threads",
-                 luaL_tolstring(L, -1, nullptr));
+    if (lua_type(L, -2) == LUA_TSTRING && std::string(lua_tostring(L, -2)) == "nets") {
+      lua_pop(L, 1);
+      continue;
+    }
+    lua_pushvalue(L, -2);
+    lua_insert(L, -2);
+    lua_settable(L, opts);
   }
+  const Config cfg = config_from_table(L, opts);
+  lua_pop(L, 1);
+  const int batch = static_cast<int>(cfg.integer("batch", 2048, 1, 1 << 20));
+  const int threads = static_cast<int>(cfg.integer("threads", 1, 1, 256));
+  const int reps = static_cast<int>(cfg.integer("reps", 5, 1, 1000));
+  cfg.reject_unknown("taskphase.bench.blas");
   std::vector<std::vector<int>> nets;
   lua_getfield(L, 1, "nets");
   if (!lua_istable(L, -1))
@@ -94,9 +89,6 @@ int l_blas(lua_State* L) {
     lua_pop(L, 1);
   }
   lua_pop(L, 1);
-  const int batch = integer_field(L, 1, "batch", 2048, 1, 1 << 20);
-  const int threads = integer_field(L, 1, "threads", 1, 1, 256);
-  const int reps = integer_field(L, 1, "reps", 5, 1, 1000);
   ThreadPool pool(threads);
   lua_pushnumber(L, blas_mlp_gflops(nets, batch, pool, reps));
   return 1;
