@@ -172,6 +172,7 @@ void Airl::report(std::vector<std::pair<std::string, double>>& out) const {
   out.emplace_back("logit_policy", stats_.logit_policy);
   out.emplace_back("disc_steps", stats_.disc_steps);
   out.emplace_back("disc_skipped", stats_.disc_skipped);
+  out.emplace_back("disc_gflop", stats_.disc_gflop);
   if (def_.grad_penalty > 0) out.emplace_back("disc_gp", stats_.disc_gp);
   if (stats_.dense_auc >= 0) out.emplace_back("dense_auc", stats_.dense_auc);
   if (stats_.f_auc >= 0) out.emplace_back("f_auc", stats_.f_auc);
@@ -525,6 +526,7 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
   const size_t total = size_t(ro.T) * ro.N;
   stats_ = AirlStats{};
   stats_.dense_weight = 1.0 - beta;
+  const double flops_before = disc_.flops() + lane1_.flops();
   dense_.assign(total, 0.0f);
   if (1.0 - beta > 0.0) {
     if (updates_ == 0 && !norm_fitted_) {
@@ -597,6 +599,7 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
   for (size_t k = 0; k < total; ++k) mixed += ro.rewards[k];
   stats_.mixed_reward_mean = total ? mixed / double(total) : 0.0;
   stats_.updates = updates_;
+  stats_.disc_gflop = (disc_.flops() + lane1_.flops() - flops_before) * 1e-9;
   average_stats();
 }
 

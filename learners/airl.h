@@ -94,6 +94,7 @@ class AirlDiscriminator {
     std::copy(s2, s2 + od * M, hin_.begin() + od * M);
     g_.forward(params_.data() + g_offset(), hin_.data(), M);
     h_.forward(params_.data() + h_offset(), hin_.data(), 2 * M);  // h(s) and h(s') in one pass
+    flops_ += (g_.shape().forward_flops() + 2.0 * h_.shape().forward_flops()) * M;
     f_.resize(M);
     logit_.resize(M);
     const S* g = g_.output();
@@ -158,7 +159,11 @@ class AirlDiscriminator {
                 nullptr);
     h_.backward(params_.data() + h_offset(), grads_.data() + h_offset(), hin_.data(), 2 * M,
                 dh_.data(), nullptr);
+    flops_ += (g_.shape().backward_flops(false) + 2.0 * h_.shape().backward_flops(false)) * M;
   }
+
+  // Matrix-multiply FLOPs of every forward and backward so far (the benchmarks' work count).
+  double flops() const { return flops_; }
 
  private:
   int obs_dim_ = 0;
@@ -167,6 +172,7 @@ class AirlDiscriminator {
   AlignedVector<S> params_, grads_, hin_, dg_, dh_;
   std::vector<S> f_, logit_;
   std::vector<double> dl_;
+  double flops_ = 0;
 };
 
 enum class DenseForm { softplus, logit, f };
@@ -281,6 +287,9 @@ struct AirlStats {
   // demonstrator transitions (log pi of the current policy) against this rollout's. -1 when off.
   double dense_auc = -1, f_auc = -1;
   double disc_gp = 0;  // mean gradient-penalty term of the steps taken
+  // GFLOP of the discriminator's products in the call (updates, R_d of the rollout, the AUC's
+  // expert scores; both lanes): what `bench train` sets against the BLAS's rate. This rank's.
+  double disc_gflop = 0;
 };
 
 // Accuracy of the current discriminator on a set of labelled transitions (no update).

@@ -22,6 +22,7 @@ ExpertBuffer ExpertBuffer::from_rollout(Rollout demonstrations) {
     throw std::invalid_argument("expert buffer needs at least 1 transition");
   ExpertBuffer b;
   b.data_ = std::move(demonstrations);
+  b.checksum_ = b.sum_values();
   return b;
 }
 
@@ -65,6 +66,7 @@ ExpertBuffer ExpertBuffer::collect(VecEnv& env, int64_t transitions) {
   }
   std::copy(env.obs(), env.obs() + static_cast<size_t>(N) * od, r.last_obs.begin());
   r.env_steps = steps * N;
+  b.checksum_ = b.sum_values();
   return b;
 }
 
@@ -75,7 +77,7 @@ double ExpertBuffer::mean_episode_return() const {
   return s / static_cast<double>(data_.episodes.size());
 }
 
-double ExpertBuffer::checksum() const {
+double ExpertBuffer::sum_values() const {
   double s = 0.0;
   for (float v : data_.obs) s += v;
   for (float v : data_.actions) s += v;

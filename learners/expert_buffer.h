@@ -48,11 +48,15 @@ class ExpertBuffer {
   const std::vector<EpisodeRecord>& episodes() const { return data_.episodes; }
   double mean_episode_return() const;
   // Sum of every stored value in double, in storage order: a fingerprint that lets a reloaded
-  // discriminator check it is paired with the same demonstrations.
-  double checksum() const;
+  // discriminator check it is paired with the same demonstrations. Summed once, when the
+  // buffer is made (every AIRL checkpoint records it; the buffer never changes after).
+  double checksum() const { return checksum_; }
 
  private:
+  double sum_values() const;
+
   Rollout data_;
+  double checksum_ = 0.0;
 };
 
 }  // namespace tp

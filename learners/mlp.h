@@ -56,6 +56,11 @@ struct MlpShape {
     for (int l = 0; l < layers(); ++l) f += 2.0 * layer_in(l) * layer_out(l);
     return f;
   }
+  // The same for backward(): every layer's weight gradient and every input gradient but the
+  // first layer's unless `input_grad`.
+  double backward_flops(bool input_grad) const {
+    return 2.0 * forward_flops() - (input_grad ? 0.0 : 2.0 * layer_in(0) * layer_out(0));
+  }
 };
 
 // Activations are column-major features x batch, so sample j is column j and a layer is one

@@ -70,10 +70,11 @@ local threads = args.threads or 1
 
 -- The preset's limit on this machine: its environment stepping alone (random actions, the
 -- preset's instances and threads: `taskphase bench`'s loop) plus the policy's forward passes
--- during the rollout and PPO's epochs, both at the rate the BLAS reaches alone on the same
--- products and batch (the networks spread over the threads as the learner's lanes are). The
--- demonstrator, AIRL, GAE and the store are not in it: a run that spends time there is further
--- from its limit.
+-- during the rollout, PPO's epochs and (reward phasing) the AIRL discriminator's products, each
+-- at the rate the BLAS reaches alone on the same products and batch (the networks spread over
+-- the threads as the learners' lanes are). The demonstrator, the policy's log-probabilities of
+-- the discriminator's expert rows, GAE and the store are not in it: a run that spends time there
+-- is further from its limit.
 local function nets_of(batch)
   local actor, critic = { probe.obs_dim }, { probe.obs_dim }
   for _, h in ipairs(hidden) do actor[#actor + 1], critic[#critic + 1] = h, h end
@@ -97,15 +98,35 @@ local update_rate, rollout_rate = blas_rate(minibatch), blas_rate(n)
 local limit_env = env_steps / env_rate
 local limit_policy = (per_sample / 3) * env_steps / (rollout_rate * 1e9)
 local limit_update = per_sample * epochs_samples / (update_rate * 1e9)
-local limit = env_steps / (limit_env + limit_policy + limit_update)
+
+-- AIRL: the discriminator counts its own products (disc_gflop: its updates, the rollout's R_d and
+-- the AUC's expert scores); the BLAS's rate is taken on g's layers at one lane's batch (h has
+-- the same layers on twice the rows).
+local disc_gflop, disc_rate, limit_airl = total("disc_gflop"), 0, 0
+if p.airl then
+  local airl = {}
+  for k, v in pairs(p.airl) do airl[k] = v end
+  for k, v in pairs(args.airl or {}) do airl[k] = v end
+  local g = { probe.obs_dim }
+  for _, h in ipairs(airl.hidden or { 128, 128 }) do g[#g + 1] = h end
+  g[#g + 1] = 1
+  local rows = 2 * math.min(airl.batch or 1024, steps)  -- a step's policy and expert rows
+  local lanes = threads > 1 and { g, g } or { g }
+  disc_rate = taskphase.bench.blas { nets = lanes, batch = rows // #lanes, threads = threads, reps = 5 }
+  limit_airl = disc_gflop / disc_rate
+end
+local limit = env_steps / (limit_env + limit_policy + limit_update + limit_airl)
+local limit_without_airl = env_steps / (limit_env + limit_policy + limit_update)
 local limit_without_policy = env_steps / (limit_env + limit_update)  -- stepping and epochs only
 
 local result = { env_steps = env_steps, wall = wall, steps_per_s = env_steps / wall, gflops = gflops,
   stages = { env = envs, policy = pol, demonstrator = demo, collect_rest = collect - envs - pol - demo,
     reward = reward, gae = gae, update = update, store = store,
     other = wall - collect - reward - gae - update - store },
-  limit = { steps_per_s = limit, without_policy = limit_without_policy, env_steps_per_s = env_rate, update_gflops = update_rate,
-    rollout_gflops = rollout_rate, share = (env_steps / wall) / limit } }
+  disc_gflops = reward > 0 and disc_gflop / reward or 0,
+  limit = { steps_per_s = limit, without_policy = limit_without_policy, without_airl = limit_without_airl,
+    env_steps_per_s = env_rate, update_gflops = update_rate, rollout_gflops = rollout_rate, disc_gflops = disc_rate,
+    share = (env_steps / wall) / limit } }
 print(("bench train: %s %s preset=%s, %d iterations of %d steps (%d instances), %d thread(s), first %d left out")
   :format(method, domain, preset, iterations, steps, n, args.threads or 1, skip))
 print(("training: %.0f env-steps/s (%.2f s for %d steps)"):format(env_steps / wall, wall, math.floor(env_steps)))
@@ -116,19 +137,28 @@ row("env stepping", envs, ("%.0f env-steps/s of stepping alone"):format(env_step
 row("policy during rollout", pol, ("%.0f samples/s"):format(env_steps / math.max(pol, 1e-9)))
 row("demonstrator and mixer", demo)
 row("rest of collection", collect - envs - pol - demo)
-row("reward hook (AIRL)", reward)
+row("reward hook (AIRL)", reward, disc_gflop > 0 and ("%.1f GFLOP/s in the discriminator's products (%.2f GFLOP per iteration)")
+  :format(result.disc_gflops, disc_gflop / (iterations - skip)) or nil)
 row("GAE and batch preparation", gae)
 row("PPO epochs", update, ("%.1f GFLOP/s (%.2f MFLOP per sample)"):format(gflops, per_sample / 1e6))
 row("store and checkpoints", store)
 row("other", wall - collect - reward - gae - update - store)
 print(("limit: %.0f env-steps/s; training runs at %.1f %% of it (%.1f %% of %.0f, stepping and epochs alone)")
   :format(limit, 100 * result.limit.share, 100 * env_steps / wall / limit_without_policy, limit_without_policy))
+if p.airl then
+  print(("  (%.1f %% of %.0f without the discriminator in the limit)"):format(100 * env_steps / wall / limit_without_airl,
+    limit_without_airl))
+end
 print(("  env stepping alone          %8.3f s  %.0f env-steps/s (random actions, %d instances, %d thread(s))")
   :format(limit_env, env_rate, n, threads))
 print(("  policy at the BLAS's rate   %8.3f s  %.1f GFLOP/s on batches of %d")
   :format(limit_policy, rollout_rate, n))
 print(("  PPO epochs at the BLAS's rate %6.3f s  %.1f GFLOP/s on minibatches of %d (the epochs ran at %.0f %% of it)")
   :format(limit_update, update_rate, minibatch, 100 * gflops / update_rate))
+if p.airl then
+  print(("  AIRL at the BLAS's rate     %8.3f s  %.1f GFLOP/s on the discriminator's layers (its products ran at %.0f %% of it)")
+    :format(limit_airl, disc_rate, 100 * result.disc_gflops / disc_rate))
+end
 db:close()
 os.remove(db_path)
 return result

@@ -49,6 +49,10 @@ end)
 t.test("reward phasing times the discriminator as the reward hook", function()
   local r = bench { method = "reward", domain = "pickplace", iterations = 3, skip = 1, n = 4, steps = 256 }
   assert(r.stages.reward > 0, "AIRL's time was not counted")
+  -- The discriminator's products are in the limit at the BLAS's rate, so the limit is below the
+  -- one without them.
+  assert(r.disc_gflops > 0 and r.limit.disc_gflops > 0, "the discriminator's products were not counted")
+  assert(r.limit.steps_per_s < r.limit.without_airl, "the discriminator is missing from the limit")
   t.eq(r.stages.demonstrator, 0.0, "reward phasing does not ask the demonstrator while collecting")
 end)
 
