@@ -173,6 +173,7 @@ void Airl::report(std::vector<std::pair<std::string, double>>& out) const {
   out.emplace_back("disc_steps", stats_.disc_steps);
   out.emplace_back("disc_skipped", stats_.disc_skipped);
   out.emplace_back("disc_gflop", stats_.disc_gflop);
+  out.emplace_back("disc_logp_rows", double(stats_.logp_rows));
   if (def_.grad_penalty > 0) out.emplace_back("disc_gp", stats_.disc_gp);
   if (stats_.dense_auc >= 0) out.emplace_back("dense_auc", stats_.dense_auc);
   if (stats_.f_auc >= 0) out.emplace_back("f_auc", stats_.f_auc);
@@ -279,6 +280,7 @@ void Airl::gather_expert(const ExpertBuffer& e, const int64_t* idx, int M, Batch
   }
   // log pi_current(a_E | s_E) on raw observations, without gradient.
   policy.log_prob(&s_[base * od], act_.data(), M, &logp_[base]);
+  logp_rows_ += M;
 }
 
 template <class F>
@@ -527,6 +529,7 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
   stats_ = AirlStats{};
   stats_.dense_weight = 1.0 - beta;
   const double flops_before = disc_.flops() + lane1_.flops();
+  const int64_t logp_rows_before = logp_rows_;
   dense_.assign(total, 0.0f);
   if (1.0 - beta > 0.0) {
     if (updates_ == 0 && !norm_fitted_) {
@@ -600,6 +603,7 @@ void Airl::process(Rollout& ro, BatchPolicy& policy, double beta) {
   stats_.mixed_reward_mean = total ? mixed / double(total) : 0.0;
   stats_.updates = updates_;
   stats_.disc_gflop = (disc_.flops() + lane1_.flops() - flops_before) * 1e-9;
+  stats_.logp_rows = logp_rows_ - logp_rows_before;
   average_stats();
 }
 

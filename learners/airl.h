@@ -290,6 +290,9 @@ struct AirlStats {
   // GFLOP of the discriminator's products in the call (updates, R_d of the rollout, the AUC's
   // expert scores; both lanes): what `bench train` sets against the BLAS's rate. This rank's.
   double disc_gflop = 0;
+  // Expert rows whose log pi(a|s) the call asked of the policy (the policy's share of AIRL's
+  // work: one actor forward pass per row).
+  int64_t logp_rows = 0;
 };
 
 // Accuracy of the current discriminator on a set of labelled transitions (no update).
@@ -408,6 +411,7 @@ class Airl : public RewardHook {
   RewardMixer mixer_;
   AirlStats stats_;
   int64_t updates_ = 0;
+  int64_t logp_rows_ = 0;        // expert rows sent to the policy's log_prob, in all (a work count)
   int64_t rollouts_ = 0;         // process() calls that trained (or would have, for update_every)
   Rng noise_rng_;                // input noise and the penalty's directions (own stream: the
                                  // sampling stream stays as it was without them)

@@ -100,9 +100,11 @@ local limit_policy = (per_sample / 3) * env_steps / (rollout_rate * 1e9)
 local limit_update = per_sample * epochs_samples / (update_rate * 1e9)
 
 -- AIRL: the discriminator counts its own products (disc_gflop: its updates, the rollout's R_d and
--- the AUC's expert scores); the BLAS's rate is taken on g's layers at one lane's batch (h has
--- the same layers on twice the rows).
+-- the AUC's expert scores) and the expert rows whose log-probabilities it asked of the policy
+-- (one forward pass of the actor each); the BLAS's rate is taken on g's layers at one lane's
+-- batch (h has the same layers on twice the rows) and on the actor at a step's expert rows.
 local disc_gflop, disc_rate, limit_airl = total("disc_gflop"), 0, 0
+local logp_gflop, logp_rate = 0, 0
 if p.airl then
   local airl = {}
   for k, v in pairs(p.airl) do airl[k] = v end
@@ -113,7 +115,10 @@ if p.airl then
   local rows = 2 * math.min(airl.batch or 1024, steps)  -- a step's policy and expert rows
   local lanes = threads > 1 and { g, g } or { g }
   disc_rate = taskphase.bench.blas { nets = lanes, batch = rows // #lanes, threads = threads, reps = 5 }
-  limit_airl = disc_gflop / disc_rate
+  local actor = nets_of(1)[1]  -- the separate topology's actor, or the shared trunk with its heads
+  logp_gflop = total("disc_logp_rows") * 2 * (trunk + last * (actor[#actor])) / 1e9
+  logp_rate = taskphase.bench.blas { nets = { actor }, batch = rows // 2, threads = 1, reps = 5 }
+  limit_airl = disc_gflop / disc_rate + logp_gflop / logp_rate
 end
 local limit = env_steps / (limit_env + limit_policy + limit_update + limit_airl)
 local limit_without_airl = env_steps / (limit_env + limit_policy + limit_update)
@@ -123,9 +128,10 @@ local result = { env_steps = env_steps, wall = wall, steps_per_s = env_steps / w
   stages = { env = envs, policy = pol, demonstrator = demo, collect_rest = collect - envs - pol - demo,
     reward = reward, gae = gae, update = update, store = store,
     other = wall - collect - reward - gae - update - store },
-  disc_gflops = reward > 0 and disc_gflop / reward or 0,
+  disc_gflops = reward > 0 and (disc_gflop + logp_gflop) / reward or 0,
   limit = { steps_per_s = limit, without_policy = limit_without_policy, without_airl = limit_without_airl,
-    env_steps_per_s = env_rate, update_gflops = update_rate, rollout_gflops = rollout_rate, disc_gflops = disc_rate,
+    env_steps_per_s = env_rate, update_gflops = update_rate, rollout_gflops = rollout_rate,
+    disc_gflops = disc_rate, logp_gflops = logp_rate,
     share = (env_steps / wall) / limit } }
 print(("bench train: %s %s preset=%s, %d iterations of %d steps (%d instances), %d thread(s), first %d left out")
   :format(method, domain, preset, iterations, steps, n, args.threads or 1, skip))
@@ -137,8 +143,9 @@ row("env stepping", envs, ("%.0f env-steps/s of stepping alone"):format(env_step
 row("policy during rollout", pol, ("%.0f samples/s"):format(env_steps / math.max(pol, 1e-9)))
 row("demonstrator and mixer", demo)
 row("rest of collection", collect - envs - pol - demo)
-row("reward hook (AIRL)", reward, disc_gflop > 0 and ("%.1f GFLOP/s in the discriminator's products (%.2f GFLOP per iteration)")
-  :format(result.disc_gflops, disc_gflop / (iterations - skip)) or nil)
+row("reward hook (AIRL)", reward, disc_gflop > 0 and
+  ("%.1f GFLOP/s in the products (discriminator %.2f, policy's log-probabilities %.2f GFLOP per iteration)")
+  :format(result.disc_gflops, disc_gflop / (iterations - skip), logp_gflop / (iterations - skip)) or nil)
 row("GAE and batch preparation", gae)
 row("PPO epochs", update, ("%.1f GFLOP/s (%.2f MFLOP per sample)"):format(gflops, per_sample / 1e6))
 row("store and checkpoints", store)
@@ -156,8 +163,8 @@ print(("  policy at the BLAS's rate   %8.3f s  %.1f GFLOP/s on batches of %d")
 print(("  PPO epochs at the BLAS's rate %6.3f s  %.1f GFLOP/s on minibatches of %d (the epochs ran at %.0f %% of it)")
   :format(limit_update, update_rate, minibatch, 100 * gflops / update_rate))
 if p.airl then
-  print(("  AIRL at the BLAS's rate     %8.3f s  %.1f GFLOP/s on the discriminator's layers (its products ran at %.0f %% of it)")
-    :format(limit_airl, disc_rate, 100 * result.disc_gflops / disc_rate))
+  print(("  AIRL at the BLAS's rate     %8.3f s  %.1f GFLOP/s on the discriminator's layers, %.1f on the actor's (AIRL ran at %.0f %% of it)")
+    :format(limit_airl, disc_rate, logp_rate, 100 * limit_airl / math.max(reward, 1e-12)))
 end
 db:close()
 os.remove(db_path)

@@ -230,6 +230,7 @@ int a_stats(lua_State* L) {
   set_integer(L, "disc_skipped", s.disc_skipped);
   set_number(L, "disc_gp", s.disc_gp);
   set_number(L, "disc_gflop", s.disc_gflop);
+  set_integer(L, "disc_logp_rows", s.logp_rows);
   set_number(L, "dense_raw_mean", s.dense_raw_mean);
   if (s.dense_auc >= 0) set_number(L, "dense_auc", s.dense_auc);
   if (s.f_auc >= 0) set_number(L, "f_auc", s.f_auc);

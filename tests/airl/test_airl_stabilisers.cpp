@@ -180,9 +180,9 @@ TEST(Airl, UpdateEveryAndSkipAboveControlTheSteps) {
   EXPECT_GT(frozen.stats().disc_loss, 0.0);
 }
 
-// disc_gflop counts the discriminator's products in one process() call, by hand here: obs 1,
-// hidden (32, 32), so a forward row of g (or h) costs 2 (1*32 + 32*32 + 32*1) = 2176 FLOPs and a
-// backward row without the input gradient 2 * 2176 - 2 * 32 = 4288. A step of M = 256 policy and
+// disc_gflop counts the discriminator's products in one process() call (and logp_rows the
+// policy's log-probabilities it asked for), by hand here: obs 1, hidden (32, 32), so a forward
+// row of g (or h) costs 2 (1*32 + 32*32 + 32*1) = 2176 FLOPs and a backward row without the input gradient 2 * 2176 - 2 * 32 = 4288. A step of M = 256 policy and
 // 256 expert rows runs g on 512 rows and h on 1024 (s and s'); the rollout's R_d then runs g on
 // its 8 x 32 = 256 transitions and h on 512, and the AUC's expert scores on the whole 1024-row
 // buffer (g on 1024, h on 2048).
@@ -194,9 +194,12 @@ TEST(Airl, CountsTheDiscriminatorsProducts) {
   const double step = 2176.0 * 1536 + 4288.0 * 1536;
   const double scores = 2176.0 * 768, auc = 2176.0 * 3072;
   EXPECT_DOUBLE_EQ(airl.stats().disc_gflop * 1e9, 4 * step + scores + auc);
+  // The policy's log-probabilities: 256 expert rows per step and the AUC's 1024.
+  EXPECT_EQ(airl.stats().logp_rows, 4 * 256 + 1024);
   // At beta = 1 the discriminator does nothing.
   airl.process(run.collect(32), run.policy, 1.0);
   EXPECT_EQ(airl.stats().disc_gflop, 0.0);
+  EXPECT_EQ(airl.stats().logp_rows, 0);
 }
 
 // warmup = k: the first k rollouts train the discriminator exactly as without it, but the
