@@ -17,11 +17,15 @@ std::string error_text(sqlite3* db, int rc) {
   std::string msg = sqlite3_errmsg(db);
   const int primary = rc & 0xFF;
   if (primary == SQLITE_FULL || primary == SQLITE_IOERR || primary == SQLITE_READONLY ||
-      primary == SQLITE_CORRUPT || primary == SQLITE_NOTADB || primary == SQLITE_CANTOPEN) {
+      primary == SQLITE_CORRUPT || primary == SQLITE_NOTADB || primary == SQLITE_CANTOPEN ||
+      primary == SQLITE_BUSY) {
     const char* file = sqlite3_db_filename(db, "main");
     msg = "database '" + std::string(file && *file ? file : "(in memory)") + "': " + msg;
     if (primary == SQLITE_FULL)
       msg += " (the transaction was rolled back; everything committed before it is kept)";
+    if (primary == SQLITE_BUSY)
+      msg += " (another connection held its write lock longer than the busy timeout: an open "
+             "transaction elsewhere, or a checkpoint far larger than usual being written)";
   }
   return msg;
 }
@@ -38,7 +42,7 @@ Database::Database(const std::string& path, bool readonly) : path_(path) {
     throw SqlError(msg);
   }
   sqlite3_extended_result_codes(db_, 1);
-  sqlite3_busy_timeout(db_, 10000);
+  set_busy_timeout(kBusyTimeoutMs);
   if (readonly &&
       (sqlite3_exec(db_, "SELECT count(*) FROM sqlite_schema", nullptr, nullptr, nullptr) & 0xFF) ==
           SQLITE_CANTOPEN) {
@@ -88,6 +92,10 @@ Database::Database(const std::string& path, bool readonly) : path_(path) {
   exec("PRAGMA foreign_keys=ON");
 }
 
+void Database::set_busy_timeout(int ms) {
+  sqlite3_busy_timeout(db_, ms);
+}
+
 Database::~Database() {
   if (db_) sqlite3_close_v2(db_);
 }
@@ -100,7 +108,7 @@ void Database::exec(const std::string& sql) {
     sqlite3_free(err);
     const int primary = rc & 0xFF;
     if (primary == SQLITE_FULL || primary == SQLITE_IOERR || primary == SQLITE_READONLY ||
-        primary == SQLITE_CANTOPEN)
+        primary == SQLITE_CANTOPEN || primary == SQLITE_BUSY)
       msg = error_text(db_, rc);
     throw SqlError(msg);
   }

@@ -27,10 +27,17 @@ using SqlValue = std::variant<std::monostate, int64_t, double, std::string, Blob
 
 class Statement;
 
-// An open connection. Opening sets WAL journalling, a 10 s busy timeout and foreign keys on.
+// An open connection. Opening sets WAL journalling, the busy timeout below and foreign keys on.
 class Database {
  public:
+  // How long a statement waits for another connection's write lock before it fails. Several
+  // runs may share one database, and one of them writing a checkpoint of an off-policy learner
+  // (its replay buffer: hundreds of MB) on a loaded machine holds the lock for tens of seconds;
+  // waiting is better than a run that dies with its work since the last checkpoint.
+  static constexpr int kBusyTimeoutMs = 600000;
+
   explicit Database(const std::string& path, bool readonly = false);
+  void set_busy_timeout(int ms);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;

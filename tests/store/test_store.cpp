@@ -3,11 +3,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <set>
+#include <thread>
 
 #include "store/results_store.h"
 #include "tests/shell/run_process.h"
@@ -427,6 +430,43 @@ TEST(StoreQueries, ExampleQueriesRun) {
     }
   }
   EXPECT_EQ(files, static_cast<int>(expected.size()));
+}
+
+// Runs share databases: a writer waits while another connection holds the write lock (as when
+// it writes a large checkpoint) and goes on once it is released; one that waits out its busy
+// timeout fails with the database named and what the lock means, its table unchanged.
+TEST(StoreLocking, AWriterWaitsForTheLockAndATimedOutOneSaysWhy) {
+  TempDir dir;
+  const std::string path = dir.file("shared.db");
+  Database a(path), b(path);
+  a.exec("PRAGMA journal_mode=WAL; CREATE TABLE t (x INTEGER)");
+  {
+    Transaction hold(a);
+    a.exec("INSERT INTO t VALUES (1)");
+    b.set_busy_timeout(50);
+    try {
+      b.exec("INSERT INTO t VALUES (2)");
+      FAIL() << "wrote through another connection's write lock";
+    } catch (const SqlError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(path), std::string::npos) << what;
+      EXPECT_NE(what.find("locked"), std::string::npos) << what;
+      EXPECT_NE(what.find("busy timeout"), std::string::npos) << what;
+    }
+    hold.commit();
+  }
+  EXPECT_EQ(scalar_int(b, "SELECT count(*) FROM t"), 1);
+  // With the default timeout the second writer waits for the first to commit.
+  b.set_busy_timeout(Database::kBusyTimeoutMs);
+  auto hold = std::make_unique<Transaction>(a);
+  a.exec("INSERT INTO t VALUES (3)");
+  std::thread release([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    hold->commit();
+  });
+  b.exec("INSERT INTO t VALUES (4)");
+  release.join();
+  EXPECT_EQ(scalar_text(b, "SELECT group_concat(x) FROM (SELECT x FROM t ORDER BY rowid)"), "1,3,4");
 }
 
 TEST(StoreRecovery, DeadWriterIsMarkedInterruptedAndResumable) {
