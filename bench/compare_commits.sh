@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # Speed of two commits in one sitting: builds OLD's taskphase in a scratch worktree and runs
-# `bench ppo`, `bench tank` and `bench pickplace` with both binaries, alternating, ROUNDS times.
+# `bench ppo`, `bench tank` and `bench pickplace` with both binaries, alternating, ROUNDS times;
+# with --train also the training scripts' presets, each binary with its own tree's scripts.
 #
-# usage: bench/compare_commits.sh OLD [NEW_BINARY] [--rounds R]
+# usage: bench/compare_commits.sh OLD [NEW_BINARY] [--rounds R] [--train]
 #   OLD         a commit (e.g. 3ebf5f6, recorded before the layers were rearranged)
 #   NEW_BINARY  default build/shell/taskphase of this tree
+#   --train     also time real training iterations of the presets (the loop's env-steps/s, the
+#               store's train_steps_per_s: collection, reward hook and update, not set-up,
+#               evaluation or the store); a preset is whatever each commit's presets.lua says
 # Prints every measurement and, per line, the ratio new / old of the medians.
 set -u -o pipefail
 
@@ -14,9 +18,11 @@ root="$(cd "$here/.." && pwd)"
 old="$1"; shift
 new="$root/build/shell/taskphase"
 rounds=3
+train=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --rounds) rounds="$2"; shift 2 ;;
+    --train) train=1; shift ;;
     *) new="$1"; shift ;;
   esac
 done
@@ -34,6 +40,9 @@ cases=(
   "tank_random_n4096_t1|bench tank --n 4096 --threads 1 --policy random --seconds 3"
   "tank_demonstrator_n4096_t1|bench tank --n 4096 --threads 1 --policy demonstrator --seconds 3"
   "pickplace_demonstrator_n256_t1|bench pickplace --n 256 --threads 1 --policy demonstrator --seconds 3"
+  "tank_random_n4096_t2|bench tank --n 4096 --threads 2 --policy random --seconds 3"
+  "pickplace_demonstrator_n1024_t1|bench pickplace --n 1024 --threads 1 --policy demonstrator --seconds 3"
+  "pickplace_demonstrator_n1024_t2|bench pickplace --n 1024 --threads 2 --policy demonstrator --seconds 3"
 )
 rate() {  # binary, arguments -> env_steps_per_s
   "$1" $2 2>/dev/null | grep -o 'env_steps_per_s=[0-9.e+]*' | tail -1 | cut -d= -f2
@@ -63,3 +72,29 @@ done | grep -v '^[a-z]* #' | awk '{ split($0, f, " "); side = f[1]; name = f[2];
     m="$(echo "$rest" | sed 's/.*new= *//' | tr ' ' '\n' | grep . | median)"
     echo "$name $rest ratio=$(awk -v a="$m" -v b="$o" 'BEGIN {printf "%.3f", a / b}')"
   done
+
+[ "$train" = 1 ] || exit 0
+# Training: name|script|arguments (budgets of whole iterations: 6 x 20480, 30 x 8192, 30 x 1024).
+train_cases=(
+  "temporal_tank_paper|temporal.lua|domain=tank preset=paper budget=122880"
+  "temporal_tank_quick|temporal.lua|domain=tank preset=quick budget=245760"
+  "reward_tank_quick|reward.lua|domain=tank preset=quick budget=245760"
+  "reward_pickplace_paper|reward.lua|domain=pickplace preset=paper budget=30720"
+)
+train_rate() {  # binary, scripts folder, script, arguments -> the last iteration's train_steps_per_s
+  local db="$scratch/train.db"
+  rm -f "$db" "$db-wal" "$db-shm"
+  "$1" run "$2/$3" $4 threads=1 seed=1 final_eval=0 quiet=true db="$db" >/dev/null 2>&1 || { echo fail; return; }
+  "$1" sql "$db" "SELECT value FROM metrics WHERE key = 'train_steps_per_s' ORDER BY iter DESC LIMIT 1" |
+    grep -E '^ *[0-9.]+(e[+-]?[0-9]+)? *$' | head -1 | tr -d ' '
+}
+for c in "${train_cases[@]}"; do
+  IFS='|' read -r name script args <<<"$c"
+  o=(); n=()
+  for ((r = 0; r < rounds; ++r)); do
+    o+=("$(train_rate "$oldbin" "$scratch/tree/scripts" "$script" "$args")")
+    n+=("$(train_rate "$new" "$root/scripts" "$script" "$args")")
+  done
+  mo="$(printf '%s\n' "${o[@]}" | median)"; mn="$(printf '%s\n' "${n[@]}" | median)"
+  echo "train_$name old=${o[*]} new=${n[*]} ratio=$(awk -v a="$mn" -v b="$mo" 'BEGIN {printf "%.3f", a / b}')"
+done
