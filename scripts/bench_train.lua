@@ -70,11 +70,10 @@ local threads = args.threads or 1
 
 -- The preset's limit on this machine: its environment stepping alone (random actions, the
 -- preset's instances and threads: `taskphase bench`'s loop) plus the policy's forward passes
--- during the rollout, PPO's epochs and (reward phasing) the AIRL discriminator's products, each
--- at the rate the BLAS reaches alone on the same products and batch (the networks spread over
--- the threads as the learners' lanes are). The demonstrator, the policy's log-probabilities of
--- the discriminator's expert rows, GAE and the store are not in it: a run that spends time there
--- is further from its limit.
+-- during the rollout, PPO's epochs and (reward phasing) AIRL's products (below), each at the
+-- rate the BLAS reaches alone on the same products and batch (the networks spread over the
+-- threads as the learners' lanes are). The demonstrator, GAE and the store are not in it: a run
+-- that spends time there is further from its limit.
 local function nets_of(batch)
   local actor, critic = { probe.obs_dim }, { probe.obs_dim }
   for _, h in ipairs(hidden) do actor[#actor + 1], critic[#critic + 1] = h, h end

@@ -24,8 +24,9 @@ std::string error_text(sqlite3* db, int rc) {
     if (primary == SQLITE_FULL)
       msg += " (the transaction was rolled back; everything committed before it is kept)";
     if (primary == SQLITE_BUSY)
-      msg += " (another connection held its write lock longer than the busy timeout: an open "
-             "transaction elsewhere, or a checkpoint far larger than usual being written)";
+      msg +=
+          " (another connection held its write lock longer than the busy timeout: an open "
+          "transaction elsewhere, or a checkpoint far larger than usual being written)";
   }
   return msg;
 }

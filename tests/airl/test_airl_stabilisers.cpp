@@ -182,10 +182,11 @@ TEST(Airl, UpdateEveryAndSkipAboveControlTheSteps) {
 
 // disc_gflop counts the discriminator's products in one process() call (and logp_rows the
 // policy's log-probabilities it asked for), by hand here: obs 1, hidden (32, 32), so a forward
-// row of g (or h) costs 2 (1*32 + 32*32 + 32*1) = 2176 FLOPs and a backward row without the input gradient 2 * 2176 - 2 * 32 = 4288. A step of M = 256 policy and
-// 256 expert rows runs g on 512 rows and h on 1024 (s and s'); the rollout's R_d then runs g on
-// its 8 x 32 = 256 transitions and h on 512, and the AUC's expert scores on the whole 1024-row
-// buffer (g on 1024, h on 2048).
+// row of g (or h) costs 2 (1*32 + 32*32 + 32*1) = 2176 FLOPs and a backward row without the
+// input gradient 2 * 2176 - 2 * 32 = 4288. A step of M = 256 policy and 256 expert rows runs g
+// on 512 rows and h on 1024 (s and s'); the rollout's R_d then runs g on its 8 x 32 = 256
+// transitions and h on 512, and the AUC's expert scores on the whole 1024-row buffer (g on
+// 1024, h on 2048).
 TEST(Airl, CountsTheDiscriminatorsProducts) {
   PolicyRun run(8, 41);
   Airl airl(small_airl_def(8, 42), track_expert(43));

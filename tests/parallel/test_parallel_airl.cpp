@@ -103,8 +103,12 @@ TEST(ParallelAirl, RanksEqualOneProcessOnTheConcatenatedBatch) {
       const double dg = testing::relative_max_diff(out[0].grads, gf);
       const double dp = testing::relative_max_diff(out[0].params, pf);
       std::printf("[K=%d] gradient rel diff %.3g, parameters rel diff %.3g\n", K, dg, dp);
+      // Float rounding of a different summation order, whose size moves with the buffers'
+      // alignment: 5.7e-7 for the parameters in the Release build every time, 5.7e-7 to 1.2e-6
+      // over six runs under AddressSanitizer (its allocator places buffers differently each
+      // run), so both bounds are 1e-5.
       EXPECT_LT(dg, 1e-5) << K;
-      EXPECT_LT(dp, 1e-6) << K;
+      EXPECT_LT(dp, 1e-5) << K;
       EXPECT_NEAR(loss, af.loss, 1e-5 * (1 + std::abs(af.loss)));
     }
 }

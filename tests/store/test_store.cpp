@@ -466,7 +466,8 @@ TEST(StoreLocking, AWriterWaitsForTheLockAndATimedOutOneSaysWhy) {
   });
   b.exec("INSERT INTO t VALUES (4)");
   release.join();
-  EXPECT_EQ(scalar_text(b, "SELECT group_concat(x) FROM (SELECT x FROM t ORDER BY rowid)"), "1,3,4");
+  EXPECT_EQ(scalar_text(b, "SELECT group_concat(x) FROM (SELECT x FROM t ORDER BY rowid)"),
+            "1,3,4");
 }
 
 TEST(StoreRecovery, DeadWriterIsMarkedInterruptedAndResumable) {
