@@ -48,6 +48,11 @@ rate() {  # binary, arguments -> env_steps_per_s
   "$1" $2 2>/dev/null | grep -o 'env_steps_per_s=[0-9.e+]*' | tail -1 | cut -d= -f2
 }
 median() { sort -g | awk '{a[NR]=$1} END {print (NR % 2) ? a[(NR+1)/2] : (a[NR/2] + a[NR/2+1]) / 2}'; }
+report() {  # name, old rates, new rates (space-separated) -> one line with the medians' ratio
+  local mo mn
+  mo="$(tr ' ' '\n' <<<"$2" | grep . | median)"; mn="$(tr ' ' '\n' <<<"$3" | grep . | median)"
+  echo "$1 old=$2 new=$3 ratio=$(awk -v a="$mn" -v b="$mo" 'BEGIN {printf "%.3f", a / b}')"
+}
 
 echo "machine: $(lscpu | sed -n 's/^Model name: *//p'), $(nproc) cores; old $old, new $new"
 for c in "${cases[@]}"; do
@@ -56,8 +61,7 @@ for c in "${cases[@]}"; do
   for ((r = 0; r < rounds; ++r)); do
     o+=("$(rate "$oldbin" "$args")"); n+=("$(rate "$new" "$args")")
   done
-  mo="$(printf '%s\n' "${o[@]}" | median)"; mn="$(printf '%s\n' "${n[@]}" | median)"
-  echo "$name old=${o[*]} new=${n[*]} ratio=$(awk -v a="$mn" -v b="$mo" 'BEGIN {printf "%.3f", a / b}')"
+  report "$name" "${o[*]}" "${n[*]}"
 done
 # The learner: samples/s of each PPO workload, median of the rounds.
 for ((r = 0; r < rounds; ++r)); do
@@ -95,6 +99,5 @@ for c in "${train_cases[@]}"; do
     o+=("$(train_rate "$oldbin" "$scratch/tree/scripts" "$script" "$args")")
     n+=("$(train_rate "$new" "$root/scripts" "$script" "$args")")
   done
-  mo="$(printf '%s\n' "${o[@]}" | median)"; mn="$(printf '%s\n' "${n[@]}" | median)"
-  echo "train_$name old=${o[*]} new=${n[*]} ratio=$(awk -v a="$mn" -v b="$mo" 'BEGIN {printf "%.3f", a / b}')"
+  report "train_$name" "${o[*]}" "${n[*]}"
 done

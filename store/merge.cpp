@@ -111,7 +111,7 @@ std::unique_ptr<Database> open_input(const std::string& path, int busy_timeout_m
   } catch (const SqlError& e) {
     throw MergeError(std::string(e.what()));
   }
-  sqlite3_busy_timeout(db->handle(), busy_timeout_ms);
+  db->set_busy_timeout(busy_timeout_ms);
   check_results_database(*db, path);
   return db;
 }
@@ -346,7 +346,7 @@ MergeReport merge_databases(const std::string& out, const std::vector<std::strin
     if (!fs::is_regular_file(out, ec)) throw MergeError(out + " is not a regular file");
     try {
       Database probe(out, /*readonly=*/true);
-      sqlite3_busy_timeout(probe.handle(), options.busy_timeout_ms);
+      probe.set_busy_timeout(options.busy_timeout_ms);
       bool empty = false;
       try {
         empty = has_no_tables(probe);
@@ -365,7 +365,7 @@ MergeReport merge_databases(const std::string& out, const std::vector<std::strin
     } catch (const SqlError& e) {
       throw MergeError(std::string(e.what()));
     }
-    sqlite3_busy_timeout(db->handle(), options.busy_timeout_ms);
+    db->set_busy_timeout(options.busy_timeout_ms);
     return merge_existing(*db, out, inputs, options);
   } catch (...) {
     // The transaction rolled back; a file this merge created must not be left behind either.
