@@ -84,7 +84,22 @@ Database::Database(const std::string& path, bool readonly) : path_(path) {
                    "taskphase sql)");
   }
   if (!readonly) {
-    exec("PRAGMA journal_mode=WAL");
+    // Two processes opening a new database at once: the one that does not get to switch it to
+    // WAL is told SQLITE_BUSY at once, without SQLite's busy handler (measured: 2 in 30 paired
+    // opens). It waits and tries again, as the handler would, until the busy timeout.
+    for (int waited_ms = 0;; waited_ms += 10) {
+      const int rc = sqlite3_exec(db_, "PRAGMA journal_mode=WAL", nullptr, nullptr, nullptr);
+      if ((rc & 0xFF) != SQLITE_BUSY || waited_ms >= kBusyTimeoutMs) {
+        if (rc != SQLITE_OK) {
+          const std::string msg = error_text(db_, rc);
+          sqlite3_close(db_);
+          db_ = nullptr;
+          throw SqlError(msg);
+        }
+        break;
+      }
+      sqlite3_sleep(10);
+    }
     // In WAL mode NORMAL keeps the database consistent and every committed transaction survives
     // a crash of the process (SIGKILL included); only a power loss may drop the last commits.
     // FULL would fsync on every logged iteration.
