@@ -35,18 +35,23 @@ void TankDomain::red_decide(int i) {
     R.dest_blue[i] = 0;
     return;
   }
-  const double d = distance(B.x[i] - R.x[i], B.y[i] - R.y[i]);
-  if (d_.flag_carrier[kBlue][i] == kNoCarrier) {
-    R.dest_x[i] = d_.flag_x[kBlue][i];
-    R.dest_y[i] = d_.flag_y[kBlue][i];
+  // Red never seeks the blue flag: the reference builds its AI before the flags exist, so the AI's
+  // flag list is empty and it chases blue at any range (docs/tank.md, "The red AI as released").
+  // It picks the flag up only by running over it. While blue is dead red keeps its last
+  // destination: where blue died (kill() freezes it), its base after a capture, or its spawn.
+  if (B.dead[i]) return;
+  if (B.ghost[i] && B.ghost_counter[i] == 0) {
+    // Blue has not moved since its respawn: the reference holds its position by value until then.
+    R.dest_x[i] = B.x[i];
+    R.dest_y[i] = B.y[i];
     R.dest_blue[i] = 0;
-  }
-  if (!B.dead[i] && d < kSightRange) {
+  } else {
     // Resolved at red's update time, after blue has moved (Q9).
     R.dest_blue[i] = 1;
-    // No aim check (Q21).
-    if (d < kFireRange && R.reload[i] == 0 && d_.opponent_fire[i]) fire(i, kRed);
   }
+  const double d = distance(B.x[i] - R.x[i], B.y[i] - R.y[i]);
+  // No aim check (Q21).
+  if (d < kFireRange && R.reload[i] == 0 && d_.opponent_fire[i]) fire(i, kRed);
 }
 
 void TankDomain::red_autopilot(int i) {

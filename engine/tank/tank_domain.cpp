@@ -5,6 +5,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "engine/tank/tank_math.h"
+
 namespace tp::tank {
 namespace {
 
@@ -122,9 +124,11 @@ void TankDomain::reset(int i, uint64_t seed, float* obs) {
     TankArrays& T = d_.tank[k];
     T.x[i] = model_.spawn[k].x;
     T.y[i] = model_.spawn[k].y;
-    T.heading[i] = h[k];
-    T.dir_x[i] = std::cos(h[k] * (M_PI / 180.0));
-    T.dir_y[i] = std::sin(h[k] * (M_PI / 180.0));
+    // The reference rotates (1, 0) by the drawn angle and stores round(angle % 360, 2).
+    T.heading[i] = py_mod(h[k], 360.0);
+    T.dir_x[i] = 1.0;
+    T.dir_y[i] = 0.0;
+    rotate_like_reference(T.dir_x[i], T.dir_y[i], h[k]);
     T.speed[i] = kTankMaxSpeed;  // Q2: new tanks start at full speed for the pre-roll
     T.turn[i] = 0.0;
     T.box_x[i] = T.x[i];

@@ -2,6 +2,7 @@
 // sanitising.
 #pragma once
 
+#include <cfloat>
 #include <cmath>
 
 namespace tp::tank {
@@ -48,6 +49,40 @@ inline double wrap180(double d) {
 // The reference's signed_angle(u -> v) in degrees, without normalisation.
 inline double signed_angle_deg(double ux, double uy, double vx, double vy) {
   return (std::atan2(vy, vx) - std::atan2(uy, ux)) * kRadToDeg;
+}
+
+// Rotates (x, y) by angle_deg as the reference's Vector2.rotate_ip does in the pygame it pins
+// (1.9.6): the angle is reduced to [0, 360) before it is converted to radians, and rotations within
+// FLT_EPSILON of a quarter turn are exact, so a turn smaller than about 1.2e-7 degrees leaves the
+// direction unchanged (the heading still takes the turn).
+inline void rotate_like_reference(double& x, double& y, double angle_deg) {
+  constexpr double eps = FLT_EPSILON;
+  double a = std::fmod(angle_deg, 360.0);
+  if (a < 0) a += 360.0;
+  const double sx = x, sy = y;
+  if (std::fmod(a + eps, 90.0) < 2 * eps) {
+    switch (static_cast<int>((a + eps) / 90)) {
+      case 1:
+        x = -sy;
+        y = sx;
+        break;
+      case 2:
+        x = -sx;
+        y = -sy;
+        break;
+      case 3:
+        x = sy;
+        y = -sx;
+        break;
+      default:  // 0 (and just below 360, where pygame raises; unchanged here)
+        break;
+    }
+    return;
+  }
+  const double r = a * M_PI / 180.0;
+  const double s = std::sin(r), c = std::cos(r);
+  x = c * sx - s * sy;
+  y = s * sx + c * sy;
 }
 
 }  // namespace tp::tank

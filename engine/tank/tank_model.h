@@ -22,9 +22,9 @@ inline constexpr int kRespawnMax = 200;
 inline constexpr double kSightRange = 600.0;
 inline constexpr double kFireRange = 300.0;
 // 25 / cos(45 rad): the original meant 25*sqrt(2) but passed radians (quirk Q4).
-inline constexpr double kRAuto = 47.58985852801316;
+inline constexpr double kRAuto = 47.589860185110616;
 // kRAuto + 3 / cos(45 rad): distance ahead of the shooter's centre where a bullet appears.
-inline constexpr double kBulletOffset = 53.30068876762063;
+inline constexpr double kBulletOffset = 53.30064340732389;
 inline constexpr double kDeadX = -50.0;
 inline constexpr double kDeadY = -50.0;
 inline constexpr int kDefaultEpisodeSteps = 20480;

@@ -187,11 +187,7 @@ void TankDomain::update_tank(int i, int team) {
   const double turn = T.turn[i], speed = T.speed[i];
   if (turn != 0.0) {
     // dir is rotated exactly while the heading is rounded (Q11).
-    const double rad = turn * (M_PI / 180.0);
-    const double c = std::cos(rad), s = std::sin(rad);
-    const double dx = T.dir_x[i], dy = T.dir_y[i];
-    T.dir_x[i] = dx * c - dy * s;
-    T.dir_y[i] = dx * s + dy * c;
+    rotate_like_reference(T.dir_x[i], T.dir_y[i], turn);
     T.heading[i] = round2(py_mod(T.heading[i] + turn, 360.0));
   }
   double vx = T.dir_x[i], vy = T.dir_y[i];
@@ -218,6 +214,14 @@ void TankDomain::kill(int i, int team) {
     d_.flag_x[f][i] = T.x[i];
     d_.flag_y[f][i] = T.y[i];
     T.carrying[i] = 0;
+  }
+  TankArrays& R = d_.tank[kRed];
+  if (team == kBlue && R.dest_blue[i]) {
+    // Red's destination was blue itself: it stays where blue died (the reference's destination
+    // is blue's old position vector, which the respawn replaces rather than moves).
+    R.dest_x[i] = T.x[i];
+    R.dest_y[i] = T.y[i];
+    R.dest_blue[i] = 0;
   }
   T.dead[i] = 1;
   T.death_step[i] = d_.t[i];

@@ -98,7 +98,7 @@ TEST(TankDemonstrator, SlowsDownInsideTheAutopilotZone) {
   pose(sc.s.tank[kRed], -50.0, -50.0, 0.0);
   sc.s.tank[kRed].dead = 1;
   const auto a = sc.demo();
-  const double speed = std::round(4.0 * 20.0 / 47.58985852801316 * 100.0) / 100.0;
+  const double speed = std::round(4.0 * 20.0 / 47.589860185110616 * 100.0) / 100.0;
   EXPECT_FLOAT_EQ(a[0], static_cast<float>(2.0 * speed / 4.0 - 1.0));
 }
 
@@ -185,7 +185,7 @@ TEST(TankRedAI, CarrierReturnsToItsBaseAndSlowsNearTheDestination) {
   sc.d->restore(0, s);
   step1(*sc.d, kIdle);
   s = sc.d->snapshot(0);
-  EXPECT_DOUBLE_EQ(s.tank[kRed].speed, std::round(4.0 * 20.0 / 47.58985852801316 * 100.0) / 100.0);
+  EXPECT_DOUBLE_EQ(s.tank[kRed].speed, std::round(4.0 * 20.0 / 47.589860185110616 * 100.0) / 100.0);
 }
 
 TEST(TankDemonstrator, MirrorMatchIsAnEvenDuel) {
