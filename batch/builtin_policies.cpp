@@ -55,8 +55,11 @@ class DemonstratorPolicy : public BuiltinBase {
 
 class StochasticDemonstratorPolicy : public DemonstratorPolicy {
  public:
-  StochasticDemonstratorPolicy(Domain& d, int n, uint64_t seed, ThreadPool* pool)
-      : DemonstratorPolicy(d, n, pool), mixer_(d.spec(), n, seed, pure_demo()), mask_(n, 0) {}
+  StochasticDemonstratorPolicy(Domain& d, int n, uint64_t seed, double demo_random_prob,
+                               ThreadPool* pool)
+      : DemonstratorPolicy(d, n, pool),
+        mixer_(d.spec(), n, seed, pure_demo(demo_random_prob)),
+        mask_(n, 0) {}
   void act(const float* obs, int n, const float* noise, bool deterministic, float* action,
            float* logp, float* value) override {
     DemonstratorPolicy::act(obs, n, noise, deterministic, action, logp, value);
@@ -64,9 +67,10 @@ class StochasticDemonstratorPolicy : public DemonstratorPolicy {
   }
 
  private:
-  static ControlMixerDef pure_demo() {
+  static ControlMixerDef pure_demo(double demo_random_prob) {
     ControlMixerDef d;
     d.beta = 0.0;
+    d.demo_random_prob = demo_random_prob;
     return d;
   }
   ControlMixer mixer_;
@@ -147,12 +151,20 @@ std::unique_ptr<BatchPolicy> make_builtin_policy(BuiltinPolicy kind, Domain& dom
     case BuiltinPolicy::demonstrator:
       return std::make_unique<DemonstratorPolicy>(domain, n, pool);
     case BuiltinPolicy::stochastic_demonstrator:
-      return std::make_unique<StochasticDemonstratorPolicy>(domain, n, seed, pool);
+      return std::make_unique<StochasticDemonstratorPolicy>(domain, n, seed, -1.0, pool);
     case BuiltinPolicy::random:
       return std::make_unique<RandomPolicy>(domain.spec(), n, seed);
     default:
       return std::make_unique<IdlePolicy>(domain.spec(), n);
   }
+}
+
+std::unique_ptr<BatchPolicy> make_stochastic_demonstrator(Domain& domain, int n, uint64_t seed,
+                                                          double demo_random_prob,
+                                                          ThreadPool* pool) {
+  if (!(demo_random_prob >= 0.0 && demo_random_prob <= 1.0))
+    throw ConfigError("the demonstrator's random-action probability must lie in [0, 1]");
+  return std::make_unique<StochasticDemonstratorPolicy>(domain, n, seed, demo_random_prob, pool);
 }
 
 }  // namespace tp

@@ -40,4 +40,11 @@ const char* builtin_policy_names();
 std::unique_ptr<BatchPolicy> make_builtin_policy(BuiltinPolicy kind, Domain& domain, int n,
                                                  uint64_t seed, ThreadPool* pool = nullptr);
 
+// The stochastic demonstrator with its random-action probability set to `demo_random_prob`
+// instead of the domain's (0: the plain demonstrator's actions; 1: uniform over the box on every
+// step). Throws ConfigError outside [0, 1].
+std::unique_ptr<BatchPolicy> make_stochastic_demonstrator(Domain& domain, int n, uint64_t seed,
+                                                          double demo_random_prob,
+                                                          ThreadPool* pool = nullptr);
+
 }  // namespace tp

@@ -8,3 +8,7 @@ if(TP_MPI)
   add_executable(ppo_mpi_bench ppo_mpi_bench.cpp)
   target_link_libraries(ppo_mpi_bench PRIVATE tp_learners tp_batch)
 endif()
+# The tank under perturbed play (the demonstrator with random injection against red's AI),
+# against the authors' released game (docs/tank.md).
+add_executable(tank_fidelity tank_fidelity.cpp)
+target_link_libraries(tank_fidelity PRIVATE tp_tank tp_batch)

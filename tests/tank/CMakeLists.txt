@@ -10,3 +10,5 @@ tp_add_gtest(tank_tests
   test_tank_render.cpp
   test_tank_goal.cpp
   LIBS tp_engine PkgConfig::TANK_FONTCONFIG LABELS fast)
+# Perturbed play against the reference's per-game statistics (32 games of 20480 steps per case).
+tp_add_gtest(tank_fidelity_tests test_tank_fidelity.cpp LIBS tp_tank tp_batch LABELS slow TIMEOUT 600)

@@ -155,8 +155,8 @@ TEST(TankRedAI, KeepsItsPreviousTurnWhenAxisAlignedWithItsDestination) {
   sc.s.tank[kBlue].dead = 1;
   pose(sc.s.tank[kRed], 400.0, 700.0, 0.0);
   sc.s.tank[kRed].turn = 5.0;
-  sc.s.flag[kBlue].x = 400.0;  // dropped straight above red
-  sc.s.flag[kBlue].y = 100.0;
+  sc.s.tank[kRed].dest_x = 400.0;  // where blue died, straight above red
+  sc.s.tank[kRed].dest_y = 100.0;
   sc.d->restore(0, sc.s);
   step1(*sc.d, kIdle);
   const TankSnapshot s = sc.d->snapshot(0);
@@ -178,14 +178,74 @@ TEST(TankRedAI, CarrierReturnsToItsBaseAndSlowsNearTheDestination) {
   s.tank[kRed].carrying = 0;
   s.flag[kBlue].carrier = kNoCarrier;
   pose(s.tank[kRed], 400.0, 400.0, 0.0);
-  s.flag[kBlue].x = 412.0;
-  s.flag[kBlue].y = 416.0;
+  s.tank[kRed].dest_x = 412.0;
+  s.tank[kRed].dest_y = 416.0;
+  s.tank[kRed].dest_blue = 0;
   pose(s.tank[kBlue], -50.0, -50.0, 0.0);
   s.tank[kBlue].dead = 1;
   sc.d->restore(0, s);
   step1(*sc.d, kIdle);
   s = sc.d->snapshot(0);
   EXPECT_DOUBLE_EQ(s.tank[kRed].speed, std::round(4.0 * 20.0 / 47.589860185110616 * 100.0) / 100.0);
+}
+
+// The released AI is built before the flags exist, so it has no enemy flag to go for: it chases
+// blue wherever blue is, and fires only inside 300 px.
+TEST(TankRedAI, ChasesBlueAtAnyRangeAndNeverHeadsForTheFlag) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 100.0, 600.0, 0.0);  // 707 px away, far from the blue flag
+  pose(sc.s.tank[kRed], 800.0, 700.0, 190.0);
+  sc.d->restore(0, sc.s);
+  step1(*sc.d, kIdle);
+  const TankSnapshot s = sc.d->snapshot(0);
+  EXPECT_EQ(s.tank[kRed].dest_blue, 1);
+  EXPECT_EQ(s.tank[kRed].shots, 0);
+  // Blue lies 1.87 degrees to red's right; the flag at (60, 60) would need the full +7.
+  const double to_blue = std::round((angle_to(-700.0, -100.0) + 170.0) * 100.0) / 100.0;
+  EXPECT_NEAR(to_blue, -1.87, 1e-9);
+  EXPECT_DOUBLE_EQ(s.tank[kRed].turn, to_blue);
+}
+
+TEST(TankRedAI, WhileBlueIsDeadItHoldsWhereBlueDied) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 400.0, 600.0, 0.0);
+  pose(sc.s.tank[kRed], 400.0, 350.0, 90.0);  // 250 px above blue, facing it: fires at once
+  sc.d->restore(0, sc.s);
+  int died = -1;
+  for (int t = 0; t < 60 && died < 0; ++t) {
+    step1(*sc.d, kIdle);
+    if (sc.d->snapshot(0).tank[kBlue].dead) died = t;
+  }
+  ASSERT_GE(died, 0);
+  TankSnapshot s = sc.d->snapshot(0);
+  EXPECT_EQ(s.tank[kRed].dest_blue, 0);
+  EXPECT_EQ(s.tank[kRed].dest_x, 400.0);
+  EXPECT_EQ(s.tank[kRed].dest_y, 600.0);
+  // It drives there and stops: no flag, no return home.
+  step_n(*sc.d, kIdle, 90);
+  s = sc.d->snapshot(0);
+  ASSERT_EQ(s.tank[kBlue].dead, 1);
+  EXPECT_NEAR(s.tank[kRed].x, 400.0, 1.0);
+  EXPECT_NEAR(s.tank[kRed].y, 600.0, 48.0);
+  EXPECT_LT(s.tank[kRed].speed, 4.0);
+  EXPECT_EQ(s.tank[kRed].carrying, 0);
+}
+
+TEST(TankRedAI, SteersAtBluesSpawnPointUntilBlueFirstMovesAfterARespawn) {
+  Scene sc;
+  pose(sc.s.tank[kBlue], 0.0, 50.0, 0.0);  // just respawned: a ghost not yet updated
+  sc.s.tank[kBlue].ghost = 1;
+  sc.s.tank[kBlue].ghost_counter = 0;
+  pose(sc.s.tank[kRed], 600.0, 600.0, 200.0);
+  sc.d->restore(0, sc.s);
+  step1(*sc.d, kAhead);
+  TankSnapshot s = sc.d->snapshot(0);
+  EXPECT_EQ(s.tank[kRed].dest_blue, 0);  // held by value: (0, 50), not blue's new position
+  EXPECT_EQ(s.tank[kRed].dest_x, 0.0);
+  EXPECT_EQ(s.tank[kRed].dest_y, 50.0);
+  step1(*sc.d, kAhead);
+  s = sc.d->snapshot(0);
+  EXPECT_EQ(s.tank[kRed].dest_blue, 1);
 }
 
 TEST(TankDemonstrator, MirrorMatchIsAnEvenDuel) {

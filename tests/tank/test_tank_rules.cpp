@@ -48,6 +48,47 @@ TEST(TankRules, ResetPreRollMovesBlueFourPixelsAlongItsHeading) {
   }
 }
 
+// The reference rotates with pygame 1.9.6's Vector2.rotate_ip: the angle reduced to [0, 360),
+// quarter turns within FLT_EPSILON exact. A drawn heading of 360 is stored as 0, with the exact
+// starting direction (1, 0); 90 gives exactly (0, 1).
+TEST(TankRules, ResetHeadingsAreReducedAndQuarterTurnsAreExact) {
+  auto d = make_tank(1, TankOptions{});
+  int seen = 0;
+  for (uint64_t seed = 0; seed < 4000; ++seed) {
+    d->reset(0, seed, nullptr);
+    const TankSnapshot s = d->snapshot(0);
+    const auto& r = s.tank[kRed];  // red stays put in the pre-roll: its reset heading as drawn
+    ASSERT_LT(r.heading, 360.0);
+    if (r.heading == 0.0) {
+      EXPECT_EQ(r.dir_x, 1.0);
+      EXPECT_EQ(r.dir_y, 0.0);
+      ++seen;
+    } else if (r.heading == 90.0) {
+      EXPECT_EQ(r.dir_x, -0.0);
+      EXPECT_EQ(r.dir_y, 1.0);
+      ++seen;
+    }
+  }
+  EXPECT_GE(seen, 10);
+}
+
+TEST(TankRules, ATurnBelowFltEpsilonTurnsTheHeadingButNotTheDirection) {
+  for (const float a1 : {1e-8f, -1e-8f, 1.6e-8f}) {  // turn = 7 * a1 degrees, below 1.19e-7
+    Game g;
+    g.apply();
+    const TankSnapshot before = g.now();
+    step1(*g.d, {-1.0f, a1, -1.0f});
+    const TankSnapshot s = g.now();
+    EXPECT_EQ(s.tank[kBlue].dir_x, before.tank[kBlue].dir_x) << a1;
+    EXPECT_EQ(s.tank[kBlue].dir_y, before.tank[kBlue].dir_y) << a1;
+  }
+  Game g;
+  g.apply();
+  const TankSnapshot before = g.now();
+  step1(*g.d, {-1.0f, 1e-6f, -1.0f});  // 7e-6 degrees: rotated
+  EXPECT_NE(g.now().tank[kBlue].dir_y, before.tank[kBlue].dir_y);
+}
+
 TEST(TankRules, PickupZoneIsStrictlyInside47AndAHalf) {
   for (double dist : {47.4, 47.6}) {
     Game g;
