@@ -27,6 +27,7 @@ struct Point {
 struct RunCurve {
   int64_t id;
   std::string domain, algorithm, name;
+  std::string group;  // the legend's label: the --group-by value
   std::vector<Point> metric, beta;
   double demo_level = NAN;
 };
@@ -34,6 +35,8 @@ struct RunCurve {
 struct PlotArgs {
   std::string db, out = "curve.png", metric = "eval_score", x = "env_steps", title;
   std::string beta_key = "beta", demo_key = "demo_level";
+  // algorithm | experiment | name | a stored config key (e.g. ppo.guide_coef)
+  std::string group_by = "algorithm";
   std::vector<int64_t> runs;
   int points = 100;
 };
@@ -108,6 +111,15 @@ bool parse(int argc, char** argv, PlotArgs& a) {
     } else if (k == "--demo-key") {
       if (!(v = need())) return false;
       a.demo_key = v;
+    } else if (k == "--group-by") {
+      if (!(v = need())) return false;
+      a.group_by = v;
+      if (a.group_by.empty() || a.group_by.find_first_of("\"'") != std::string::npos) {
+        std::fprintf(stderr,
+                     "taskphase plot: --group-by takes algorithm | experiment | name | a config "
+                     "key such as ppo.guide_coef\n");
+        return false;
+      }
     } else if (!k.empty() && k[0] == '-') {
       std::fprintf(stderr, "taskphase plot: unknown option '%s' (see --help)\n", k.c_str());
       return false;
@@ -164,7 +176,17 @@ int plot_main(int argc, char** argv) {
   }
   try {
     store::Database db(a.db, /*readonly=*/true);
-    std::string sql = "SELECT id, domain, algorithm, name FROM runs";
+    // The group of a run: a column, its experiment's name, or a config key as stored (flat keys
+    // such as "ppo.guide_coef", quoted so that the dot is part of the name).
+    const bool by_key =
+        a.group_by != "algorithm" && a.group_by != "name" && a.group_by != "experiment";
+    std::string group_sql = "runs." + a.group_by;
+    if (a.group_by == "experiment") {
+      group_sql = "(SELECT e.name FROM experiments e WHERE e.id = runs.experiment)";
+    } else if (by_key) {
+      group_sql = "json_extract(runs.config, '$.\"" + a.group_by + "\"')";
+    }
+    std::string sql = "SELECT id, domain, algorithm, name, " + group_sql + " FROM runs";
     if (!a.runs.empty()) {
       sql += " WHERE id IN (";
       for (size_t k = 0; k < a.runs.size(); ++k) sql += (k ? ",?" : "?");
@@ -174,8 +196,11 @@ int plot_main(int argc, char** argv) {
     auto st = db.prepare(sql);
     for (size_t k = 0; k < a.runs.size(); ++k) st.bind(static_cast<int>(k + 1), a.runs[k]);
     std::vector<RunCurve> runs;
-    while (st.step())
-      runs.push_back({st.integer(0), st.text(1), st.text(2), st.text(3), {}, {}, NAN});
+    while (st.step()) {
+      std::string group = st.is_null(4) ? std::string("(unset)") : st.text(4);
+      if (by_key) group = a.group_by + "=" + group;
+      runs.push_back({st.integer(0), st.text(1), st.text(2), st.text(3), group, {}, {}, NAN});
+    }
     if (!a.runs.empty() && runs.size() != a.runs.size()) {
       std::fprintf(stderr, "taskphase plot: some of the requested runs do not exist in %s\n",
                    a.db.c_str());
@@ -189,7 +214,7 @@ int plot_main(int argc, char** argv) {
       if (!d.empty()) r.demo_level = d.back().y;
     }
     for (const auto& r : runs)
-      if (!r.metric.empty()) groups[r.domain][r.algorithm].push_back(&r);
+      if (!r.metric.empty()) groups[r.domain][r.group].push_back(&r);
     if (groups.empty()) {
       std::fprintf(stderr, "taskphase plot: no run in %s has metric '%s'\n", a.db.c_str(),
                    a.metric.c_str());
@@ -208,7 +233,7 @@ int plot_main(int argc, char** argv) {
     // counts readable (2.5M rather than 2.5x10^6).
     gp << "\nset termoption noenhanced\nset key below font ',9'\nset grid\n"
        << "set style fill transparent solid 0.2 noborder\n";
-    // One colour per algorithm across every panel.
+    // One colour per group across every panel.
     std::map<std::string, int> colour_of;
     for (const auto& [domain, algs] : groups)
       for (const auto& [alg, members] : algs) colour_of.emplace(alg, 0);
@@ -304,6 +329,16 @@ int plot_main(int argc, char** argv) {
     }
     std::printf("wrote %s (%zu runs, %d domain panel%s, metric %s)\n", a.out.c_str(), runs.size(),
                 panels, panels > 1 ? "s" : "", a.metric.c_str());
+    for (const auto& [domain, members_of] : groups) {
+      std::printf("  %s:", domain.c_str());
+      const char* sep = " ";
+      for (const auto& [group, members] : members_of) {
+        std::printf("%s%s (%zu run%s)", sep, group.c_str(), members.size(),
+                    members.size() > 1 ? "s" : "");
+        sep = ", ";
+      }
+      std::printf("\n");
+    }
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taskphase plot: %s\n", e.what());
@@ -314,10 +349,12 @@ int plot_main(int argc, char** argv) {
 }  // namespace
 
 extern const Command command_plot{
-    "plot", "DB [--runs ID,...] [--metric KEY] [--x env_steps|wall_s|iter] [-o OUT.png]",
+    "plot",
+    "DB [--runs ID,...] [--metric KEY] [--group-by G] [--x env_steps|wall_s|iter] [-o OUT.png]",
     "learning curves from a results database (gnuplot PNG)",
-    "Draws one panel per domain. Runs are grouped by algorithm; each group is drawn as the mean\n"
-    "across its runs (seeds) with a ±1σ band, after interpolating every run onto a common grid\n"
+    "Draws one panel per domain. Runs are grouped by algorithm (or --group-by); each group is\n"
+    "drawn as the mean across its runs (seeds) with a ±1σ band, after interpolating every run onto "
+    "a common grid\n"
     "over the range all of them cover. β (metric `beta`) is drawn dashed on the right axis, and "
     "the\n"
     "demonstrator's level (metric `demo_level`) as a dotted horizontal line.\n"
@@ -327,7 +364,10 @@ extern const Command command_plot{
     "  -o, --output F  PNG file to write (default curve.png)\n"
     "  --title T       figure title\n"
     "  --beta-key K    metric drawn on the right axis (default beta)\n"
-    "  --demo-key K    metric giving the demonstrator's level (default demo_level)\n",
+    "  --demo-key K    metric giving the demonstrator's level (default demo_level)\n"
+    "  --group-by G    algorithm (default), experiment, name, or a stored config key such as\n"
+    "                  ppo.guide_coef or fixed_beta: one curve, band and β line per value,\n"
+    "                  named in the legend\n",
     plot_main};
 
 }  // namespace tp::shell

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <sstream>
 #include <string>
@@ -483,6 +484,44 @@ TEST(ShellSql, ExampleQueryFilesRunThroughTheCommand) {
     EXPECT_EQ(mask_columns(r.out, {"duration_s", "host", "pid"}), want->second) << e.path();
   }
   EXPECT_EQ(n, static_cast<int>(expected.size()));
+}
+
+// plot --group-by: one curve per experiment or per value of a stored config key (a factorial's
+// variants of one algorithm are not averaged into one band).
+TEST(ShellPlot, GroupsRunsByExperimentOrByAConfigKey) {
+  TempDir dir;
+  const std::string db = dir.file("g.db");
+  const auto script = dir.write(
+      "mk.lua",
+      "local db = taskphase.store.open(arg.db)\n"
+      "for g = 0, 1 do for s = 1, 3 do\n"
+      "  local run = db:new_run{name = 'r' .. g .. s, domain = 'tank', algorithm = 'temporal',\n"
+      "    seed = s, experiment = g == 0 and 'noguide' or 'guide',\n"
+      "    config = {ppo = {guide_coef = g}, seed = s}}\n"
+      "  for i = 0, 4 do run:log(i, {eval_score = i * g + s, beta = i / 4}, {env_steps = i}) end\n"
+      "  run:finish()\n"
+      "end end\n");
+  ASSERT_EQ(run_taskphase(dir, {"run", script, "db=" + db}).exit_code, 0);
+  auto r =
+      run_taskphase(dir, {"plot", db, "--group-by", "ppo.guide_coef", "-o", dir.file("a.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "tank: ppo.guide_coef=0 (3 runs), ppo.guide_coef=1 (3 runs)"))
+      << r.out;
+  EXPECT_TRUE(std::filesystem::file_size(dir.file("a.png")) > 1000);
+  r = run_taskphase(dir, {"plot", db, "--group-by", "experiment", "-o", dir.file("b.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "tank: guide (3 runs), noguide (3 runs)")) << r.out;
+  r = run_taskphase(dir, {"plot", db, "-o", dir.file("c.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "tank: temporal (6 runs)")) << r.out;
+  // A key no run has is one group of its own; a key with a quote is refused.
+  r = run_taskphase(dir, {"plot", db, "--group-by", "airl.lr", "-o", dir.file("d.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "tank: airl.lr=(unset) (6 runs)")) << r.out;
+  r = run_taskphase(dir, {"plot", db, "--group-by", "a'b", "-o", dir.file("e.png")});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_TRUE(contains(r.err, "--group-by takes algorithm | experiment | name")) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir.file("e.png")));
 }
 
 TEST(ShellProgress, PlainLinesWhenNotATerminal) {
