@@ -1,7 +1,8 @@
 -- The agent of a run's latest checkpoint alone on fresh episodes, with its mean action and its samples.
 --
 --   taskphase run scripts/evaluate.lua db=PATH run=ID [iter=I] [best=true [from_steps=N]]
---     [episodes=K] [lengths=2048,20480] [seed=S] [threads=T] [env.KEY=VALUE ...]
+--     [episodes=K] [lengths=2048,20480] [seed=S | sealed=true [record=true]] [threads=T]
+--     [env.KEY=VALUE ...]
 --
 -- iter=I takes the run's latest checkpoint at or before iteration I instead of its last.
 -- best=true takes the agent that scored highest in the run's own evaluations during training
@@ -10,7 +11,13 @@
 -- those evaluations, so the episodes played here are the test: keep `seed` away from the run's
 -- evaluation seeds (the default is).
 --
--- Nothing is written: the database is only read. `lengths` (tank: episode_steps) plays each game
+-- sealed=true plays the sealed test games (scripts/lib/sealed.lua: a seed no run, probe or
+-- selection uses; 128 tank games, 200 arm episodes unless episodes= is given): the games every
+-- headline number is measured on. record=true (with sealed=true) also stores the result in the
+-- run's metrics at the evaluated checkpoint's iteration: sealed_score, sealed_score_se,
+-- sealed_sampled_score, sealed_sampled_score_se (sealed_best_* with best=true), which
+-- `taskphase plot --metric sealed_score` draws. Without record=true the database is only read.
+-- `lengths` (tank: episode_steps) plays each game
 -- length with as many games as cover the steps of K games of the longest one, so every length is
 -- measured on the same number of steps; without it, K episodes of the domain's default length.
 -- env.KEY=VALUE sets a domain option the run was trained with (e.g. env.flag_goal=true for a HER
@@ -21,22 +28,28 @@ local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/?.lua;" .. package.path
 local curriculum = require("lib.curriculum")
 local selection = require("lib.selection")
+local sealed = require("lib.sealed")
 
 local KNOWN = { db = true, run = true, iter = true, best = true, from_steps = true, episodes = true, lengths = true,
-  seed = true, threads = true, env = true }
+  seed = true, sealed = true, record = true, threads = true, env = true }
 for k in pairs(arg) do
   if type(k) == "string" and not KNOWN[k] then
-    error(("unknown argument '%s'; known: best, db, env.KEY, episodes, from_steps, iter, lengths, run, seed, threads"):format(k), 0)
+    error(("unknown argument '%s'; known: best, db, env.KEY, episodes, from_steps, iter, lengths, record, run, sealed, seed, threads"):format(k), 0)
   end
 end
 if type(arg.db) ~= "string" then error("argument db=PATH is required", 0) end
 local id = arg.run
 if math.type(id) ~= "integer" or id < 1 then error("argument run must be a run id (an integer >= 1)", 0) end
+for _, flag in ipairs({ "sealed", "record" }) do
+  if arg[flag] ~= nil and type(arg[flag]) ~= "boolean" then error(("argument %s must be true or false"):format(flag), 0) end
+end
+if arg.sealed and arg.seed ~= nil then error("argument seed cannot be given with sealed=true (the sealed games have their own seed)", 0) end
+if arg.record and not arg.sealed then error("argument record=true needs sealed=true (only sealed results are stored)", 0) end
 local episodes = arg.episodes or 32
 if math.type(episodes) ~= "integer" or episodes < 1 then error("argument episodes must be a positive integer", 0) end
 local threads = arg.threads or 1
 if math.type(threads) ~= "integer" or threads < 1 then error("argument threads must be a positive integer", 0) end
-local seed = arg.seed or 3000017
+local seed = arg.sealed and sealed.seed or arg.seed or 3000017
 if math.type(seed) ~= "integer" or seed < 0 then error("argument seed must be an integer >= 0", 0) end
 local lengths = {}
 if arg.lengths ~= nil then
@@ -51,6 +64,7 @@ local db <close> = taskphase.store.open(arg.db)
 local runs = db:query("SELECT domain, algorithm, json_extract(config, '$.n') AS n FROM runs WHERE id = ?1", id)
 if #runs == 0 then error(("no run with id %d in %s"):format(id, arg.db), 0) end
 local domain, algorithm = runs[1].domain, runs[1].algorithm
+if arg.sealed and arg.episodes == nil then episodes = sealed.episodes(domain) end
 if arg.iter ~= nil and (math.type(arg.iter) ~= "integer" or arg.iter < 0) then
   error("argument iter must be an iteration (an integer >= 0)", 0)
 end
@@ -81,7 +95,8 @@ local env_opts = { n = math.tointeger(runs[1].n) or 1, seed = 1, threads = threa
 for k, v in pairs(arg.env or {}) do env_opts[k] = v end
 local env = taskphase.make(domain, env_opts)
 local agent = selection.load_agent(blob, env, algorithm)
-print(("run %d (%s, %s), checkpoint of iteration %d"):format(id, algorithm, domain, iter))
+print(("run %d (%s, %s), checkpoint of iteration %d%s"):format(id, algorithm, domain, iter,
+  arg.sealed and (", sealed test games (seed %d)"):format(seed) or ""))
 if selected then print("  " .. selection.describe(selected)) end
 
 local function per_game(eps, key)
@@ -92,6 +107,7 @@ local function per_game(eps, key)
   return k > 0 and sum / k or nil
 end
 
+local recorded = {}
 local longest = 0
 for _, l in ipairs(lengths) do longest = math.max(longest, l) end
 local plays = #lengths > 0 and lengths or { false }
@@ -110,5 +126,24 @@ for _, deterministic in ipairs({ true, false }) do
         per_game(eps, "blue_deaths"), per_game(eps, "red_deaths"))
     end
     print(line)
+    if arg.record and (not len or len == longest) then
+      local prefix = (arg.best and "sealed_best_" or "sealed_") .. (deterministic and "" or "sampled_")
+      recorded[prefix .. "score"], recorded[prefix .. "score_se"] = out.eval_score, out.eval_score_se
+    end
   end
+end
+
+if arg.record then
+  -- Stored beside the run's own metrics at the checkpoint's iteration (one statement, so a
+  -- failure leaves none of them).
+  local steps = math.tointeger(db:query("SELECT max(env_steps) AS s FROM metrics WHERE run = ?1 AND iter = ?2", id, iter)[1].s)
+  local rows = {}
+  local keys = {}
+  for k in pairs(recorded) do keys[#keys + 1] = k end
+  table.sort(keys)
+  for _, k in ipairs(keys) do
+    rows[#rows + 1] = ("(%d, %d, %s, '%s', %.17g)"):format(id, iter, steps and ("%d"):format(steps) or "NULL", k, recorded[k])
+  end
+  db:exec("INSERT OR REPLACE INTO metrics (run, iter, env_steps, key, value) VALUES " .. table.concat(rows, ", "))
+  print(("recorded %s at iteration %d of run %d"):format(table.concat(keys, ", "), iter, id))
 end

@@ -40,7 +40,7 @@ grep -q "unknown argument 'budget'" "$DIR/bad.log" || fail "budget: $(head -n 1 
 # Model selection. Run 2 evaluates every iteration but keeps checkpoints at even ones only: best=true
 # must choose among those (the highest eval_score, ties to the earliest), computed here from the rows.
 # (20480-step games, so the untrained agent's scores differ from one evaluation to the next.)
-"$TP" run "$REPO/scripts/temporal.lua" domain=tank seed=6 budget=16384 steps=2048 n=4 eval_every=1 eval_episodes=1 \
+"$TP" run "$REPO/scripts/temporal.lua" domain=tank seed=7 budget=16384 steps=2048 n=4 eval_every=1 eval_episodes=1 \
   checkpoint_every=2 final_eval=1 pretrain_steps=0 ppo.hidden=32,32 threads=1 db="$DIR/r.db" > "$DIR/train2.log" 2>&1 ||
   fail "training run 2: $(tail -n 3 "$DIR/train2.log")"
 q() { "$TP" sql --csv "$DIR/r.db" "$1" | tail -n 1; }
@@ -74,4 +74,25 @@ if "$TP" run "$E" db="$DIR/r.db" run=2 from_steps=10 > "$DIR/bad.log" 2>&1; then
 grep -q "argument from_steps needs best=true" "$DIR/bad.log" || fail "from_steps: $(head -n 1 "$DIR/bad.log")"
 if "$TP" run "$E" db="$DIR/r.db" run=2 best=yes > "$DIR/bad.log" 2>&1; then fail "best=yes accepted"; fi
 grep -q "argument best must be true or false" "$DIR/bad.log" || fail "best=yes: $(head -n 1 "$DIR/bad.log")"
+# The sealed test games: their own seed (refused beside seed=), 128 tank games unless episodes= is
+# given, the same games as seed=900000001; record=true stores the result at the checkpoint's
+# iteration and nothing else.
+"$TP" run "$E" db="$DIR/r.db" run=1 sealed=true episodes=2 lengths=512 > "$DIR/s1.log" 2>&1 || fail "sealed: $(tail -n 3 "$DIR/s1.log")"
+head -n 1 "$DIR/s1.log" | grep -q "^run 1 (temporal, tank), checkpoint of iteration 4, sealed test games (seed 900000001)$" || fail "sealed header: $(head -n 1 "$DIR/s1.log")"
+"$TP" run "$E" db="$DIR/r.db" run=1 seed=900000001 episodes=2 lengths=512 > "$DIR/s2.log" 2>&1 || fail "seed=900000001: $(tail -n 3 "$DIR/s2.log")"
+[ "$(tail -n 2 "$DIR/s1.log")" = "$(tail -n 2 "$DIR/s2.log")" ] || fail "sealed=true is not seed 900000001: $(tail -n 2 "$DIR/s1.log") vs $(tail -n 2 "$DIR/s2.log")"
+before=$(rows)
+"$TP" run "$E" db="$DIR/r.db" run=1 sealed=true record=true episodes=2 lengths=512 > "$DIR/s3.log" 2>&1 || fail "record: $(tail -n 3 "$DIR/s3.log")"
+grep -q "^recorded sealed_sampled_score, sealed_sampled_score_se, sealed_score, sealed_score_se at iteration 4 of run 1$" "$DIR/s3.log" || fail "record line: $(tail -n 1 "$DIR/s3.log")"
+[ "$(q "SELECT count(*) FROM metrics WHERE run = 1 AND iter = 4 AND key LIKE 'sealed_%' AND env_steps = (SELECT max(env_steps) FROM metrics WHERE run = 1 AND iter = 4)")" = "4" ] || fail "sealed rows not stored at iteration 4"
+got=$(q "SELECT printf('%.3f', value) FROM metrics WHERE run = 1 AND key = 'sealed_score'" | tr -d '"')
+grep -q "^mean .*: $got ± " "$DIR/s3.log" || fail "stored sealed_score $got is not the printed one: $(cat "$DIR/s3.log")"
+"$TP" run "$E" db="$DIR/r.db" run=1 sealed=true record=true episodes=2 lengths=512 > "$DIR/s4.log" 2>&1 || fail "record again: $(tail -n 3 "$DIR/s4.log")"
+[ "$(q "SELECT count(*) FROM metrics WHERE key LIKE 'sealed_%'")" = "4" ] || fail "recording twice added rows"
+for bad in "sealed=true seed=5:seed cannot be given with sealed=true" "record=true:record=true needs sealed=true" "sealed=1:argument sealed must be true or false"; do
+  args=${bad%%:*}; msg=${bad#*:}
+  # shellcheck disable=SC2086
+  if "$TP" run "$E" db="$DIR/r.db" run=1 $args > "$DIR/bad.log" 2>&1; then fail "$args accepted"; fi
+  grep -q "$msg" "$DIR/bad.log" || fail "$args: $(head -n 1 "$DIR/bad.log")"
+done
 echo "1 passed, 0 failed"
