@@ -35,24 +35,39 @@ local function run(args)
   return run_quick("temporal", "tank", args)
 end
 
-t.test("temporal phasing held at beta = 0.5 stays near the demonstrator without collapsing", function()
-  -- 1 M steps (122 updates). Measured, seed 1: train_score_300 -0.027 (demonstrator 0; without
-  -- the guide term and with the entropy bonus -0.17; the preset before that, with a shared trunk,
-  -- moving observation statistics, a sigma = 1 clone and random injection: -0.71), entropy
-  -- 3.24 -> 2.94.
+t.test("temporal phasing held at beta = 0.5 stays near the demonstrator, and the guide term keeps its actions", function()
+  -- 1 M steps (122 updates). Measured on the released game (1ba1869), seed 1: train_score_300
+  -- 0.007 (demonstrator 0; 2048-step games against the released AI seldom see a capture), entropy
+  -- 3.24 -> 2.36. The guide term shows in the demonstrator's steps: their mean log-likelihood under
+  -- the policy over the last 40 updates is -17.5 with it and -35.3 without (ppo.guide_coef=0), so a
+  -- preset that lost its guide term fails here.
   local id = run { seed = 1, budget = 1000000, eval_every = 1000, fixed_beta = 0.5 }
   local score = last(id, "train_score_300")
   local entropy = last(id, "entropy")
-  print(("  beta 0.5: train_score_300 %.3f, entropy %.3f"):format(score, entropy))
+  local logp = db:query("SELECT avg(value) AS v FROM metrics WHERE run = ? AND key = 'demo_logp' AND iter > 82", id)[1].v
+  print(("  beta 0.5: train_score_300 %.3f, entropy %.3f, demo_logp %.2f"):format(score, entropy, logp))
   assert(score >= -0.3, ("mixed-control score %.3f fell more than 0.3 below the demonstrator's 0"):format(score))
   assert(entropy >= 2.0, ("policy entropy %.3f collapsed below 2.0"):format(entropy))
+  assert(logp >= -25, ("the demonstrator's actions drifted to log-likelihood %.2f (below -25): is the guide term off?"):format(logp))
+end)
+
+t.test("the quick preset's curriculum starts from the demonstrator and hands control over in steps", function()
+  -- The default schedule (threshold 0 over 10 games, alpha 0.1). Measured, seed 1, 2048-step games
+  -- on the released game: beta 0 at the first update, 0.4 at update 10, 0.7 at 20, 1 from 30 on
+  -- (the same with and without the guide term). A preset that lost its curriculum (beta 1 from
+  -- the start, or a schedule that never raises it) fails here.
+  local id = run { seed = 1, budget = 60 * 8192, eval_every = 1000 }
+  local first, at20, final = metric(id, "beta", 1), metric(id, "beta", 20), last(id, "beta")
+  print(("  curriculum: beta %.2f at update 1, %.2f at 20, %.2f at the end"):format(first, at20, final))
+  assert(first <= 0.2, ("beta %.2f at the first update: the run did not start from the demonstrator"):format(first))
+  assert(at20 > first and at20 < 1, ("beta %.2f at update 20: the curriculum did not move in steps"):format(at20))
+  assert(final == 1, ("beta %.2f after 60 updates: the curriculum did not hand over control"):format(final))
 end)
 
 t.test("a cloned agent in full control keeps most of its score through its first PPO updates", function()
-  -- 40 updates: 20 that train the critic alone, then 20 of the actor. Measured, seed 2: the
-  -- clone scores about -0.2 per 2048-step game alone; train_score_300 after 40 updates -0.24
-  -- (without the guide term and with the entropy bonus -0.65; the preset before that -2.69,
-  -- where a random policy scores -3.1).
+  -- 40 updates: 20 that train the critic alone, then 20 of the actor. Measured on the released
+  -- game, seed 2: train_score_300 after 40 updates 0.000 (on the game before the fix, where red
+  -- went for the flag, -0.24; a random policy there scored -3.1).
   local id = run { seed = 2, budget = 40 * 8192, eval_every = 1000, fixed_beta = 1 }
   local score = metric(id, "train_score_300", 40)
   print(("  beta 1: train_score_300 after 40 updates %.3f"):format(score))
