@@ -7,19 +7,21 @@
 namespace tp::tank {
 namespace {
 
-// The reference at p = 0.2 (12 games): captures 0.83 / 0.42 per game, score +0.42, no game below
-// 0. Here: a mean score >= 0 and at most 1.5 captures a side, over 32 games of 20480 steps.
+// The reference at p = 0.2 (64 games): captures 0.62 / 0.25 per game, score +0.38 +- 0.08, deaths
+// 90.9 / 57.4. Here, on these 32 games: 0.59 / 0.38, +0.22, deaths 86.3 / 54.0 (two of them
+// stalemates across an obstacle, which the reference has too). Bounds of issue 28: a mean score
+// >= 0 and at most 1.5 captures a side.
 TEST(TankFidelity, PerturbedDemonstratorHoldsItsOwnAsInTheReference) {
   const PerturbedGames r = play_perturbed(0.2, 32, 7, 2);
   EXPECT_GE(r.mean_of("score"), 0.0);
   EXPECT_LE(r.mean_of("blue_captures"), 1.5);
   EXPECT_LE(r.mean_of("red_captures"), 1.5);
-  // The tanks keep meeting: deaths ~95 / 59 per game in the reference.
+  // The tanks keep meeting (before the fix: 36.9 / 32.7 deaths per game).
   EXPECT_GT(r.mean_of("blue_deaths"), 75.0);
   EXPECT_GT(r.mean_of("red_deaths"), 45.0);
 }
 
-// Uniform random blue: the reference concedes 22 captures per game (17-27 over 6 games).
+// Uniform random blue: the reference concedes 20.9 +- 1.1 captures per game (16 games).
 TEST(TankFidelity, UniformRandomBlueConcedesAsInTheReference) {
   const PerturbedGames r = play_perturbed(1.0, 32, 7, 2);
   EXPECT_GE(r.mean_of("red_captures"), 16.0);
