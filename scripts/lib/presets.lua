@@ -66,9 +66,12 @@ local function tank(method, preset)
       -- Algorithm 1's line 1, train(pi, K_s) at beta = 0, done as behaviour cloning of the
       -- demonstrator (8192 of its steps per instance, the opening of a game); the paper preset
       -- starts at 0.1 as the code did.
-      -- The demonstrator acts without random injection: with it,
-      -- the mixed-control games of beta = 0.1 score -0.33 per game (demonstrator alone 0), below
-      -- the threshold of 0 before the agent has done anything.
+      -- The demonstrator acts without random injection. It was chosen on the game before the red
+      -- AI was fixed, where with the injection the mixed-control games of beta = 0.1 scored -0.33
+      -- per game, below the threshold of 0 before the agent had done anything; on the released
+      -- game the injected demonstrator scores +0.30 +- 0.05 alone (docs/tank.md), so the reason is
+      -- gone, but the runs of docs/results.md on the released game use this preset as it is
+      -- (demo_random_prob=0.2 gives the paper's behaviour policy).
       warm_start(p, 16 * 2048 * 4)
       p.demo_random_prob = 0
       -- The guide term (not in the paper; docs/phasing.md): every update also fits the
