@@ -113,3 +113,9 @@ if(TP_MPI)
     set_tests_properties(lua.mpirun_${mode} PROPERTIES LABELS mpi TIMEOUT 300)
   endforeach()
 endif()
+
+# scripts/effect.lua against hand-computed means, standard errors and Welch intervals (a second).
+add_test(NAME lua.effect_script
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_effect_script.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.effect_script PROPERTIES LABELS fast TIMEOUT 120)
