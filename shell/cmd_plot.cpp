@@ -257,9 +257,38 @@ int plot_main(int argc, char** argv) {
         for (const RunCurve* r : members) xmin = std::max(xmin, r->metric.front().x);
         const std::string file = std::string(dir) + "/s" + std::to_string(file_no++) + ".dat";
         std::ofstream f(file);
+        for (const RunCurve* r : members)
+          if (std::isfinite(r->demo_level)) {
+            demo_sum += r->demo_level;
+            ++demo_n;
+          }
         const int P = std::max(2, a.points);
-        bool has_beta = true;
+        // A metric logged once per run (a closing or sealed evaluation, perhaps at each run's own
+        // iteration) has no common range to draw a curve over: its mean ± 1σ is one point at the
+        // runs' mean x, with error bars.
+        bool single = true;
+        for (const RunCurve* r : members) single = single && r->metric.size() == 1;
+        bool has_beta = !single;
         for (const RunCurve* r : members) has_beta = has_beta && !r->beta.empty();
+        const std::string label = alg + " (" + std::to_string(members.size()) + " seed" +
+                                  (members.size() > 1 ? "s" : "") + ")";
+        if (single) {
+          double sx = 0, s = 0, s2 = 0;
+          for (const RunCurve* r : members) {
+            sx += r->metric[0].x;
+            s += r->metric[0].y;
+            s2 += r->metric[0].y * r->metric[0].y;
+          }
+          const double n = static_cast<double>(members.size());
+          const double mean = s / n;
+          const double sd =
+              n > 1 ? std::sqrt(std::max(0.0, (s2 - n * mean * mean) / (n - 1))) : 0.0;
+          f << sx / n << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << '\n';
+          plots << (plots.tellp() > 0 ? ", " : "") << quote(file)
+                << " using 1:2:3:4 with yerrorbars pt 7 ps 1.5 lw 2 lc " << color << " title "
+                << quote(label);
+          continue;
+        }
         for (int p = 0; p < P; ++p) {
           const double x =
               members.size() == 1 && p == 0 ? xmin : xmin + (xmax - xmin) * p / (P - 1);
@@ -277,13 +306,6 @@ int plot_main(int argc, char** argv) {
           f << x << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << ' '
             << (has_beta ? b / n : NAN) << '\n';
         }
-        for (const RunCurve* r : members)
-          if (std::isfinite(r->demo_level)) {
-            demo_sum += r->demo_level;
-            ++demo_n;
-          }
-        const std::string label = alg + " (" + std::to_string(members.size()) + " seed" +
-                                  (members.size() > 1 ? "s" : "") + ")";
         plots << (plots.tellp() > 0 ? ", " : "") << quote(file)
               << " using 1:3:4 with filledcurves lc " << color << " notitle, " << quote(file)
               << " using 1:2 with lines lw 2 lc " << color << " title " << quote(label);

@@ -499,6 +499,7 @@ TEST(ShellPlot, GroupsRunsByExperimentOrByAConfigKey) {
       "    seed = s, experiment = g == 0 and 'noguide' or 'guide',\n"
       "    config = {ppo = {guide_coef = g}, seed = s}}\n"
       "  for i = 0, 4 do run:log(i, {eval_score = i * g + s, beta = i / 4}, {env_steps = i}) end\n"
+      "  run:log(4 + s, {sealed_score = g}, {env_steps = 4 + s})\n"
       "  run:finish()\n"
       "end end\n");
   ASSERT_EQ(run_taskphase(dir, {"run", script, "db=" + db}).exit_code, 0);
@@ -514,6 +515,12 @@ TEST(ShellPlot, GroupsRunsByExperimentOrByAConfigKey) {
   r = run_taskphase(dir, {"plot", db, "-o", dir.file("c.png")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(contains(r.out, "tank: temporal (6 runs)")) << r.out;
+  // A metric logged once per run (at each run's own iteration) is drawn as a point with error bars.
+  r = run_taskphase(dir, {"plot", db, "--group-by", "experiment", "--metric", "sealed_score", "-o",
+                          dir.file("s.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "tank: guide (3 runs), noguide (3 runs)")) << r.out;
+  EXPECT_TRUE(std::filesystem::file_size(dir.file("s.png")) > 1000);
   // A key no run has is one group of its own; a key with a quote is refused.
   r = run_taskphase(dir, {"plot", db, "--group-by", "airl.lr", "-o", dir.file("d.png")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
