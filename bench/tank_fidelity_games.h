@@ -53,9 +53,11 @@ inline PerturbedGames play_perturbed(double p, int games, uint64_t seed, int thr
   const size_t K = r.keys.size();
   r.mean.assign(K, 0.0);
   r.se.assign(K, 0.0);
+  size_t score_at = 0;
+  while (score_at < K && r.keys[score_at] != "score") ++score_at;
   for (const EpisodeRecord& e : ev.episodes) {
     for (size_t k = 0; k < K; ++k) r.mean[k] += e.info[k] / games;
-    const double score = e.info[4];
+    const double score = e.info[score_at];
     r.games_won += score > 0;
     r.games_lost += score < 0;
   }

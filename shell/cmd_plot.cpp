@@ -52,6 +52,15 @@ std::vector<Point> series(store::Database& db, int64_t run, const std::string& k
   return out;
 }
 
+// Mean and sample standard deviation (0 for one value) from the sum and the sum of squares.
+struct MeanSd {
+  double mean, sd;
+};
+MeanSd mean_sd(double s, double s2, double n) {
+  const double mean = s / n;
+  return {mean, n > 1 ? std::sqrt(std::max(0.0, (s2 - n * mean * mean) / (n - 1))) : 0.0};
+}
+
 // Value of a piecewise-linear curve at x (held constant outside its range).
 double at(const std::vector<Point>& c, double x) {
   if (x <= c.front().x) return c.front().y;
@@ -280,9 +289,7 @@ int plot_main(int argc, char** argv) {
             s2 += r->metric[0].y * r->metric[0].y;
           }
           const double n = static_cast<double>(members.size());
-          const double mean = s / n;
-          const double sd =
-              n > 1 ? std::sqrt(std::max(0.0, (s2 - n * mean * mean) / (n - 1))) : 0.0;
+          const auto [mean, sd] = mean_sd(s, s2, n);
           f << sx / n << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << '\n';
           plots << (plots.tellp() > 0 ? ", " : "") << quote(file)
                 << " using 1:2:3:4 with yerrorbars pt 7 ps 1.5 lw 2 lc " << color << " title "
@@ -300,9 +307,7 @@ int plot_main(int argc, char** argv) {
             if (has_beta) b += at(r->beta, x);
           }
           const double n = static_cast<double>(members.size());
-          const double mean = s / n;
-          const double sd =
-              n > 1 ? std::sqrt(std::max(0.0, (s2 - n * mean * mean) / (n - 1))) : 0.0;
+          const auto [mean, sd] = mean_sd(s, s2, n);
           f << x << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << ' '
             << (has_beta ? b / n : NAN) << '\n';
         }
