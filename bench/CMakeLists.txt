@@ -1,4 +1,6 @@
-# bench/: measuring tools built as plain executables (arm_fidelity is built with the arm tests).
+# bench/: measuring tools built as plain executables (arm_fidelity is built with the arm tests),
+# and the learners' timing workloads that `taskphase bench ppo|off_policy` and ppo_mpi_bench run.
+add_subdirectory(timing)
 # Throughput and per-episode statistics of the tank domain under the batch thread pool.
 add_executable(tank_step_bench tank_step_bench.cpp)
 target_link_libraries(tank_step_bench PRIVATE tp_tank tp_batch)
@@ -6,7 +8,7 @@ target_link_libraries(tank_step_bench PRIVATE tp_tank tp_batch)
 # (docs/scaling.md); only with MPI.
 if(TP_MPI)
   add_executable(ppo_mpi_bench ppo_mpi_bench.cpp)
-  target_link_libraries(ppo_mpi_bench PRIVATE tp_learners tp_batch)
+  target_link_libraries(ppo_mpi_bench PRIVATE tp_bench_timing tp_learners tp_batch)
 endif()
 # The tank under perturbed play (the demonstrator with random injection against red's AI),
 # against the authors' released game (docs/tank.md).

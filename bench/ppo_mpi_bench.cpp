@@ -12,9 +12,9 @@
 #include <vector>
 
 #include "batch/thread_pool.h"
-#include "learners/bench_timing.h"
+#include "bench/timing/bench_timing.h"
 #include "learners/ppo.h"
-#include "learners/ppo_bench.h"
+#include "bench/timing/ppo_bench.h"
 #include "parallel/communicator.h"
 
 namespace {

@@ -10,7 +10,6 @@ add_library(tp_learners STATIC
   ppo.cpp
   bc.cpp
   agent.cpp
-  ppo_bench.cpp
   airl.cpp
   rnd.cpp
   expert_buffer.cpp
@@ -18,7 +17,6 @@ add_library(tp_learners STATIC
   hindsight.cpp
   ddpg.cpp
   off_policy_agent.cpp
-  off_policy_bench.cpp
   teacher_buffer.cpp
   sail_discriminator.cpp
   sail.cpp)

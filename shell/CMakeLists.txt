@@ -17,8 +17,7 @@ add_library(tp_shell STATIC
   cmd_repl.cpp
   cmd_sql.cpp
   cmd_merge.cpp      # results databases into one
-  cmd_sweep.cpp      # grids of runs, locally or as a Slurm job array
-  sweep.cpp
+  cmd_sweep.cpp      # grids of runs, locally or as a Slurm job array (sweep/)
   lua_array.cpp      # batched core
   lua_env.cpp
   cmd_bench_env.cpp
@@ -35,7 +34,7 @@ add_library(tp_shell STATIC
 )
 # The shell is the one layer that names domains: it builds them with the engine's registry and
 # hands them to batch/ and learners/.
-target_link_libraries(tp_shell PUBLIC tp_learners tp_batch tp_engine tp_store tp_core PkgConfig::LUA
+target_link_libraries(tp_shell PUBLIC tp_learners tp_bench_timing tp_batch tp_engine tp_store tp_sweep tp_core PkgConfig::LUA
                       PkgConfig::LIBEDIT PkgConfig::CAIRO PkgConfig::FONTCONFIG)
 
 add_executable(taskphase main.cpp)

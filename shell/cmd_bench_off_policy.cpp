@@ -4,8 +4,8 @@
 #include <string>
 #include <thread>
 
-#include "learners/off_policy_bench.h"
-#include "learners/ppo_bench.h"
+#include "bench/timing/off_policy_bench.h"
+#include "bench/timing/ppo_bench.h"
 #include "shell/commands.h"
 
 namespace tp::shell {

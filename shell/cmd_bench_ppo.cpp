@@ -5,7 +5,7 @@
 #include <string>
 #include <thread>
 
-#include "learners/ppo_bench.h"
+#include "bench/timing/ppo_bench.h"
 #include "shell/commands.h"
 
 namespace tp::shell {

@@ -6,14 +6,18 @@
 #include <vector>
 
 #include "shell/commands.h"
-#include "shell/sweep.h"
 #include "store/merge.h"
+#include "sweep/grid.h"
+#include "sweep/local.h"
+#include "sweep/slurm.h"
+#include "sweep/sweep_file.h"
+#include "sweep/task_state.h"
 
 namespace tp::shell {
 namespace {
 
 namespace fs = std::filesystem;
-using namespace sweep;
+using namespace tp::sweep;
 
 bool parse_int(const std::string& s, int& out) {
   try {

@@ -11,7 +11,7 @@
 #include "batch/thread_pool.h"
 #include "batch/vec_env.h"
 #include "engine/registry.h"
-#include "learners/ppo_bench.h"
+#include "bench/timing/ppo_bench.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
 

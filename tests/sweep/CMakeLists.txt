@@ -1,7 +1,7 @@
 # Tests of sweeps: the grid, sweep.json, the Slurm script, the local back end under a failing, a
 # killed and an interrupted task (a small writer script, a few seconds), and the Slurm back end on
 # a single-node Slurm the test starts itself (skipped when the Slurm packages are missing).
-tp_add_gtest(test_sweep test_sweep.cpp LIBS tp_shell LABELS fast)
+tp_add_gtest(test_sweep test_sweep.cpp LIBS tp_sweep LABELS fast)
 target_compile_definitions(test_sweep PRIVATE TP_TASKPHASE_BIN="$<TARGET_FILE:taskphase>")
 add_dependencies(test_sweep taskphase)
 

@@ -9,12 +9,13 @@
 #include <functional>
 #include <thread>
 
-#include "shell/sweep.h"
+#include "sweep/grid.h"
+#include "sweep/sweep_file.h"
 #include "store/sqlite.h"
 #include "tests/shell/run_process.h"
 #include "tests/sweep/sweep_test_util.h"
 
-namespace tp::shell::sweep {
+namespace tp::sweep {
 namespace {
 
 using test::Process;
@@ -278,4 +279,4 @@ TEST(SweepLocal, InterruptedSweepStopsItsTasksAndGoesOnWhenRunAgain) {
 }
 
 }  // namespace
-}  // namespace tp::shell::sweep
+}  // namespace tp::sweep

@@ -1,12 +1,12 @@
 // The DDPG/TD3 update timed on synthetic batches, as the PyTorch peer times its own.
-#include "learners/off_policy_bench.h"
+#include "bench/timing/off_policy_bench.h"
 
 #include <chrono>
 #include <string>
 #include <vector>
 
 #include "core/rng.h"
-#include "learners/bench_timing.h"
+#include "bench/timing/bench_timing.h"
 #include "learners/ddpg.h"
 #include "learners/hindsight.h"
 

@@ -1,5 +1,5 @@
 // PPO timing workloads measured exactly as the PyTorch peer measures them (same shapes and steps).
-#include "learners/ppo_bench.h"
+#include "bench/timing/ppo_bench.h"
 
 #include <sys/resource.h>
 #include <sys/times.h>
@@ -19,7 +19,7 @@
 
 #include "batch/thread_pool.h"
 #include "core/rng.h"
-#include "learners/bench_timing.h"
+#include "bench/timing/bench_timing.h"
 #include "learners/gemm.h"
 #include "learners/ppo.h"
 
