@@ -72,4 +72,31 @@ t.test("no preset anneals the tank's temporal phasing (the release is an option,
   t.eq(presets.get("temporal", "tank", "quick").ppo.guide_coef, 1, "the guide at 1 to the end")
 end)
 
+t.test("each preset is a fresh table; the schedule reads phase_window and phase_every when built", function()
+  local p = presets.get("reward", "slide", "quick")
+  p.ppo.hidden[1], p.env.end_on_fall, p.airl.warmup = 1, true, 0
+  local again = presets.get("reward", "slide", "quick")
+  t.eq(again.ppo.hidden[1], 256, "slide's quick network")
+  t.eq(again.env.end_on_fall, false, "end_on_fall")
+  t.eq(again.airl.warmup, 20, "slide's warm-up overrides pick-and-place's")
+  t.eq(presets.get("reward", "pickplace", "quick").airl.warmup, 100, "pick-and-place's warm-up")
+  again.phase_every = 3
+  t.eq(again.schedule().every, 3, "fixed schedule: phase_every")
+  local tp = presets.get("temporal", "pickplace", "paper")
+  tp.phase_window = 7
+  local s = tp.schedule()
+  t.eq(s.window, 7, "threshold schedule: phase_window")
+  t.eq(s.threshold, 0.2, "pick-and-place's threshold")
+  t.eq(presets.get("temporal", "slide", "paper").schedule().threshold, 0.1, "slide's threshold")
+  t.eq(presets.get("rnd", "tank", "quick").ppo.rnd.init_steps, 8192 // 16, "rnd quick: one rollout per instance")
+  t.eq(presets.get("rnd", "tank", "paper").ppo.rnd.init_steps, 6400, "rnd paper: 50 x 128")
+end)
+
+t.test("unknown methods and domains are named with what is allowed", function()
+  t.raises(function() presets.get("td3", "tank", "quick") end, "choose temporal | reward | ppo | rnd | her | sail")
+  t.raises(function() presets.get("temporal", "reach", "quick") end, "reach: the her and sail methods only")
+  t.raises(function() presets.get("ppo", "chess", "paper_batched") end, "domain = 'chess'")
+  t.eq(presets.get("sail", "reach", "quick").sail.reward_low, -1, "reach's rewards")
+end)
+
 t.finish()
