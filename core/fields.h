@@ -79,6 +79,21 @@ inline void read_field(const Config& c, const char* key, uint64_t& v, int64_t lo
 inline void read_field(const Config& c, const char* key, bool& v, double, double) {
   v = c.flag(key, v);
 }
+// A list of whole numbers (layer widths): at least one element, each in [lo, hi].
+inline void read_field(const Config& c, const char* key, std::vector<int>& v, int64_t lo,
+                       int64_t hi) {
+  const std::vector<double> read =
+      c.numbers(key, std::vector<double>(v.begin(), v.end()), double(lo), double(hi));
+  if (read.empty())
+    throw ConfigError(std::string("config key '") + key + "' must list at least one layer width");
+  std::vector<int> out;
+  for (double x : read) {
+    if (x != std::floor(x))
+      throw ConfigError(std::string("config key '") + key + "' must hold integers");
+    out.push_back(static_cast<int>(x));
+  }
+  v = std::move(out);
+}
 template <NamedEnum E>
 void read_field(const Config& c, const char* key, E& v, double, double) {
   const std::span<const char* const> names = field_names(E{});
@@ -98,6 +113,23 @@ void read_config_fields(const Config& c, D& d) {
                              "' has a config key but no generic reader; give it nullptr");
     }
   });
+}
+
+// Sets the one field of `d` whose config key is `key` from `c[key]`, read and checked as the
+// Config reader reads it at construction (the same range, the same error); false when no field
+// of `d` has that key. What changes a live learner's option (agent:set, an anneal) goes through
+// the field's own declaration.
+template <class D>
+bool set_field_by_key(D& d, const Config& c, std::string_view key) {
+  bool found = false;
+  visit_fields(d, [&](const char*, const char* k, auto& v, auto lo, auto hi) {
+    if (!k || key != k) return;
+    if constexpr (requires { read_field(c, k, v, lo, hi); }) {
+      read_field(c, k, v, lo, hi);
+      found = true;
+    }
+  });
+  return found;
 }
 
 // ---- Checkpoint bytes of one value ----

@@ -15,13 +15,13 @@
 namespace tp {
 
 // The network's definition, listed once (core/fields.h): X(type, member, config key, default,
-// lo, hi). Read by hand beside the list (read_ppo_def), hence no config key here: the sizes
-// (from the env), `hidden` (a list of whole layer widths), `shared` (the two-way choice
-// topology = shared | separate) and `seed` (derived from PPO's seed).
+// lo, hi); `hidden` is a list of whole layer widths. Read by hand beside the list (read_ppo_def),
+// hence no config key here: the sizes (from the env), `shared` (the two-way choice topology =
+// shared | separate) and `seed` (derived from PPO's seed).
 #define TP_ACTOR_CRITIC_FIELDS(X)                                            \
   X(int, obs_dim, nullptr, 0, 0, 0)                                          \
   X(int, act_dim, nullptr, 0, 0, 0)                                          \
-  X(std::vector<int>, hidden, nullptr, (std::vector<int>{64, 64}), 1, 16384) \
+  X(std::vector<int>, hidden, "hidden", (std::vector<int>{64, 64}), 1, 16384) \
   X(Activation, activation, "activation", Activation::tanh, 0, 0)            \
   /* one trunk with mean and value heads (the paper); false: two MLPs */     \
   X(bool, shared, nullptr, true, 0, 0)                                       \

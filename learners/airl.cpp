@@ -140,13 +140,6 @@ AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs) {
   d.obs_dim = obs_dim;
   d.act_dim = act_dim;
   d.n_envs = n_envs;
-  // `hidden` has no generic reading (TP_AIRL_FIELDS): whole widths, at least one layer.
-  d.hidden.clear();
-  for (double h : c.numbers("hidden", {128, 128}, 1, 4096)) {
-    if (h != std::floor(h)) throw ConfigError("config key 'hidden' must list whole layer widths");
-    d.hidden.push_back(static_cast<int>(h));
-  }
-  if (d.hidden.empty()) throw ConfigError("config key 'hidden' must list at least one layer");
   read_config_fields(c, d);
   return d;
 }

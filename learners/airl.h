@@ -213,8 +213,8 @@ inline std::span<const char* const> field_names(DenseNorm) {
 
 // AIRL's options, listed once (core/fields.h): X(type, member, config key, default, lo, hi).
 // The list drives the struct, read_airl_def, the state's definition record and airl:config().
-// Read by hand beside it, hence no config key: the sizes (from the env) and `hidden` (a list of
-// whole layer widths).
+// Read by hand beside it, hence no config key: the sizes (from the env). `hidden` is a list of
+// whole layer widths.
 //   n_envs           instances per rollout (the random mixer keeps one stream per instance)
 //   gamma            the RL discount (0.99 tank, 0.98 arm)
 //   batch            transitions per side per discriminator step
@@ -239,7 +239,7 @@ inline std::span<const char* const> field_names(DenseNorm) {
   X(int, obs_dim, nullptr, 0, 0, 0)                                           \
   X(int, act_dim, nullptr, 0, 0, 0)                                           \
   X(int, n_envs, nullptr, 1, 0, 0)                                            \
-  X(std::vector<int>, hidden, nullptr, (std::vector<int>{128, 128}), 1, 4096) \
+  X(std::vector<int>, hidden, "hidden", (std::vector<int>{128, 128}), 1, 4096) \
   X(double, lr, "lr", 3e-4, 0.0, 1.0)                                         \
   X(double, adam_eps, "adam_eps", 1e-8, 0.0, 1.0)                             \
   X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                   \
@@ -266,8 +266,7 @@ struct AirlDef {
 };
 TP_FIELD_VISITORS(AirlDef, TP_AIRL_FIELDS)
 
-// Reads the AIRL options (`hidden` and the keys of TP_AIRL_FIELDS) with their defaults and
-// ranges.
+// Reads the AIRL options (the keys of TP_AIRL_FIELDS) with their defaults and ranges.
 AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs);
 
 // Means over the discriminator steps of the last process() call (accuracies and loss are read

@@ -51,14 +51,6 @@ double mean(const std::vector<float>& v, int n) {
 }  // namespace
 
 void read_ddpg_def(const Config& c, DdpgDef& d) {
-  const std::vector<double> def_hidden(d.hidden.begin(), d.hidden.end());
-  const auto hidden = c.numbers("hidden", def_hidden, 1, 4096);
-  if (hidden.empty()) throw ConfigError("config key 'hidden' must list at least one layer width");
-  d.hidden.clear();
-  for (double h : hidden) {
-    if (h != std::floor(h)) throw ConfigError("config key 'hidden' must hold integers");
-    d.hidden.push_back(int(h));
-  }
   read_config_fields(c, d);
   if (!(d.target_low < d.target_high))
     throw ConfigError("config keys 'target_low' = " + std::to_string(d.target_low) +

@@ -18,7 +18,7 @@ namespace tp {
 
 // The update's options, listed once (core/fields.h): X(type, member, config key, default, lo,
 // hi). The defaults are DDPG as CleanRL/SB3 run it; TD3 sets twin, policy_delay and target_noise
-// (taskphase.td3 does). Read by hand beside the list: sizes (from the env), `hidden`, the seed.
+// (taskphase.td3 does). Read by hand beside the list: sizes (from the env) and the seed.
 // Actions are in the learner's own space [-1, 1]^act_dim (the env's box mapped affinely), where
 // every noise scale below is measured, as in SB3 and the HER reference.
 //   twin / policy_delay / target_noise(_clip)  TD3's clipped double Q, delayed actor and target
@@ -38,7 +38,7 @@ namespace tp {
 #define TP_DDPG_FIELDS(X)                                                     \
   X(int, obs_dim, nullptr, 0, 0, 0)                                           \
   X(int, act_dim, nullptr, 0, 0, 0)                                           \
-  X(std::vector<int>, hidden, nullptr, (std::vector<int>{256, 256}), 1, 4096) \
+  X(std::vector<int>, hidden, "hidden", (std::vector<int>{256, 256}), 1, 4096) \
   X(Activation, activation, "activation", Activation::relu, 0, 0)             \
   X(bool, twin, "twin", false, 0, 0)                                          \
   X(int, policy_delay, "policy_delay", 1, 1, 1000)                            \
@@ -64,7 +64,7 @@ struct DdpgDef {
 };
 TP_FIELD_VISITORS(DdpgDef, TP_DDPG_FIELDS)
 
-// Reads the options of `c` into `d` (which holds the defaults, e.g. TD3's) and `hidden`.
+// Reads the options of `c` into `d` (which holds the defaults, e.g. TD3's).
 void read_ddpg_def(const Config& c, DdpgDef& d);
 
 // One update's statistics: X(type, name, initial value).

@@ -32,14 +32,7 @@ PpoDef read_ppo_def(const Config& c, int obs_dim, int act_dim) {
   PpoDef d;
   d.net.obs_dim = obs_dim;
   d.net.act_dim = act_dim;
-  // The network's options without a generic reading (TP_ACTOR_CRITIC_FIELDS).
-  const auto hidden = c.numbers("hidden", {64, 64}, 1, 16384);
-  if (hidden.empty()) throw ConfigError("config key 'hidden' must list at least one layer width");
-  d.net.hidden.clear();
-  for (double h : hidden) {
-    if (h != std::floor(h)) throw ConfigError("config key 'hidden' must hold integers");
-    d.net.hidden.push_back(static_cast<int>(h));
-  }
+  // The network's option without a generic reading (TP_ACTOR_CRITIC_FIELDS).
   d.net.shared = c.choice("topology", "shared", {"shared", "separate"}) == "shared";
   read_config_fields(c, d.net);
   read_config_fields(c, d.loss);
@@ -237,21 +230,12 @@ void Ppo::average_gradients() {
   for (float& x : g) x *= inv;
 }
 
-void Ppo::set_lr(double lr) {
-  if (!(lr >= 0 && lr <= 1)) throw ConfigError("config key 'lr' must be in [0, 1]");
-  def_.lr = lr;
-}
-void Ppo::set_ent_coef(double c) {
-  if (!(c >= -1 && c <= 10)) throw ConfigError("config key 'ent_coef' must be in [-1, 10]");
-  def_.loss.ent_coef = c;
-}
-void Ppo::set_guide_coef(double c) {
-  if (!(c >= 0 && c <= 1e6)) throw ConfigError("config key 'guide_coef' must be in [0, 1e6]");
-  def_.guide_coef = c;
-}
-void Ppo::set_clip(double c) {
-  if (!(c >= 1e-4 && c <= 10)) throw ConfigError("config key 'clip' must be in [0.0001, 10]");
-  def_.loss.clip = c;
+void Ppo::set(const Config& c) {
+  for (const char* key : kLiveOptions) {
+    if (!c.has(key)) continue;
+    if (!set_field_by_key(def_, c, key) && !set_field_by_key(def_.loss, c, key))
+      throw std::logic_error(std::string("live option '") + key + "' has no field");
+  }
 }
 
 PpoStats Ppo::update(const Rollout& ro) {

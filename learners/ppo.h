@@ -1,6 +1,7 @@
 // PPO on the batched core's rollouts, with the importance-sampled term for demonstrator steps.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -174,12 +175,13 @@ class Ppo {
   // True when update() needs Rollout::expert_actions (the guide term on every row).
   bool needs_expert_labels() const;
 
-  // Schedules: take effect from the next minibatch step.
-  void set_lr(double lr);
-  void set_ent_coef(double c);
-  void set_clip(double c);
-  // The guide term's base weight from the next update on (its decay keeps counting updates).
-  void set_guide_coef(double c);
+  // The options a schedule changes between updates (agent:set, anneal.KEY), by config key.
+  static constexpr std::array<const char*, 4> kLiveOptions = {"lr", "ent_coef", "clip",
+                                                              "guide_coef"};
+  // Sets each live option present in `c`, read and range-checked by its own field declaration;
+  // it takes effect from the next minibatch step (the guide term's decay keeps counting
+  // updates). Marks the keys read, so the caller's c.reject_unknown() names any other key.
+  void set(const Config& c);
 
   // Everything needed to continue bit-identically: options, parameters, Adam moments and step,
   // normalisers, the minibatch RNG, the iteration counter, and caller-owned extras (e.g. the

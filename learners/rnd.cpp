@@ -42,14 +42,6 @@ void init_network(const MlpShape& s, float* p, uint64_t seed) {
 }  // namespace
 
 void read_rnd_def(const Config& c, RndDef& d) {
-  const auto hidden = c.numbers("rnd.hidden", {32, 32}, 1, 4096);
-  if (hidden.empty())
-    throw ConfigError("config key 'rnd.hidden' must list at least one layer width");
-  d.hidden.clear();
-  for (double h : hidden) {
-    if (h != std::floor(h)) throw ConfigError("config key 'rnd.hidden' must hold integers");
-    d.hidden.push_back(static_cast<int>(h));
-  }
   // Under their full names (rnd.KEY), so errors and the list of known keys say where they live.
   visit_fields(d, [&](const char*, const char* key, auto& v, auto lo, auto hi) {
     if constexpr (requires { read_field(c, key, v, lo, hi); })

@@ -20,7 +20,7 @@ namespace tp {
 
 // RND's options, listed once (core/fields.h): X(type, member, config key, default, lo, hi). They
 // are the keys of taskphase.ppo(env, {rnd = {...}}). Read by hand beside the list: the sizes
-// (from the env), `hidden` (whole layer widths) and the seed (derived from PPO's).
+// (from the env) and the seed (derived from PPO's); `hidden` holds whole layer widths.
 //   hidden, features  target and predictor: the same MLP, obs -> hidden -> features (the
 //                     paper's appendix: two tanh layers of 32, 16 output features)
 //   int_coef/ext_coef A = ext_coef * A_ext + int_coef * A_int (the reference's 2 and 1)
@@ -37,7 +37,7 @@ namespace tp {
 #define TP_RND_FIELDS(X)                                                    \
   X(int, obs_dim, nullptr, 0, 0, 0)                                         \
   X(int, n_envs, nullptr, 1, 0, 0)                                          \
-  X(std::vector<int>, hidden, nullptr, (std::vector<int>{32, 32}), 1, 4096) \
+  X(std::vector<int>, hidden, "hidden", (std::vector<int>{32, 32}), 1, 4096) \
   X(Activation, activation, "activation", Activation::tanh, 0, 0)           \
   X(int, features, "features", 16, 1, 4096)                                 \
   X(double, int_coef, "int_coef", 1.0, 0.0, 1e3)                            \

@@ -39,15 +39,6 @@ OffPolicyDef sail_off_policy_defaults() {
 
 void read_sail_def(const Config& c, OffPolicyDef& d, SailDef& s) {
   read_off_policy_def(c, d);
-  const std::vector<double> def_hidden(s.disc_hidden.begin(), s.disc_hidden.end());
-  const auto hidden = c.numbers("disc_hidden", def_hidden, 1, 4096);
-  if (hidden.empty())
-    throw ConfigError("config key 'disc_hidden' must list at least one layer width");
-  s.disc_hidden.clear();
-  for (double h : hidden) {
-    if (h != std::floor(h)) throw ConfigError("config key 'disc_hidden' must hold integers");
-    s.disc_hidden.push_back(int(h));
-  }
   read_config_fields(c, s);
   if (!(s.reward_low <= s.reward_high))
     throw ConfigError("config keys 'reward_low' = " + std::to_string(s.reward_low) +

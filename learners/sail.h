@@ -47,7 +47,7 @@ namespace tp {
   X(int, demo_buffer_size, "demo_buffer_size", 50000, 1, 1 << 30)                  \
   X(bool, replace, "replace", true, 0, 0)                                          \
   X(bool, mix_until_replaced, "mix_until_replaced", true, 0, 0)                    \
-  X(std::vector<int>, disc_hidden, nullptr, (std::vector<int>{256, 256}), 1, 4096) \
+  X(std::vector<int>, disc_hidden, "disc_hidden", (std::vector<int>{256, 256}), 1, 4096) \
   X(double, disc_lr, "disc_lr", 1e-3, 0.0, 1.0)                                    \
   X(int, disc_batch, "disc_batch", 256, 1, 1 << 20)                                \
   X(int, disc_every, "disc_every", 500, 1, 1 << 30)                                \

@@ -248,7 +248,6 @@ int a_config(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
   const AirlDef& d = a.airl->def();
   Config c;
-  c.set("hidden", config_value(d.hidden));  // the one option without a generic reading
   config_fields(d, c);
   c.set("demos", double(a.demo.demos));
   c.set("demo_transitions", double(a.demo.transitions));

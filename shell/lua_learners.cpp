@@ -148,14 +148,11 @@ int a_bc(lua_State* L) {
   return 1;
 }
 
-// ---- agent:set{lr=, ent_coef=, clip=} ----
+// ---- agent:set{lr=, ent_coef=, clip=, guide_coef=} ----
 int a_set(lua_State* L) {
   Ppo& ppo = check_agent(L, 1).ppo();
   Config c = config_from_table(L, 2);
-  if (c.has("lr")) ppo.set_lr(c.number("lr", 0, 0.0, 1.0));
-  if (c.has("ent_coef")) ppo.set_ent_coef(c.number("ent_coef", 0, -1.0, 10.0));
-  if (c.has("clip")) ppo.set_clip(c.number("clip", 0.2, 1e-4, 10.0));
-  if (c.has("guide_coef")) ppo.set_guide_coef(c.number("guide_coef", 0, 0.0, 1e6));
+  ppo.set(c);
   c.reject_unknown("agent:set");
   return 0;
 }
