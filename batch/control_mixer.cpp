@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <string>
 #include <string_view>
+#include <type_traits>
 
 #include "core/bytes.h"
 
@@ -13,96 +15,28 @@ namespace {
 constexpr uint64_t kSwitchStream = 0x5357;  // distinct purposes get distinct streams
 constexpr uint64_t kInjectStream = 0x494E;
 
+// Every number inside the range its field declares: a definition built in code, or a beta set
+// later, is held to what the Config reader enforces.
 void check_def(const ControlMixerDef& d) {
-  if (!(d.beta >= 0.0 && d.beta <= 1.0)) {
-    throw ConfigError("config key 'beta' = " + std::to_string(d.beta) +
-                      " is out of range; allowed [0, 1]");
-  }
-  if (d.block < 1 || d.block > 1000000) {
-    throw ConfigError("config key 'block' = " + std::to_string(d.block) +
-                      " is out of range; allowed [1, 1000000]");
-  }
-}
-
-// Per-type readers and codecs of the field list.
-void read_field(const Config& c, const char* key, double& v, double lo, double hi) {
-  v = c.number(key, v, lo, hi);
-}
-void read_field(const Config& c, const char* key, int& v, double lo, double hi) {
-  v = static_cast<int>(c.integer(key, v, static_cast<int64_t>(lo), static_cast<int64_t>(hi)));
-}
-void read_field(const Config& c, const char* key, MixerVariant& v, double, double) {
-  v = mixer_variant_from_name(
-      c.choice(key, mixer_variant_name(v), {"random_step", "random_block", "fixed_step"}));
-}
-void read_field(const Config& c, const char* key, FixedRule& v, double, double) {
-  v = fixed_rule_from_name(c.choice(key, fixed_rule_name(v), {"paper", "prefix"}));
-}
-void put_field(ByteWriter& w, double v) {
-  w.put<double>(v);
-}
-void put_field(ByteWriter& w, int v) {
-  w.put<int32_t>(v);
-}
-void put_field(ByteWriter& w, MixerVariant v) {
-  w.put_string(mixer_variant_name(v));
-}
-void put_field(ByteWriter& w, FixedRule v) {
-  w.put_string(fixed_rule_name(v));
-}
-void get_field(ByteReader& r, double& v) {
-  v = r.get<double>();
-}
-void get_field(ByteReader& r, int& v) {
-  v = r.get<int32_t>();
-}
-void get_field(ByteReader& r, MixerVariant& v) {
-  v = mixer_variant_from_name(r.get_string());
-}
-void get_field(ByteReader& r, FixedRule& v) {
-  v = fixed_rule_from_name(r.get_string());
+  visit_fields(d, [&](const char*, const char* key, const auto& v, auto lo, auto hi) {
+    using V = std::decay_t<decltype(v)>;
+    if constexpr (std::is_arithmetic_v<V>) {
+      if (double(lo) != double(hi) && !(double(v) >= double(lo) && double(v) <= double(hi)))
+        throw ConfigError(std::string("config key '") + key + "' = " + shortest_number(double(v)) +
+                          " is out of range; allowed [" + shortest_number(double(lo)) + ", " +
+                          shortest_number(double(hi)) + "]");
+    }
+  });
 }
 
 }  // namespace
 
-MixerVariant mixer_variant_from_name(const std::string& name) {
-  if (name == "random_step") return MixerVariant::random_step;
-  if (name == "random_block") return MixerVariant::random_block;
-  if (name == "fixed_step") return MixerVariant::fixed_step;
-  throw ConfigError("config key 'mixer' = '" + name +
-                    "' is not allowed; choose one of random_step | random_block | fixed_step");
-}
-const char* mixer_variant_name(MixerVariant v) {
-  switch (v) {
-    case MixerVariant::random_step:
-      return "random_step";
-    case MixerVariant::random_block:
-      return "random_block";
-    default:
-      return "fixed_step";
-  }
-}
-FixedRule fixed_rule_from_name(const std::string& name) {
-  if (name == "paper") return FixedRule::paper;
-  if (name == "prefix") return FixedRule::prefix;
-  throw ConfigError("config key 'fixed_rule' = '" + name +
-                    "' is not allowed; choose one of paper | prefix");
-}
-const char* fixed_rule_name(FixedRule r) {
-  return r == FixedRule::paper ? "paper" : "prefix";
-}
-
 ControlMixerDef read_control_mixer_def(const Config& c, const ControlMixerDef& defaults) {
   ControlMixerDef d = defaults;
-  const double beta = d.beta;
-#define TP_MIXER_READ(type, name, key, init, lo, hi) read_field(c, key, d.name, lo, hi);
-  // beta is not an option of its own here: skip its key by reading it only if present below.
-#define TP_MIXER_READ_NOT_BETA(type, name, key, init, lo, hi) \
-  if (std::string_view(#name) != "beta") TP_MIXER_READ(type, name, key, init, lo, hi)
-  TP_CONTROL_MIXER_FIELDS(TP_MIXER_READ_NOT_BETA)
-#undef TP_MIXER_READ_NOT_BETA
-#undef TP_MIXER_READ
-  d.beta = beta;
+  // beta is not an option of its own here (agent:iterate reads it): its key is left unread.
+  visit_fields(d, [&](const char* name, const char* key, auto& v, auto lo, auto hi) {
+    if (std::string_view(name) != "beta") read_field(c, key, v, lo, hi);
+  });
   return d;
 }
 
@@ -115,16 +49,12 @@ bool same_kind(const ControlMixerDef& a, const ControlMixerDef& b) {
 }
 
 void write_control_mixer_def(ByteWriter& w, const ControlMixerDef& d) {
-#define TP_MIXER_PUT(type, name, key, init, lo, hi) put_field(w, d.name);
-  TP_CONTROL_MIXER_FIELDS(TP_MIXER_PUT)
-#undef TP_MIXER_PUT
+  visit_fields(d, [&](const char*, const char*, const auto& v, auto, auto) { put_field(w, v); });
 }
 
 ControlMixerDef read_control_mixer_def(ByteReader& r) {
   ControlMixerDef d;
-#define TP_MIXER_GET(type, name, key, init, lo, hi) get_field(r, d.name);
-  TP_CONTROL_MIXER_FIELDS(TP_MIXER_GET)
-#undef TP_MIXER_GET
+  visit_fields(d, [&](const char*, const char*, auto& v, auto, auto) { get_field(r, v); });
   return d;
 }
 

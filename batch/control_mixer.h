@@ -2,11 +2,13 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
 #include "core/bytes.h"
 #include "core/domain.h"
+#include "core/fields.h"
 #include "core/rng.h"
 
 namespace tp {
@@ -20,10 +22,19 @@ namespace tp {
 //                    episode.
 enum class MixerVariant { random_step, random_block, fixed_step };
 enum class FixedRule { paper, prefix };
+inline std::span<const char* const> field_names(MixerVariant) {
+  static constexpr const char* names[] = {"random_step", "random_block", "fixed_step"};
+  return names;
+}
+inline std::span<const char* const> field_names(FixedRule) {
+  static constexpr const char* names[] = {"paper", "prefix"};
+  return names;
+}
 
-// The definition's one field list: X(type, member, config key, default, lo, hi). It drives the
-// Config reader, the checkpoint codec and the comparison of two mixers' kinds. Enums are stored
-// by name; lo/hi bound numbers only. beta is read apart (agent:iterate's own `beta` key).
+// The definition's one field list (core/fields.h): X(type, member, config key, default, lo, hi).
+// It drives the Config reader, the checkpoint codec and the comparison of two mixers' kinds.
+// Enums are stored by name; lo/hi bound numbers only. beta is read apart (agent:iterate's own
+// `beta` key).
 #define TP_CONTROL_MIXER_FIELDS(X)                                                 \
   X(MixerVariant, variant, "mixer", MixerVariant::random_step, 0, 0)               \
   X(double, beta, "beta", 1.0, 0.0, 1.0) /* agent's share of control */            \
@@ -35,22 +46,17 @@ enum class FixedRule { paper, prefix };
   X(double, random_density, "random_density", -1.0, -1.0, 1e6)
 
 struct ControlMixerDef {
-#define TP_MIXER_DECLARE(type, name, key, init, lo, hi) type name = init;
-  TP_CONTROL_MIXER_FIELDS(TP_MIXER_DECLARE)
-#undef TP_MIXER_DECLARE
+  TP_CONTROL_MIXER_FIELDS(TP_FIELD_DECLARE)
 };
-
-MixerVariant mixer_variant_from_name(const std::string& name);  // throws ConfigError
-const char* mixer_variant_name(MixerVariant v);
-FixedRule fixed_rule_from_name(const std::string& name);  // throws ConfigError
-const char* fixed_rule_name(FixedRule r);
+TP_FIELD_VISITORS(ControlMixerDef, TP_CONTROL_MIXER_FIELDS)
 
 // Every field but beta from `c` (keys as in TP_CONTROL_MIXER_FIELDS), each defaulting to
 // `defaults`; beta is copied from `defaults`.
 ControlMixerDef read_control_mixer_def(const Config& c, const ControlMixerDef& defaults);
 // True when two definitions differ at most in beta (the same mixer, its share changed).
 bool same_kind(const ControlMixerDef& a, const ControlMixerDef& b);
-// Checkpoint codec, field by field in list order (enums as their names).
+// Checkpoint codec: each field's bytes (core/fields.h put_field) in list order, without names
+// (the format predates field records).
 void write_control_mixer_def(ByteWriter& w, const ControlMixerDef& d);
 ControlMixerDef read_control_mixer_def(ByteReader& r);
 

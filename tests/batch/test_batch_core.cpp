@@ -262,7 +262,9 @@ TEST(ControlMixer, RejectsBadDefinitions) {
   def.beta = 0.5;
   def.block = 0;
   EXPECT_THROW(ControlMixer(d.spec(), 1, 1, def), ConfigError);
-  EXPECT_THROW(mixer_variant_from_name("sometimes"), ConfigError);
+  Config c;
+  c.set("mixer", std::string("sometimes"));
+  EXPECT_THROW(read_control_mixer_def(c, ControlMixerDef{}), ConfigError);
 }
 
 TEST(RewardMixer, ConstantAndRandomHaveTheStatedExpectation) {
