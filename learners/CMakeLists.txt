@@ -9,6 +9,7 @@ add_library(tp_learners STATIC
   actor_critic.cpp
   ppo.cpp
   bc.cpp
+  iteration_episodes.cpp
   agent.cpp
   airl.cpp
   rnd.cpp

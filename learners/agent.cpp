@@ -187,22 +187,7 @@ IterationStats Agent::iterate(const IterateDef& def) {
   s.samples_per_s = wall > 0 ? ro_.env_steps / wall : 0.0;
   s.collect_steps_per_s = collect_s > 0 ? ro_.env_steps / collect_s : 0.0;
   s.update_samples_per_s = s.update.samples_per_s;
-  s.episodes = ro_.episodes;
-  const auto& keys = env.spec().episode_keys;
-  if (!s.episodes.empty()) {
-    std::vector<double> info(keys.size(), 0.0);
-    double ret = 0;
-    for (const auto& ep : s.episodes) {
-      ret += ep.ret;
-      for (size_t k = 0; k < info.size() && k < ep.info.size(); ++k) info[k] += ep.info[k];
-    }
-    const double ne = static_cast<double>(s.episodes.size());
-    s.mean_return = ret / ne;
-    for (size_t k = 0; k < keys.size(); ++k) {
-      s.info.emplace_back(keys[k], info[k] / ne);
-      if (keys[k] == "score") s.score = info[k] / ne;
-    }
-  }
+  s.summarize(ro_.episodes, env.spec().episode_keys);
   if (def.reward) {
     s.reward.emplace_back("reward_beta", def.reward_beta);
     def.reward->report(s.reward);

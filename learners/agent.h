@@ -14,6 +14,7 @@
 #include "batch/vec_env.h"
 #include "core/config.h"
 #include "learners/bc.h"
+#include "learners/iteration_episodes.h"
 #include "learners/ppo.h"
 #include "learners/reward_hook.h"
 #include "parallel/communicator.h"
@@ -53,16 +54,11 @@ struct IterateDef {
   X(double, collect_steps_per_s, 0.0) \
   X(double, update_samples_per_s, 0.0)
 
-struct IterationStats {
+struct IterationStats : IterationEpisodes {
 #define TP_DECLARE_FIELD(type, name, init) type name = init;
   TP_ITERATION_STATS(TP_DECLARE_FIELD)
 #undef TP_DECLARE_FIELD
-  PpoStats update;                      // the PPO update (its timings are update_* above)
-  std::vector<EpisodeRecord> episodes;  // finished during collection
-  std::optional<double> mean_return;    // over `episodes`, when there are any
-  std::optional<double> score;          // mean of the domain's "score" statistic, if it has one
-  // Mean of each DomainSpec::episode_keys statistic over `episodes` (empty without episodes).
-  std::vector<std::pair<std::string, double>> info;
+  PpoStats update;  // the PPO update (its timings are update_* above)
   // The reward hook's own statistics (RewardHook::report) and reward_beta, with a hook only.
   std::vector<std::pair<std::string, double>> reward;
 };
@@ -77,8 +73,7 @@ void for_each_scalar(const IterationStats& s, F&& f) {
 #undef TP_VISIT_FIELD
   for_each_field(s.update, f);
   if (s.update.rnd_on) for_each_field(s.update.rnd, f);
-  if (s.mean_return) f("mean_return", *s.mean_return);
-  if (s.score) f("score", *s.score);
+  for_each_scalar(static_cast<const IterationEpisodes&>(s), f);
   for (const auto& [k, v] : s.reward) f(k.c_str(), v);
 }
 

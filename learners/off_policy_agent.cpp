@@ -232,7 +232,7 @@ OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
     total_env_steps_ += n;
   }
   ddpg_->obs_normalizer().update(collected.data(), int(steps), n);
-  st.episodes = env_->take_episodes();
+  std::vector<EpisodeRecord> finished = env_->take_episodes();
   st.collect_seconds = seconds_since(t0);
 
   const auto t1 = std::chrono::steady_clock::now();
@@ -307,21 +307,7 @@ OffPolicyStats OffPolicyAgent::iterate(int64_t steps) {
   st.samples_per_s = st.wall_seconds > 0 ? double(steps) / st.wall_seconds : 0.0;
   st.update_samples_per_s =
       st.update_seconds > 0 ? double(updates) * def_.batch / st.update_seconds : 0.0;
-  if (!st.episodes.empty()) {
-    const auto& keys = env_->spec().episode_keys;
-    double r = 0;
-    std::vector<double> info(keys.size(), 0.0);
-    for (const auto& e : st.episodes) {
-      r += e.ret;
-      for (size_t k = 0; k < keys.size() && k < e.info.size(); ++k) info[k] += e.info[k];
-    }
-    const double m = double(st.episodes.size());
-    st.mean_return = r / m;
-    for (size_t k = 0; k < keys.size(); ++k) {
-      st.info.emplace_back(keys[k], info[k] / m);
-      if (keys[k] == "score") st.score = info[k] / m;
-    }
-  }
+  st.summarize(std::move(finished), env_->spec().episode_keys);
   if (ext_) ext_->report(st.extension);
   return st;
 }

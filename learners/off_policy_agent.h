@@ -16,6 +16,7 @@
 #include "core/fields.h"
 #include "learners/ddpg.h"
 #include "learners/hindsight.h"
+#include "learners/iteration_episodes.h"
 #include "learners/off_policy_extension.h"
 #include "learners/replay_buffer.h"
 
@@ -94,14 +95,11 @@ void read_off_policy_def(const Config& c, OffPolicyDef& d);
   X(double, samples_per_s, 0.0)   \
   X(double, update_samples_per_s, 0.0)
 
-struct OffPolicyStats {
+struct OffPolicyStats : IterationEpisodes {
 #define TP_OFF_POLICY_DECLARE(type, name, init) type name = init;
   TP_OFF_POLICY_STATS(TP_OFF_POLICY_DECLARE)
 #undef TP_OFF_POLICY_DECLARE
   DdpgStats update;
-  std::vector<EpisodeRecord> episodes;
-  std::optional<double> mean_return, score;
-  std::vector<std::pair<std::string, double>> info;       // episode_keys means
   std::vector<std::pair<std::string, double>> extension;  // an extension's statistics (SAIL)
 };
 
@@ -111,8 +109,7 @@ void for_each_scalar(const OffPolicyStats& s, F&& f) {
   TP_OFF_POLICY_STATS(TP_OFF_POLICY_VISIT)
 #undef TP_OFF_POLICY_VISIT
   for_each_field(s.update, f);
-  if (s.mean_return) f("mean_return", *s.mean_return);
-  if (s.score) f("score", *s.score);
+  for_each_scalar(static_cast<const IterationEpisodes&>(s), f);
   for (const auto& [name, value] : s.extension) f(name.c_str(), value);
 }
 

@@ -23,6 +23,7 @@ add_library(tp_shell STATIC
   cmd_bench_env.cpp
   cmd_plot.cpp       # learning curves
   lua_learners.cpp   # PPO, BC, bench ppo
+  lua_iteration.cpp  # agent:iterate's table, both agent kinds
   cmd_bench_ppo.cpp
   cmd_bench_off_policy.cpp
   cmd_render.cpp     # pictures of one episode

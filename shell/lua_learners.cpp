@@ -14,6 +14,7 @@
 #include "shell/lua_airl.h"
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
+#include "shell/lua_iteration.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_mpi.h"
 #include "shell/lua_util.h"
@@ -63,19 +64,6 @@ void set_number(lua_State* L, const char* k, double v) {
 }
 
 // Sets t[name] = value on the table at the top, integers as Lua integers.
-struct SetField {
-  lua_State* L;
-  template <class T>
-  void operator()(const char* name, T value) const {
-    if constexpr (std::is_integral_v<T>) {
-      lua_pushinteger(L, static_cast<lua_Integer>(value));
-    } else {
-      lua_pushnumber(L, value);
-    }
-    lua_setfield(L, -2, name);
-  }
-};
-
 // The options of agent:iterate without `reward` (an object, not a plain option), and that hook.
 Config iterate_options(lua_State* L, int idx, std::shared_ptr<RewardHook>& hook) {
   if (lua_isnoneornil(L, idx)) return Config{};
@@ -108,23 +96,7 @@ int a_iterate(lua_State* L) {
   d.reward = std::move(hook);
   const IterationStats st = a.iterate(d);
 
-  const DomainSpec& spec = a.env().spec();
-  lua_newtable(L);
-  for_each_scalar(st, SetField{L});
-  lua_pushinteger(L, static_cast<lua_Integer>(st.episodes.size()));
-  lua_setfield(L, -2, "episodes");
-  // Each finished episode as a table, for curriculum schedules and the results store.
-  lua_createtable(L, static_cast<int>(st.episodes.size()), 0);
-  for (size_t k = 0; k < st.episodes.size(); ++k) {
-    push_episode(L, spec, st.episodes[k]);
-    lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
-  }
-  lua_setfield(L, -2, "episode_list");
-  if (!st.episodes.empty()) {
-    lua_newtable(L);
-    for (const auto& [k, v] : st.info) set_number(L, k.c_str(), v);
-    lua_setfield(L, -2, "info");
-  }
+  push_iteration_result(L, a.env().spec(), st);
   const auto& log_std = st.update.log_std;
   lua_createtable(L, static_cast<int>(log_std.size()), 0);
   for (size_t j = 0; j < log_std.size(); ++j) {

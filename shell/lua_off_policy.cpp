@@ -11,6 +11,7 @@
 #include "learners/off_policy_agent.h"
 #include "learners/sail.h"
 #include "shell/lua_env.h"
+#include "shell/lua_iteration.h"
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
 
@@ -83,19 +84,6 @@ int l_sail(lua_State* L) {
   return 1;
 }
 
-struct SetField {
-  lua_State* L;
-  template <class T>
-  void operator()(const char* name, T value) const {
-    if constexpr (std::is_integral_v<T>) {
-      lua_pushinteger(L, static_cast<lua_Integer>(value));
-    } else {
-      lua_pushnumber(L, value);
-    }
-    lua_setfield(L, -2, name);
-  }
-};
-
 // ---- agent:iterate{steps=} ----
 int a_iterate(lua_State* L) {
   LuaOffPolicy& a = check_off_policy(L, 1);
@@ -103,25 +91,7 @@ int a_iterate(lua_State* L) {
   const int64_t steps = c.integer("steps", 0, 0, int64_t(1) << 40);
   c.reject_unknown("agent:iterate (" + a.algo + ")");
   const OffPolicyStats st = a.agent->iterate(steps);
-  const DomainSpec& spec = a.agent->env_spec();
-  lua_newtable(L);
-  for_each_scalar(st, SetField{L});
-  lua_pushinteger(L, static_cast<lua_Integer>(st.episodes.size()));
-  lua_setfield(L, -2, "episodes");
-  lua_createtable(L, static_cast<int>(st.episodes.size()), 0);
-  for (size_t k = 0; k < st.episodes.size(); ++k) {
-    push_episode(L, spec, st.episodes[k]);
-    lua_rawseti(L, -2, static_cast<lua_Integer>(k + 1));
-  }
-  lua_setfield(L, -2, "episode_list");
-  if (!st.episodes.empty()) {
-    lua_newtable(L);
-    for (const auto& [k, v] : st.info) {
-      lua_pushnumber(L, v);
-      lua_setfield(L, -2, k.c_str());
-    }
-    lua_setfield(L, -2, "info");
-  }
+  push_iteration_result(L, a.agent->env_spec(), st);
   return 1;
 }
 
