@@ -4,7 +4,10 @@
 #include <algorithm>
 #include <numeric>
 #include <optional>
+#include <span>
 #include <stdexcept>
+#include <type_traits>
+#include <vector>
 
 #include "core/bytes.h"
 #include "parallel/rank_seed.h"
@@ -156,20 +159,12 @@ void Airl::size_rows(int M) {
 }
 
 void Airl::report(std::vector<std::pair<std::string, double>>& out) const {
-  out.emplace_back("disc_loss", stats_.disc_loss);
-  out.emplace_back("disc_acc_expert", stats_.disc_acc_expert);
-  out.emplace_back("disc_acc_policy", stats_.disc_acc_policy);
-  out.emplace_back("dense_reward_mean", stats_.dense_reward_mean);
-  out.emplace_back("dense_raw_mean", stats_.dense_raw_mean);
-  out.emplace_back("logit_expert", stats_.logit_expert);
-  out.emplace_back("logit_policy", stats_.logit_policy);
-  out.emplace_back("disc_steps", stats_.disc_steps);
-  out.emplace_back("disc_skipped", stats_.disc_skipped);
-  out.emplace_back("disc_gflop", stats_.disc_gflop);
-  out.emplace_back("disc_logp_rows", double(stats_.logp_rows));
-  if (def_.grad_penalty > 0) out.emplace_back("disc_gp", stats_.disc_gp);
-  if (stats_.dense_auc >= 0) out.emplace_back("dense_auc", stats_.dense_auc);
-  if (stats_.f_auc >= 0) out.emplace_back("f_auc", stats_.f_auc);
+  for_each_field(stats_, [&](const char* name, auto v, unsigned flags) {
+    if (!(flags & kAirlReport)) return;
+    if ((flags & kAirlIfSet) && v < 0) return;
+    if ((flags & kAirlIfPenalty) && !(def_.grad_penalty > 0)) return;
+    out.emplace_back(name, static_cast<double>(v));
+  });
 }
 
 Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int threads)
@@ -227,24 +222,18 @@ void Airl::average_gradient() {
 
 void Airl::average_stats() {
   if (comm_->size() == 1) return;
-  AirlStats& s = stats_;
-  // The AUCs are -1 (off) on every rank alike.
-  double* const fields[] = {&s.disc_loss,
-                            &s.disc_acc_expert,
-                            &s.disc_acc_policy,
-                            &s.logit_expert,
-                            &s.logit_policy,
-                            &s.dense_reward_mean,
-                            &s.dense_raw_mean,
-                            &s.mixed_reward_mean,
-                            &s.disc_gp,
-                            &s.dense_auc,
-                            &s.f_auc};
-  double v[std::size(fields)];
-  for (size_t k = 0; k < std::size(fields); ++k) v[k] = *fields[k];
+  // One sum over the ranks for every averaged statistic (the AUCs are -1, off, on every rank
+  // alike, and stay so).
+  std::vector<double*> fields;
+  for_each_field(stats_, [&](const char*, auto& v, unsigned flags) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(v)>, double>)
+      if (flags & kAirlRankMean) fields.push_back(&v);
+  });
+  std::vector<double> v(fields.size());
+  for (size_t k = 0; k < fields.size(); ++k) v[k] = *fields[k];
   comm_->allreduce_sum(std::span<double>(v));
   const double inv = 1.0 / comm_->size();
-  for (size_t k = 0; k < std::size(fields); ++k) *fields[k] = v[k] * inv;
+  for (size_t k = 0; k < fields.size(); ++k) *fields[k] = v[k] * inv;
 }
 
 void Airl::gather_policy(const Rollout& ro, const int64_t* idx, int M) {

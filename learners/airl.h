@@ -7,6 +7,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -235,30 +236,30 @@ inline std::span<const char* const> field_names(DenseNorm) {
 //                    demonstrator's (AUC < 0.5) and would hand that policy an arbitrary reward
 // A field added here is one line; its default must keep the behaviour from before it (older
 // states load without it).
-#define TP_AIRL_FIELDS(X)                                                     \
-  X(int, obs_dim, nullptr, 0, 0, 0)                                           \
-  X(int, act_dim, nullptr, 0, 0, 0)                                           \
-  X(int, n_envs, nullptr, 1, 0, 0)                                            \
+#define TP_AIRL_FIELDS(X)                                                      \
+  X(int, obs_dim, nullptr, 0, 0, 0)                                            \
+  X(int, act_dim, nullptr, 0, 0, 0)                                            \
+  X(int, n_envs, nullptr, 1, 0, 0)                                             \
   X(std::vector<int>, hidden, "hidden", (std::vector<int>{128, 128}), 1, 4096) \
-  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                         \
-  X(double, adam_eps, "adam_eps", 1e-8, 0.0, 1.0)                             \
-  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                   \
-  X(int, batch, "batch", 1024, 1, 1 << 22)                                    \
-  X(int, steps_per_update, "steps_per_update", 4, 0, 1000)                    \
-  X(DenseForm, dense_form, "dense_form", DenseForm::softplus, 0, 0)           \
-  X(double, dense_scale, "dense_scale", 1.0, 0.0, 1e6)                        \
-  X(RewardMix, mixer, "mixer", RewardMix::constant, 0, 0)                     \
-  X(bool, normalize_obs, "normalize_obs", true, 0, 0)                         \
-  X(double, obs_clip, "obs_clip", 10.0, 0.1, 1e6)                             \
-  X(uint64_t, seed, "seed", 0, 0, int64_t(1) << 53)                           \
-  X(double, label_smoothing, "label_smoothing", 0.0, 0.0, 0.49)               \
-  X(double, input_noise, "input_noise", 0.0, 0.0, 100.0)                      \
-  X(double, skip_above, "skip_above", 0.0, 0.0, 1.0)                          \
-  X(int, update_every, "update_every", 1, 1, 1000000)                         \
-  X(double, grad_penalty, "grad_penalty", 0.0, 0.0, 1e6)                      \
-  X(double, gp_eps, "gp_eps", 0.1, 1e-4, 10.0)                                \
-  X(DenseNorm, dense_norm, "dense_norm", DenseNorm::none, 0, 0)               \
-  X(int, auc_expert, "auc_expert", 2048, 0, 1 << 24)                          \
+  X(double, lr, "lr", 3e-4, 0.0, 1.0)                                          \
+  X(double, adam_eps, "adam_eps", 1e-8, 0.0, 1.0)                              \
+  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                    \
+  X(int, batch, "batch", 1024, 1, 1 << 22)                                     \
+  X(int, steps_per_update, "steps_per_update", 4, 0, 1000)                     \
+  X(DenseForm, dense_form, "dense_form", DenseForm::softplus, 0, 0)            \
+  X(double, dense_scale, "dense_scale", 1.0, 0.0, 1e6)                         \
+  X(RewardMix, mixer, "mixer", RewardMix::constant, 0, 0)                      \
+  X(bool, normalize_obs, "normalize_obs", true, 0, 0)                          \
+  X(double, obs_clip, "obs_clip", 10.0, 0.1, 1e6)                              \
+  X(uint64_t, seed, "seed", 0, 0, int64_t(1) << 53)                            \
+  X(double, label_smoothing, "label_smoothing", 0.0, 0.0, 0.49)                \
+  X(double, input_noise, "input_noise", 0.0, 0.0, 100.0)                       \
+  X(double, skip_above, "skip_above", 0.0, 0.0, 1.0)                           \
+  X(int, update_every, "update_every", 1, 1, 1000000)                          \
+  X(double, grad_penalty, "grad_penalty", 0.0, 0.0, 1e6)                       \
+  X(double, gp_eps, "gp_eps", 0.1, 1e-4, 10.0)                                 \
+  X(DenseNorm, dense_norm, "dense_norm", DenseNorm::none, 0, 0)                \
+  X(int, auc_expert, "auc_expert", 2048, 0, 1 << 24)                           \
   X(int, warmup, "warmup", 0, 0, 1 << 30)
 
 struct AirlDef {
@@ -271,28 +272,61 @@ AirlDef read_airl_def(const Config& c, int obs_dim, int act_dim, int n_envs);
 
 // Means over the discriminator steps of the last process() call (accuracies and loss are read
 // from each step's forward pass, before its parameter update) and the mean R_d of its rollout.
+// AIRL's statistics of one process() call, listed once: X(type, member, name, initial value,
+// flags). The name is the statistic's key in the reward hook's report (the run's metrics) and in
+// airl:stats(). Flags: kAirlReport = in the report; kAirlRankMean = averaged over the ranks of a
+// data-parallel run (the rest are this rank's, or alike on every rank); kAirlIfSet = given only
+// when >= 0 (-1: not measured); kAirlIfPenalty = in the report only with a gradient penalty.
+//   disc_*           the discriminator's loss, accuracies and mean logits over the steps taken
+//                    (mean logits spot a discriminator that wins); disc_steps counts the steps
+//                    (0 once beta = 1), disc_skipped those whose update was skipped, disc_updates
+//                    all steps so far; disc_gp the mean gradient-penalty term
+//   dense_reward_mean  mean R_d (after dense_scale) over the rollout; dense_raw_mean the form's
+//                    value before normalisation and dense_scale; mixed_reward_mean the reward
+//                    handed to the learner; dense_weight 1 - beta of the call
+//   dense_auc, f_auc ranking quality of R_d (the form in effect; normalisation keeps a ranking)
+//                    and of f alone, for `auc_expert` demonstrator transitions (log pi of the
+//                    current policy) against this rollout's
+//   disc_gflop       GFLOP of the discriminator's products in the call (updates, R_d of the
+//                    rollout, the AUC's expert scores; both lanes): what `bench train` sets
+//                    against the BLAS's rate
+//   disc_logp_rows   expert rows whose log pi(a|s) the call asked of the policy (one actor
+//                    forward pass per row: the policy's share of AIRL's work)
+enum : unsigned { kAirlReport = 1, kAirlRankMean = 2, kAirlIfSet = 4, kAirlIfPenalty = 8 };
+#define TP_AIRL_STATS(X)                                                              \
+  X(double, disc_loss, "disc_loss", 0.0, kAirlReport | kAirlRankMean)                 \
+  X(double, disc_acc_expert, "disc_acc_expert", 0.0, kAirlReport | kAirlRankMean)     \
+  X(double, disc_acc_policy, "disc_acc_policy", 0.0, kAirlReport | kAirlRankMean)     \
+  X(double, logit_expert, "logit_expert", 0.0, kAirlReport | kAirlRankMean)           \
+  X(double, logit_policy, "logit_policy", 0.0, kAirlReport | kAirlRankMean)           \
+  X(double, dense_reward_mean, "dense_reward_mean", 0.0, kAirlReport | kAirlRankMean) \
+  X(double, dense_raw_mean, "dense_raw_mean", 0.0, kAirlReport | kAirlRankMean)       \
+  X(double, mixed_reward_mean, "mixed_reward_mean", 0.0, kAirlRankMean)               \
+  X(double, dense_weight, "dense_weight", 0.0, 0)                                     \
+  X(int, disc_steps, "disc_steps", 0, kAirlReport)                                    \
+  X(int, disc_skipped, "disc_skipped", 0, kAirlReport)                                \
+  X(int64_t, updates, "disc_updates", 0, 0)                                           \
+  X(double, dense_auc, "dense_auc", -1.0, kAirlReport | kAirlRankMean | kAirlIfSet)   \
+  X(double, f_auc, "f_auc", -1.0, kAirlReport | kAirlRankMean | kAirlIfSet)           \
+  X(double, disc_gp, "disc_gp", 0.0, kAirlReport | kAirlRankMean | kAirlIfPenalty)    \
+  X(double, disc_gflop, "disc_gflop", 0.0, kAirlReport)                               \
+  X(int64_t, logp_rows, "disc_logp_rows", 0, kAirlReport)
+
 struct AirlStats {
-  double disc_loss = 0, disc_acc_expert = 0, disc_acc_policy = 0;
-  double logit_expert = 0, logit_policy = 0;  // mean logits, to spot a discriminator that wins
-  double dense_reward_mean = 0;               // mean R_d (after dense_scale) over the rollout
-  double mixed_reward_mean = 0;               // mean of the reward handed to the learner
-  double dense_weight = 0;                    // 1 - beta of that call
-  int disc_steps = 0;                         // discriminator steps taken (0 once beta = 1)
-  int disc_skipped = 0;                       // of those, steps whose update was skipped
-  int64_t updates = 0;                        // discriminator steps taken in total
-  double dense_raw_mean = 0;  // mean R_d of the form before normalisation and dense_scale
-  // Ranking quality of the dense reward (after this call's updates): the AUC of R_d (the form in
-  // effect; normalisation does not change a ranking) and of f alone, for `auc_expert`
-  // demonstrator transitions (log pi of the current policy) against this rollout's. -1 when off.
-  double dense_auc = -1, f_auc = -1;
-  double disc_gp = 0;  // mean gradient-penalty term of the steps taken
-  // GFLOP of the discriminator's products in the call (updates, R_d of the rollout, the AUC's
-  // expert scores; both lanes): what `bench train` sets against the BLAS's rate. This rank's.
-  double disc_gflop = 0;
-  // Expert rows whose log pi(a|s) the call asked of the policy (the policy's share of AIRL's
-  // work: one actor forward pass per row).
-  int64_t logp_rows = 0;
+#define TP_AIRL_STATS_DECLARE(type, member, name, init, flags) type member = init;
+  TP_AIRL_STATS(TP_AIRL_STATS_DECLARE)
+#undef TP_AIRL_STATS_DECLARE
 };
+
+// f(name, value, flags) for every statistic of TP_AIRL_STATS, in list order, on a const or a
+// mutable AirlStats.
+template <class S, class F>
+requires std::is_same_v<std::remove_const_t<S>, AirlStats>
+void for_each_field(S& s, F&& f) {
+#define TP_AIRL_STATS_VISIT(type, member, name, init, flags) f(name, s.member, unsigned(flags));
+  TP_AIRL_STATS(TP_AIRL_STATS_VISIT)
+#undef TP_AIRL_STATS_VISIT
+}
 
 // Accuracy of the current discriminator on a set of labelled transitions (no update).
 struct AirlAccuracy {

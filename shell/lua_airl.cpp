@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <new>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/bytes.h"
@@ -218,23 +219,14 @@ int a_stats(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
   const AirlStats& s = a.airl->stats();
   lua_createtable(L, 0, 20);
-  set_number(L, "disc_loss", s.disc_loss);
-  set_number(L, "disc_acc_expert", s.disc_acc_expert);
-  set_number(L, "disc_acc_policy", s.disc_acc_policy);
-  set_number(L, "dense_reward_mean", s.dense_reward_mean);
-  set_number(L, "logit_expert", s.logit_expert);
-  set_number(L, "logit_policy", s.logit_policy);
-  set_number(L, "mixed_reward_mean", s.mixed_reward_mean);
-  set_number(L, "dense_weight", s.dense_weight);
-  set_integer(L, "disc_steps", s.disc_steps);
-  set_integer(L, "disc_skipped", s.disc_skipped);
-  set_number(L, "disc_gp", s.disc_gp);
-  set_number(L, "disc_gflop", s.disc_gflop);
-  set_integer(L, "disc_logp_rows", s.logp_rows);
-  set_number(L, "dense_raw_mean", s.dense_raw_mean);
-  if (s.dense_auc >= 0) set_number(L, "dense_auc", s.dense_auc);
-  if (s.f_auc >= 0) set_number(L, "f_auc", s.f_auc);
-  set_integer(L, "disc_updates", a.airl->stats().updates);
+  for_each_field(s, [&](const char* name, auto v, unsigned flags) {
+    if ((flags & kAirlIfSet) && v < 0) return;
+    if constexpr (std::is_integral_v<decltype(v)>) {
+      set_integer(L, name, v);
+    } else {
+      set_number(L, name, v);
+    }
+  });
   set_number(L, "dense_scale", a.airl->def().dense_scale);
   set_number(L, "disc_lr", a.airl->def().lr);
   set_integer(L, "demo_transitions", a.airl->expert().size());
