@@ -12,6 +12,7 @@
 #include "shell/lua_modules.h"
 #include "shell/lua_util.h"
 #include "store/results_store.h"
+#include "store/run_checkpoint.h"
 
 namespace tp::shell {
 namespace {
@@ -541,6 +542,82 @@ void new_class(lua_State* L, const char* name, const luaL_Reg* methods, lua_CFun
   lua_setfield(L, -2, "__tostring");
 }
 
+// A string field of the table at idx ("" when absent).
+std::string string_field(lua_State* L, int idx, const char* key) {
+  lua_getfield(L, idx, key);
+  size_t n = 0;
+  const char* s = lua_isnil(L, -1) ? "" : luaL_checklstring(L, -1, &n);
+  std::string out(s, n);
+  lua_pop(L, 1);
+  return out;
+}
+
+void set_string(lua_State* L, const char* key, const std::string& s) {
+  lua_pushlstring(L, s.data(), s.size());
+  lua_setfield(L, -2, key);
+}
+
+// taskphase.store.pack_run_checkpoint{lua =, agent =, env =, airl =, ranks = {{agent =, env =,
+// airl =}, ...}} -> the blob (store/run_checkpoint.h).
+int pack_run_checkpoint(lua_State* L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  store::RunCheckpoint c;
+  c.lua = string_field(L, 1, "lua");
+  c.agent = string_field(L, 1, "agent");
+  c.env = string_field(L, 1, "env");
+  c.airl = string_field(L, 1, "airl");
+  lua_getfield(L, 1, "ranks");
+  if (!lua_isnil(L, -1)) {
+    luaL_checktype(L, -1, LUA_TTABLE);
+    c.ranks.emplace();
+    const lua_Integer n = luaL_len(L, -1);
+    for (lua_Integer r = 1; r <= n; ++r) {
+      lua_rawgeti(L, -1, r);
+      luaL_checktype(L, -1, LUA_TTABLE);
+      const int t = lua_gettop(L);
+      c.ranks->push_back(
+          {string_field(L, t, "agent"), string_field(L, t, "env"), string_field(L, t, "airl")});
+      lua_pop(L, 1);
+    }
+  }
+  lua_pop(L, 1);
+  const std::string blob = store::pack_run_checkpoint(c);
+  lua_pushlstring(L, blob.data(), blob.size());
+  return 1;
+}
+
+// taskphase.store.unpack_run_checkpoint(blob) -> the table pack_run_checkpoint takes, or nil and
+// the reason (a damaged blob is the caller's error to word).
+int unpack_run_checkpoint(lua_State* L) {
+  size_t n = 0;
+  const char* s = luaL_checklstring(L, 1, &n);
+  store::RunCheckpoint c;
+  try {
+    c = store::unpack_run_checkpoint(std::string_view(s, n));
+  } catch (const store::RunCheckpointError& e) {
+    lua_pushnil(L);
+    lua_pushstring(L, e.what());
+    return 2;
+  }
+  lua_newtable(L);
+  set_string(L, "lua", c.lua);
+  set_string(L, "agent", c.agent);
+  set_string(L, "env", c.env);
+  set_string(L, "airl", c.airl);
+  if (c.ranks) {
+    lua_createtable(L, static_cast<int>(c.ranks->size()), 0);
+    for (size_t r = 0; r < c.ranks->size(); ++r) {
+      lua_createtable(L, 0, 3);
+      set_string(L, "agent", (*c.ranks)[r].agent);
+      set_string(L, "env", (*c.ranks)[r].env);
+      set_string(L, "airl", (*c.ranks)[r].airl);
+      lua_rawseti(L, -2, static_cast<lua_Integer>(r + 1));
+    }
+    lua_setfield(L, -2, "ranks");
+  }
+  return 1;
+}
+
 }  // namespace
 
 void open_store_module(lua_State* L) {
@@ -574,6 +651,8 @@ void open_store_module(lua_State* L) {
   lua::push_taskphase_table(L);
   lua_newtable(L);
   TP_LUA_FIELD(L, "open", store_open);
+  TP_LUA_FIELD(L, "pack_run_checkpoint", pack_run_checkpoint);
+  TP_LUA_FIELD(L, "unpack_run_checkpoint", unpack_run_checkpoint);
   lua_setfield(L, -2, "store");
   lua_pop(L, 1);
 }

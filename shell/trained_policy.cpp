@@ -7,25 +7,12 @@
 
 #include "learners/agent.h"
 #include "store/results_store.h"
+#include "store/run_checkpoint.h"
 
 namespace tp::shell {
 
 std::vector<uint8_t> agent_of_run_checkpoint(const std::string& blob) {
-  size_t pos = 0;
-  // Each part of string.pack's "s4" is a little-endian uint32 length and the bytes.
-  auto part = [&]() {
-    uint32_t n = 0;
-    if (blob.size() - pos < 4) throw std::runtime_error("run checkpoint is truncated");
-    for (int k = 0; k < 4; ++k) n |= uint32_t(static_cast<unsigned char>(blob[pos + k])) << (8 * k);
-    pos += 4;
-    if (blob.size() - pos < n) throw std::runtime_error("run checkpoint is truncated");
-    std::string s = blob.substr(pos, n);
-    pos += n;
-    return s;
-  };
-  if (part() != "TPCK1") throw std::runtime_error("not a taskphase run checkpoint");
-  part();  // the Lua loop and schedule state
-  const std::string agent = part();
+  const std::string agent = store::unpack_run_checkpoint(blob).agent;
   if (!looks_like_checkpoint(agent.data(), agent.size()))
     throw std::runtime_error("the run checkpoint holds no agent");
   return std::vector<uint8_t>(agent.begin(), agent.end());

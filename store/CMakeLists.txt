@@ -15,7 +15,7 @@ add_custom_target(tp_code_version
   BYPRODUCTS ${TP_VERSION_HEADER}
   COMMENT "Checking the code version")
 
-add_library(tp_store STATIC sqlite.cpp results_store.cpp merge.cpp code_version.cpp)
+add_library(tp_store STATIC sqlite.cpp results_store.cpp merge.cpp run_checkpoint.cpp code_version.cpp)
 add_dependencies(tp_store tp_code_version)
 target_include_directories(tp_store PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(tp_store PUBLIC SQLite::SQLite3 tp_core)

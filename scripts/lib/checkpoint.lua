@@ -1,12 +1,13 @@
 -- Packing a run's resumable state (loop counters, schedule, arguments, agent, env, AIRL; other ranks') into one blob.
 --
--- The Lua-side state is a table of numbers and strings, written as a small Lua literal; the C++
--- states are byte strings. string.pack keeps each part length-prefixed, so no part can bleed into
--- another and a truncated blob is detected.
+-- The blob's framing (its parts, length-prefixed, and the other ranks' states) is the store's
+-- (store/run_checkpoint.h, through taskphase.store.pack_run_checkpoint / unpack_run_checkpoint),
+-- read by C++ and Lua alike; this file adds the Lua part's form: the script's state, a table of
+-- numbers and strings, written as a small Lua literal and parsed back without running it.
 
 local M = {}
 
-local MAGIC = "TPCK1"
+local store = taskphase.store
 
 local function serialize(v, out)
   local t = type(v)
@@ -35,21 +36,12 @@ local function serialize(v, out)
 end
 
 -- parts.ranks (data-parallel runs only): the states of ranks 1..K-1, {agent =, env =, airl =}
--- each (airl with reward phasing), after the five parts of rank 0 (whose agent part
--- taskphase.evaluate{policy = "DB:RUN"} reads); a run of one rank writes exactly the five parts.
--- TPRANKS1, from before reward phasing ran data-parallel, has no airl part and still reads.
-local RANKS_MAGIC = "TPRANKS2"
-local RANKS_MAGIC_V1 = "TPRANKS1"
-
+-- each (airl with reward phasing), after the five parts of rank 0.
 function M.pack(parts)
   local lua_part = {}
   serialize({ loop = parts.loop, schedule = parts.schedule, args = parts.args }, lua_part)
-  local blob = string.pack("<s4s4s4s4s4", MAGIC, table.concat(lua_part), parts.agent or "",
-    parts.env or "", parts.airl or "")
-  if parts.ranks == nil then return blob end
-  local out = { blob, string.pack("<s4I4", RANKS_MAGIC, #parts.ranks) }
-  for _, r in ipairs(parts.ranks) do out[#out + 1] = string.pack("<s4s4s4", r.agent, r.env, r.airl or "") end
-  return table.concat(out)
+  return store.pack_run_checkpoint { lua = table.concat(lua_part), agent = parts.agent, env = parts.env,
+    airl = parts.airl, ranks = parts.ranks }
 end
 
 -- Reads back exactly what serialize writes (a table of tables, integers, floats as %.17g,
@@ -142,33 +134,17 @@ local function parse(text)
 end
 
 function M.unpack(blob)
-  local ok, magic, lua_text, agent, env, airl, pos = pcall(string.unpack, "<s4s4s4s4s4", blob)
-  if not ok or magic ~= MAGIC then error("checkpoint: not a taskphase run checkpoint (or truncated)", 2) end
-  local parsed, state = pcall(parse, lua_text)
+  local parts, why = store.unpack_run_checkpoint(blob)
+  if not parts then error(why, 2) end
+  local parsed, state = pcall(parse, parts.lua)
   if not parsed then error(tostring(state), 2) end
   local ranks
-  if pos <= #blob then
-    local read, list = pcall(function()
-      local m, n, p = string.unpack("<s4I4", blob, pos)
-      if m ~= RANKS_MAGIC and m ~= RANKS_MAGIC_V1 then error("bad magic") end
-      local out = {}
-      for r = 1, n do
-        local a, e, d = nil, nil, ""
-        if m == RANKS_MAGIC then
-          a, e, d, p = string.unpack("<s4s4s4", blob, p)
-        else
-          a, e, p = string.unpack("<s4s4", blob, p)
-        end
-        out[r] = { agent = a, env = e, airl = d ~= "" and d or nil }
-      end
-      if p <= #blob then error("trailing bytes") end
-      return out
-    end)
-    if not read then error("checkpoint: its part of the other ranks is damaged (or truncated)", 2) end
-    ranks = list
+  if parts.ranks then
+    ranks = {}
+    for r, p in ipairs(parts.ranks) do ranks[r] = { agent = p.agent, env = p.env, airl = p.airl ~= "" and p.airl or nil } end
   end
-  return { loop = state.loop, schedule = state.schedule, args = state.args, agent = agent, env = env,
-    airl = airl ~= "" and airl or nil, ranks = ranks }
+  return { loop = state.loop, schedule = state.schedule, args = state.args, agent = parts.agent, env = parts.env,
+    airl = parts.airl ~= "" and parts.airl or nil, ranks = ranks }
 end
 
 -- A table of tables, numbers, strings and booleans as text, and back (read without running it).
