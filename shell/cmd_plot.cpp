@@ -11,6 +11,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -175,6 +176,203 @@ std::string x_tics(double xmax) {
   return os.str();
 }
 
+// A request the database cannot answer (missing runs, no run with the metric): exit status 2.
+struct PlotRequestError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The runs asked for, each with its group, metric, beta and demonstrator level.
+std::vector<RunCurve> read_runs(store::Database& db, const PlotArgs& a) {
+  // The group of a run: a column, its experiment's name, or a config key as stored (flat keys
+  // such as "ppo.guide_coef", quoted so that the dot is part of the name).
+  const bool by_key =
+      a.group_by != "algorithm" && a.group_by != "name" && a.group_by != "experiment";
+  std::string group_sql = "runs." + a.group_by;
+  if (a.group_by == "experiment") {
+    group_sql = "(SELECT e.name FROM experiments e WHERE e.id = runs.experiment)";
+  } else if (by_key) {
+    group_sql = "json_extract(runs.config, '$.\"" + a.group_by + "\"')";
+  }
+  std::string sql = "SELECT id, domain, algorithm, name, " + group_sql + " FROM runs";
+  if (!a.runs.empty()) {
+    sql += " WHERE id IN (";
+    for (size_t k = 0; k < a.runs.size(); ++k) sql += (k ? ",?" : "?");
+    sql += ")";
+  }
+  sql += " ORDER BY domain, algorithm, id";
+  auto st = db.prepare(sql);
+  for (size_t k = 0; k < a.runs.size(); ++k) st.bind(static_cast<int>(k + 1), a.runs[k]);
+  std::vector<RunCurve> runs;
+  while (st.step()) {
+    std::string group = st.is_null(4) ? std::string("(unset)") : st.text(4);
+    if (by_key) group = a.group_by + "=" + group;
+    runs.push_back({st.integer(0), st.text(1), st.text(2), st.text(3), group, {}, {}, NAN});
+  }
+  if (!a.runs.empty() && runs.size() != a.runs.size())
+    throw PlotRequestError("some of the requested runs do not exist in " + a.db);
+  for (auto& r : runs) {
+    r.metric = series(db, r.id, a.metric, a.x);
+    r.beta = series(db, r.id, a.beta_key, a.x);
+    auto d = series(db, r.id, a.demo_key, a.x);
+    if (!d.empty()) r.demo_level = d.back().y;
+  }
+  return runs;
+}
+
+// domain -> group -> its runs (those with the metric).
+using Groups = std::map<std::string, std::map<std::string, std::vector<const RunCurve*>>>;
+
+// One group's data file and its plot clauses: a metric logged once per run (a closing or sealed
+// evaluation, perhaps at each run's own iteration) has no common range to draw a curve over, so
+// its mean ± 1σ is one point at the runs' mean x, with error bars; otherwise the mean ± 1σ band
+// over the runs' common range and, when every run logs it, the mean beta on the right axis.
+// Returns whether a beta line was drawn.
+bool plot_group(const std::string& group, const std::vector<const RunCurve*>& members, int color,
+                const std::string& file, int points, std::ostringstream& plots) {
+  double xmax = INFINITY;
+  for (const RunCurve* r : members) xmax = std::min(xmax, r->metric.back().x);
+  double xmin = 0.0;
+  for (const RunCurve* r : members) xmin = std::max(xmin, r->metric.front().x);
+  std::ofstream f(file);
+  const int P = std::max(2, points);
+  bool single = true;
+  for (const RunCurve* r : members) single = single && r->metric.size() == 1;
+  bool has_beta = !single;
+  for (const RunCurve* r : members) has_beta = has_beta && !r->beta.empty();
+  const std::string label = group + " (" + std::to_string(members.size()) + " seed" +
+                            (members.size() > 1 ? "s" : "") + ")";
+  if (single) {
+    double sx = 0, s = 0, s2 = 0;
+    for (const RunCurve* r : members) {
+      sx += r->metric[0].x;
+      s += r->metric[0].y;
+      s2 += r->metric[0].y * r->metric[0].y;
+    }
+    const double n = static_cast<double>(members.size());
+    const auto [mean, sd] = mean_sd(s, s2, n);
+    f << sx / n << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << '\n';
+    plots << (plots.tellp() > 0 ? ", " : "") << quote(file)
+          << " using 1:2:3:4 with yerrorbars pt 7 ps 1.5 lw 2 lc " << color << " title "
+          << quote(label);
+    return false;
+  }
+  for (int p = 0; p < P; ++p) {
+    const double x = members.size() == 1 && p == 0 ? xmin : xmin + (xmax - xmin) * p / (P - 1);
+    double s = 0, s2 = 0, b = 0;
+    for (const RunCurve* r : members) {
+      const double y = at(r->metric, x);
+      s += y;
+      s2 += y * y;
+      if (has_beta) b += at(r->beta, x);
+    }
+    const double n = static_cast<double>(members.size());
+    const auto [mean, sd] = mean_sd(s, s2, n);
+    f << x << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << ' ' << (has_beta ? b / n : NAN)
+      << '\n';
+  }
+  plots << (plots.tellp() > 0 ? ", " : "") << quote(file) << " using 1:3:4 with filledcurves lc "
+        << color << " notitle, " << quote(file) << " using 1:2 with lines lw 2 lc " << color
+        << " title " << quote(label);
+  if (has_beta) {
+    plots << ", " << quote(file) << " using 1:5 axes x1y2 with lines dt 2 lw 1 lc " << color
+          << " title " << quote("β " + group);
+  }
+  return has_beta;
+}
+
+// The gnuplot script: one panel per domain, one colour per group across every panel, data files
+// written into `dir`.
+std::string plot_script(const Groups& groups, const PlotArgs& a, const std::string& dir) {
+  std::ostringstream gp;
+  const int panels = static_cast<int>(groups.size());
+  gp << "set terminal pngcairo size " << 560 * panels << ",500 font ',10'\n";
+  gp << "set output " << quote(a.out) << "\n";
+  gp << "set multiplot layout 1," << panels;
+  if (!a.title.empty()) gp << " title " << quote(a.title);
+  // Metric names contain underscores: no enhanced-text subscripts. SI prefixes keep step
+  // counts readable (2.5M rather than 2.5x10^6).
+  gp << "\nset termoption noenhanced\nset key below font ',9'\nset grid\n"
+     << "set style fill transparent solid 0.2 noborder\n";
+  std::map<std::string, int> colour_of;
+  for (const auto& [domain, algs] : groups)
+    for (const auto& [alg, members] : algs) colour_of.emplace(alg, 0);
+  int next_colour = 1;
+  for (auto& [alg, c] : colour_of) c = next_colour++;
+  int file_no = 0;
+  for (const auto& [domain, algs] : groups) {
+    double panel_xmax = 0.0;
+    for (const auto& [alg, members] : algs)
+      for (const RunCurve* r : members) panel_xmax = std::max(panel_xmax, r->metric.back().x);
+    gp << x_tics(panel_xmax);
+    std::ostringstream plots;
+    bool any_beta = false;
+    double demo_sum = 0.0;
+    int demo_n = 0;
+    for (const auto& [alg, members] : algs) {
+      for (const RunCurve* r : members)
+        if (std::isfinite(r->demo_level)) {
+          demo_sum += r->demo_level;
+          ++demo_n;
+        }
+      const std::string file = dir + "/s" + std::to_string(file_no++) + ".dat";
+      any_beta |= plot_group(alg, members, colour_of[alg], file, a.points, plots);
+    }
+    if (demo_n > 0) {
+      plots << ", " << demo_sum / demo_n
+            << " with lines dt 3 lw 2 lc rgb 'black' title 'demonstrator'";
+    }
+    gp << "set title " << quote(domain) << "\n";
+    gp << "set xlabel "
+       << quote(a.x == "env_steps" ? "environment steps"
+                : a.x == "wall_s"  ? "wall time (s)"
+                                   : "iteration")
+       << "\n";
+    gp << "set ylabel " << quote(a.metric) << "\n";
+    if (any_beta) {
+      gp << "set y2label 'β (agent share / phase)'\nset y2range [0:1.05]\nset y2tics 0.2\nset "
+            "ytics nomirror\n";
+    } else {
+      gp << "unset y2label\nunset y2tics\nset ytics mirror\n";
+    }
+    gp << "plot " << plots.str() << "\n";
+  }
+  gp << "unset multiplot\n";
+  return gp.str();
+}
+
+// Runs gnuplot on the script; on failure prints its output and keeps the script. Returns whether
+// it succeeded.
+bool run_gnuplot(const std::string& script) {
+  const std::string cmd = "gnuplot " + quote(script) + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) throw std::runtime_error("cannot start gnuplot (apt-get install gnuplot-nox)");
+  std::string output;
+  char buf[512];
+  while (std::fgets(buf, sizeof buf, p)) output += buf;
+  if (pclose(p) != 0) {
+    std::fprintf(stderr, "taskphase plot: gnuplot failed (script kept in %s):\n%s", script.c_str(),
+                 output.c_str());
+    return false;
+  }
+  return true;
+}
+
+void print_summary(const Groups& groups, const PlotArgs& a, size_t runs) {
+  const int panels = static_cast<int>(groups.size());
+  std::printf("wrote %s (%zu runs, %d domain panel%s, metric %s)\n", a.out.c_str(), runs, panels,
+              panels > 1 ? "s" : "", a.metric.c_str());
+  for (const auto& [domain, members_of] : groups) {
+    std::printf("  %s:", domain.c_str());
+    const char* sep = " ";
+    for (const auto& [group, members] : members_of) {
+      std::printf("%s%s (%zu run%s)", sep, group.c_str(), members.size(),
+                  members.size() > 1 ? "s" : "");
+      sep = ", ";
+    }
+    std::printf("\n");
+  }
+}
+
 int plot_main(int argc, char** argv) {
   PlotArgs a;
   if (!parse(argc, argv, a)) return 2;
@@ -185,188 +383,23 @@ int plot_main(int argc, char** argv) {
   }
   try {
     store::Database db(a.db, /*readonly=*/true);
-    // The group of a run: a column, its experiment's name, or a config key as stored (flat keys
-    // such as "ppo.guide_coef", quoted so that the dot is part of the name).
-    const bool by_key =
-        a.group_by != "algorithm" && a.group_by != "name" && a.group_by != "experiment";
-    std::string group_sql = "runs." + a.group_by;
-    if (a.group_by == "experiment") {
-      group_sql = "(SELECT e.name FROM experiments e WHERE e.id = runs.experiment)";
-    } else if (by_key) {
-      group_sql = "json_extract(runs.config, '$.\"" + a.group_by + "\"')";
-    }
-    std::string sql = "SELECT id, domain, algorithm, name, " + group_sql + " FROM runs";
-    if (!a.runs.empty()) {
-      sql += " WHERE id IN (";
-      for (size_t k = 0; k < a.runs.size(); ++k) sql += (k ? ",?" : "?");
-      sql += ")";
-    }
-    sql += " ORDER BY domain, algorithm, id";
-    auto st = db.prepare(sql);
-    for (size_t k = 0; k < a.runs.size(); ++k) st.bind(static_cast<int>(k + 1), a.runs[k]);
-    std::vector<RunCurve> runs;
-    while (st.step()) {
-      std::string group = st.is_null(4) ? std::string("(unset)") : st.text(4);
-      if (by_key) group = a.group_by + "=" + group;
-      runs.push_back({st.integer(0), st.text(1), st.text(2), st.text(3), group, {}, {}, NAN});
-    }
-    if (!a.runs.empty() && runs.size() != a.runs.size()) {
-      std::fprintf(stderr, "taskphase plot: some of the requested runs do not exist in %s\n",
-                   a.db.c_str());
-      return 2;
-    }
-    std::map<std::string, std::map<std::string, std::vector<const RunCurve*>>> groups;
-    for (auto& r : runs) {
-      r.metric = series(db, r.id, a.metric, a.x);
-      r.beta = series(db, r.id, a.beta_key, a.x);
-      auto d = series(db, r.id, a.demo_key, a.x);
-      if (!d.empty()) r.demo_level = d.back().y;
-    }
+    const std::vector<RunCurve> runs = read_runs(db, a);
+    Groups groups;
     for (const auto& r : runs)
       if (!r.metric.empty()) groups[r.domain][r.group].push_back(&r);
-    if (groups.empty()) {
-      std::fprintf(stderr, "taskphase plot: no run in %s has metric '%s'\n", a.db.c_str(),
-                   a.metric.c_str());
-      return 2;
-    }
+    if (groups.empty())
+      throw PlotRequestError("no run in " + a.db + " has metric '" + a.metric + "'");
     char dir_template[] = "/tmp/taskphase-plot-XXXXXX";
     const char* dir = mkdtemp(dir_template);
     if (!dir) throw std::runtime_error("cannot create a temporary directory");
-    std::ostringstream gp;
-    const int panels = static_cast<int>(groups.size());
-    gp << "set terminal pngcairo size " << 560 * panels << ",500 font ',10'\n";
-    gp << "set output " << quote(a.out) << "\n";
-    gp << "set multiplot layout 1," << panels;
-    if (!a.title.empty()) gp << " title " << quote(a.title);
-    // Metric names contain underscores: no enhanced-text subscripts. SI prefixes keep step
-    // counts readable (2.5M rather than 2.5x10^6).
-    gp << "\nset termoption noenhanced\nset key below font ',9'\nset grid\n"
-       << "set style fill transparent solid 0.2 noborder\n";
-    // One colour per group across every panel.
-    std::map<std::string, int> colour_of;
-    for (const auto& [domain, algs] : groups)
-      for (const auto& [alg, members] : algs) colour_of.emplace(alg, 0);
-    int next_colour = 1;
-    for (auto& [alg, c] : colour_of) c = next_colour++;
-    int file_no = 0;
-    for (const auto& [domain, algs] : groups) {
-      double panel_xmax = 0.0;
-      for (const auto& [alg, members] : algs)
-        for (const RunCurve* r : members) panel_xmax = std::max(panel_xmax, r->metric.back().x);
-      gp << x_tics(panel_xmax);
-      std::ostringstream plots;
-      bool any_beta = false;
-      double demo_sum = 0.0;
-      int demo_n = 0;
-      for (const auto& [alg, members] : algs) {
-        const int color = colour_of[alg];
-        double xmax = INFINITY;
-        for (const RunCurve* r : members) xmax = std::min(xmax, r->metric.back().x);
-        double xmin = 0.0;
-        for (const RunCurve* r : members) xmin = std::max(xmin, r->metric.front().x);
-        const std::string file = std::string(dir) + "/s" + std::to_string(file_no++) + ".dat";
-        std::ofstream f(file);
-        for (const RunCurve* r : members)
-          if (std::isfinite(r->demo_level)) {
-            demo_sum += r->demo_level;
-            ++demo_n;
-          }
-        const int P = std::max(2, a.points);
-        // A metric logged once per run (a closing or sealed evaluation, perhaps at each run's own
-        // iteration) has no common range to draw a curve over: its mean ± 1σ is one point at the
-        // runs' mean x, with error bars.
-        bool single = true;
-        for (const RunCurve* r : members) single = single && r->metric.size() == 1;
-        bool has_beta = !single;
-        for (const RunCurve* r : members) has_beta = has_beta && !r->beta.empty();
-        const std::string label = alg + " (" + std::to_string(members.size()) + " seed" +
-                                  (members.size() > 1 ? "s" : "") + ")";
-        if (single) {
-          double sx = 0, s = 0, s2 = 0;
-          for (const RunCurve* r : members) {
-            sx += r->metric[0].x;
-            s += r->metric[0].y;
-            s2 += r->metric[0].y * r->metric[0].y;
-          }
-          const double n = static_cast<double>(members.size());
-          const auto [mean, sd] = mean_sd(s, s2, n);
-          f << sx / n << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << '\n';
-          plots << (plots.tellp() > 0 ? ", " : "") << quote(file)
-                << " using 1:2:3:4 with yerrorbars pt 7 ps 1.5 lw 2 lc " << color << " title "
-                << quote(label);
-          continue;
-        }
-        for (int p = 0; p < P; ++p) {
-          const double x =
-              members.size() == 1 && p == 0 ? xmin : xmin + (xmax - xmin) * p / (P - 1);
-          double s = 0, s2 = 0, b = 0;
-          for (const RunCurve* r : members) {
-            const double y = at(r->metric, x);
-            s += y;
-            s2 += y * y;
-            if (has_beta) b += at(r->beta, x);
-          }
-          const double n = static_cast<double>(members.size());
-          const auto [mean, sd] = mean_sd(s, s2, n);
-          f << x << ' ' << mean << ' ' << mean - sd << ' ' << mean + sd << ' '
-            << (has_beta ? b / n : NAN) << '\n';
-        }
-        plots << (plots.tellp() > 0 ? ", " : "") << quote(file)
-              << " using 1:3:4 with filledcurves lc " << color << " notitle, " << quote(file)
-              << " using 1:2 with lines lw 2 lc " << color << " title " << quote(label);
-        if (has_beta) {
-          any_beta = true;
-          plots << ", " << quote(file) << " using 1:5 axes x1y2 with lines dt 2 lw 1 lc " << color
-                << " title " << quote("β " + alg);
-        }
-      }
-      if (demo_n > 0) {
-        plots << ", " << demo_sum / demo_n
-              << " with lines dt 3 lw 2 lc rgb 'black' title 'demonstrator'";
-      }
-      gp << "set title " << quote(domain) << "\n";
-      gp << "set xlabel "
-         << quote(a.x == "env_steps" ? "environment steps"
-                  : a.x == "wall_s"  ? "wall time (s)"
-                                     : "iteration")
-         << "\n";
-      gp << "set ylabel " << quote(a.metric) << "\n";
-      if (any_beta) {
-        gp << "set y2label 'β (agent share / phase)'\nset y2range [0:1.05]\nset y2tics 0.2\nset "
-              "ytics nomirror\n";
-      } else {
-        gp << "unset y2label\nunset y2tics\nset ytics mirror\n";
-      }
-      gp << "plot " << plots.str() << "\n";
-    }
-    gp << "unset multiplot\n";
     const std::string script = std::string(dir) + "/plot.gp";
-    std::ofstream(script) << gp.str();
-    const std::string cmd = "gnuplot " + quote(script) + " 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    if (!p) throw std::runtime_error("cannot start gnuplot (apt-get install gnuplot-nox)");
-    std::string output;
-    char buf[512];
-    while (std::fgets(buf, sizeof buf, p)) output += buf;
-    const int rc = pclose(p);
-    if (rc != 0) {
-      std::fprintf(stderr, "taskphase plot: gnuplot failed (script kept in %s):\n%s",
-                   script.c_str(), output.c_str());
-      return 1;
-    }
-    std::printf("wrote %s (%zu runs, %d domain panel%s, metric %s)\n", a.out.c_str(), runs.size(),
-                panels, panels > 1 ? "s" : "", a.metric.c_str());
-    for (const auto& [domain, members_of] : groups) {
-      std::printf("  %s:", domain.c_str());
-      const char* sep = " ";
-      for (const auto& [group, members] : members_of) {
-        std::printf("%s%s (%zu run%s)", sep, group.c_str(), members.size(),
-                    members.size() > 1 ? "s" : "");
-        sep = ", ";
-      }
-      std::printf("\n");
-    }
+    std::ofstream(script) << plot_script(groups, a, dir);
+    if (!run_gnuplot(script)) return 1;
+    print_summary(groups, a, runs.size());
     return 0;
+  } catch (const PlotRequestError& e) {
+    std::fprintf(stderr, "taskphase plot: %s\n", e.what());
+    return 2;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taskphase plot: %s\n", e.what());
     return 1;

@@ -141,34 +141,44 @@ store::SqlError write_refused(const std::string& db_path, const std::string& sta
                          ", which is opened read-only; give --write to allow changes");
 }
 
-int sql_main(int argc, char** argv) {
+// The command line: options, DB, the query (or -f FILE) and its parameters.
+struct SqlArgs {
   Format format = Format::table;
   bool write = false;
-  std::string file, db_path, query;
+  std::string db_path, query;
+  // Named parameters (:name, @name, $name) take name=value arguments, the others take the
+  // remaining arguments in order across all statements.
+  std::vector<std::pair<std::string, std::string>> named;
+  std::vector<std::string> positional;
+};
+
+// Reads the arguments into `out`; on a usage error prints it and returns false.
+bool parse_sql_args(int argc, char** argv, SqlArgs& out) {
+  std::string file;
   std::vector<std::string> params;
   bool have_query = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--csv") {
-      format = Format::csv;
+      out.format = Format::csv;
     } else if (a == "--json") {
-      format = Format::json;
+      out.format = Format::json;
     } else if (a == "--write") {
-      write = true;
+      out.write = true;
     } else if (a == "-f" || a == "--file") {
       if (i + 1 >= argc) {
         std::fprintf(stderr, "taskphase sql: %s needs a file name\n", a.c_str());
-        return 2;
+        return false;
       }
       file = argv[++i];
     } else if (a.size() > 1 && a[0] == '-' && !(a[1] >= '0' && a[1] <= '9')) {
       std::fprintf(stderr, "taskphase sql: unknown option '%s' (see taskphase sql --help)\n",
                    a.c_str());
-      return 2;
-    } else if (db_path.empty()) {
-      db_path = a;
+      return false;
+    } else if (out.db_path.empty()) {
+      out.db_path = a;
     } else if (file.empty() && !have_query) {
-      query = a;
+      out.query = a;
       have_query = true;
     } else {
       params.push_back(a);
@@ -178,115 +188,136 @@ int sql_main(int argc, char** argv) {
     std::ifstream in(file);
     if (!in) {
       std::fprintf(stderr, "taskphase sql: cannot read query file '%s'\n", file.c_str());
-      return 2;
+      return false;
     }
     std::stringstream ss;
     ss << in.rdbuf();
-    query = ss.str();
+    out.query = ss.str();
     have_query = true;
   }
-  if (db_path.empty() || !have_query) {
+  if (out.db_path.empty() || !have_query) {
     std::fprintf(stderr, "taskphase sql: usage: taskphase sql DB \"SELECT ...\" [params...]\n");
-    return 2;
+    return false;
   }
   struct stat sb;
-  if (stat(db_path.c_str(), &sb) != 0) {
-    std::fprintf(stderr, "taskphase sql: no database file '%s'\n", db_path.c_str());
-    return 2;
+  if (stat(out.db_path.c_str(), &sb) != 0) {
+    std::fprintf(stderr, "taskphase sql: no database file '%s'\n", out.db_path.c_str());
+    return false;
   }
-  // Named parameters (:name, @name, $name) take name=value arguments, the others take the
-  // remaining arguments in order across all statements.
-  std::vector<std::pair<std::string, std::string>> named;
-  std::vector<std::string> positional;
   for (const auto& p : params) {
     const auto eq = p.find('=');
     if (eq != std::string::npos && eq > 0) {
-      named.emplace_back(p.substr(0, eq), p.substr(eq + 1));
+      out.named.emplace_back(p.substr(0, eq), p.substr(eq + 1));
     } else {
-      positional.push_back(p);
+      out.positional.push_back(p);
     }
   }
-  try {
-    // Read-only unless asked: the command is mostly used to read results, and a pasted or
-    // mistyped statement must not be able to destroy weeks of runs. A database we may not write
-    // (a shared results file, a read-only mount) is still readable with --write.
-    std::unique_ptr<store::Database> handle;
-    if (write) {
-      try {
-        handle = std::make_unique<store::Database>(db_path);
-      } catch (const store::SqlError&) {
-        handle = std::make_unique<store::Database>(db_path, true);
+  return true;
+}
+
+// Read-only unless asked: the command is mostly used to read results, and a pasted or mistyped
+// statement must not be able to destroy weeks of runs. A database we may not write (a shared
+// results file, a read-only mount) is still readable with --write.
+std::unique_ptr<store::Database> open_database(const std::string& path, bool write) {
+  if (write) {
+    try {
+      return std::make_unique<store::Database>(path);
+    } catch (const store::SqlError&) {
+    }
+  }
+  return std::make_unique<store::Database>(path, true);
+}
+
+// Refuses a writing statement before anything runs, so a rejected script has printed nothing. A
+// statement that does not prepare yet (it names a database a preceding ATTACH adds) is checked
+// when it runs.
+void refuse_writes(store::Database& db, const std::string& path,
+                   const std::vector<std::string>& statements) {
+  for (const std::string& text : statements) {
+    std::optional<store::Statement> st;
+    try {
+      st.emplace(db.prepare(text));
+    } catch (const store::SqlError&) {
+      return;
+    }
+    if (!st->readonly()) throw write_refused(path, text);
+  }
+}
+
+// Binds every parameter of `st`: named ones by name, the others from `positional` onwards from
+// `next_positional` (advanced past those used).
+void bind_parameters(store::Statement& st, const SqlArgs& args, size_t& next_positional) {
+  for (int p = 1; p <= st.parameter_count(); ++p) {
+    const std::string name = st.parameter_name(p);
+    if (name.size() > 1 && name[0] != '?') {
+      bool found = false;
+      for (const auto& [k, v] : args.named) {
+        if (k == name.substr(1)) {
+          st.bind(p, parse_parameter(v));
+          found = true;
+        }
       }
+      if (!found)
+        throw store::SqlError("no value for parameter " + name + " (give " + name.substr(1) +
+                              "=VALUE)");
     } else {
-      handle = std::make_unique<store::Database>(db_path, true);
-    }
-    store::Database& db = *handle;
-    const auto statements = db.split(query);
-    if (statements.empty()) throw store::SqlError("the query is empty");
-    if (!write) {
-      // Refuse before anything runs, so a rejected script has printed nothing. A statement that
-      // does not prepare yet (it names a database a preceding ATTACH adds) is checked when it
-      // runs below.
-      for (const std::string& text : statements) {
-        std::optional<store::Statement> st;
-        try {
-          st.emplace(db.prepare(text));
-        } catch (const store::SqlError&) {
-          break;
-        }
-        if (!st->readonly()) throw write_refused(db_path, text);
+      if (next_positional >= args.positional.size()) {
+        throw store::SqlError("the query takes more parameters than were given (" +
+                              std::to_string(args.positional.size()) + ")");
       }
+      st.bind(p, parse_parameter(args.positional[next_positional++]));
     }
-    size_t next_positional = 0;
-    for (const std::string& text : statements) {
-      store::Statement st = db.prepare(text);
-      if (!write && !st.readonly()) throw write_refused(db_path, text);
-      for (int p = 1; p <= st.parameter_count(); ++p) {
-        const std::string name = st.parameter_name(p);
-        if (name.size() > 1 && name[0] != '?') {
-          bool found = false;
-          for (const auto& [k, v] : named) {
-            if (k == name.substr(1)) {
-              st.bind(p, parse_parameter(v));
-              found = true;
-            }
-          }
-          if (!found)
-            throw store::SqlError("no value for parameter " + name + " (give " + name.substr(1) +
-                                  "=VALUE)");
-        } else {
-          if (next_positional >= positional.size()) {
-            throw store::SqlError("the query takes more parameters than were given (" +
-                                  std::to_string(positional.size()) + ")");
-          }
-          st.bind(p, parse_parameter(positional[next_positional++]));
-        }
-      }
-      const store::ResultSet rs = store::fetch_all(st);
-      if (rs.columns.empty()) continue;  // a statement without result columns
-      switch (format) {
-        case Format::table:
-          print_table(rs);
-          break;
-        case Format::csv:
-          print_csv(rs);
-          break;
-        case Format::json:
-          print_json(rs);
-          break;
-      }
-    }
-    if (next_positional < positional.size()) {
-      throw store::SqlError("the query takes " + std::to_string(next_positional) +
-                            " positional parameter(s) but " + std::to_string(positional.size()) +
-                            " were given");
-    }
+  }
+}
+
+void print_result(const store::ResultSet& rs, Format format) {
+  switch (format) {
+    case Format::table:
+      print_table(rs);
+      break;
+    case Format::csv:
+      print_csv(rs);
+      break;
+    case Format::json:
+      print_json(rs);
+      break;
+  }
+}
+
+// Runs every statement of the query in order, printing each result.
+void run_statements(const SqlArgs& args) {
+  std::unique_ptr<store::Database> handle = open_database(args.db_path, args.write);
+  store::Database& db = *handle;
+  const auto statements = db.split(args.query);
+  if (statements.empty()) throw store::SqlError("the query is empty");
+  if (!args.write) refuse_writes(db, args.db_path, statements);
+  size_t next_positional = 0;
+  for (const std::string& text : statements) {
+    store::Statement st = db.prepare(text);
+    if (!args.write && !st.readonly()) throw write_refused(args.db_path, text);
+    bind_parameters(st, args, next_positional);
+    const store::ResultSet rs = store::fetch_all(st);
+    if (rs.columns.empty()) continue;  // a statement without result columns
+    print_result(rs, args.format);
+  }
+  if (next_positional < args.positional.size()) {
+    throw store::SqlError("the query takes " + std::to_string(next_positional) +
+                          " positional parameter(s) but " + std::to_string(args.positional.size()) +
+                          " were given");
+  }
+}
+
+int sql_main(int argc, char** argv) {
+  SqlArgs args;
+  if (!parse_sql_args(argc, argv, args)) return 2;
+  try {
+    run_statements(args);
   } catch (const store::SqlError& e) {
     std::fflush(stdout);
     std::string msg = e.what();
     // SQLite's own refusal (a PRAGMA it reports as read-only, a read-only file) does not say how
     // to get past it.
-    if (!write && msg.find("readonly database") != std::string::npos) {
+    if (!args.write && msg.find("readonly database") != std::string::npos) {
       msg += " (taskphase sql opens databases read-only; give --write to allow changes)";
     }
     std::fprintf(stderr, "taskphase sql: %s\n", msg.c_str());
