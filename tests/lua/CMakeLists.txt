@@ -119,3 +119,10 @@ add_test(NAME lua.effect_script
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_effect_script.sh $<TARGET_FILE:taskphase>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(lua.effect_script PROPERTIES LABELS fast TIMEOUT 120)
+
+# config=show against the stored config of the same arguments run for real, its refusals of bad
+# arguments and config=help's list (two tiny runs, a few seconds).
+add_test(NAME lua.config_show
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_config_show.sh $<TARGET_FILE:taskphase>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(lua.config_show PROPERTIES LABELS fast TIMEOUT 120)
