@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/fields.h"
@@ -143,175 +144,241 @@ struct PolicyLossWork {
   }
 };
 
-// Returns L_pi - ent_coef * H. Writes dmean (A x M) and dlog_std (A) of that quantity.
+namespace policy_loss_steps {
+
+// The batch and options every step of policy_loss reads.
 template <class S>
-double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLossWork& w, S* dmean,
-                   S* dlog_std, PolicyLossStats* stats) {
-  const int M = b.M, A = b.A;
-  w.resize(M);
-  PolicyLossStats st;
-  // Advantage normalisation over the whole minibatch with the n-1 std (skipped for M = 1).
-  Communicator* const across = b.across && b.across->size() > 1 ? b.across : nullptr;
-  const double ranks = across ? across->size() : 1;
+struct Ctx {
+  const PolicyBatch<S>& b;
+  const PolicyLossDef& def;
+  PolicyLossWork& w;
+  Communicator* across;  // null unless the minibatch spans more than one rank
+  double eps;            // the clip range
+  bool has_demo;         // demonstrator rows take the demonstrator term
+
+  bool is_demo(int i) const { return has_demo && b.demo[i] != 0; }
+  // Members of the demonstrator set D of the loss (injected rows may be left out of it).
+  bool in_d(int i) const {
+    return b.demo[i] == 1 || (b.demo[i] == 2 && def.injected == DemoInjected::in);
+  }
+  // dell/dr: -A where the unclipped branch is the active one, else 0.
+  double dell_dr(int i) const {
+    const double r = w.ratio[i], a = w.advn[i];
+    const bool active = a > 0 ? r < 1.0 + eps : (a < 0 ? r > 1.0 - eps : false);
+    return active ? -a : 0.0;
+  }
+};
+
+// Advantage normalisation over the whole minibatch with the n-1 std (skipped for M = 1): the
+// shift and scale of advn = (adv - shift) / sd.
+template <class S>
+std::pair<double, double> advantage_norm(const Ctx<S>& c) {
+  const int M = c.b.M;
   double mu = 0, rows = M;
-  for (int i = 0; i < M; ++i) mu += double(b.adv[i]);
-  if (across && def.normalize_adv) {
+  for (int i = 0; i < M; ++i) mu += double(c.b.adv[i]);
+  if (c.across && c.def.normalize_adv) {
     double s[2] = {mu, rows};
-    across->allreduce_sum(s);
+    c.across->allreduce_sum(s);
     mu = s[0], rows = s[1];
   }
   mu /= rows;
   double sd = 1.0, shift = 0.0;
-  if (def.normalize_adv && rows > 1) {
+  if (c.def.normalize_adv && rows > 1) {
     double ss = 0;
-    for (int i = 0; i < M; ++i) ss += (double(b.adv[i]) - mu) * (double(b.adv[i]) - mu);
-    if (across) across->allreduce_sum(std::span<double>(&ss, 1));
+    for (int i = 0; i < M; ++i) ss += (double(c.b.adv[i]) - mu) * (double(c.b.adv[i]) - mu);
+    if (c.across) c.across->allreduce_sum(std::span<double>(&ss, 1));
     sd = std::sqrt(ss / (rows - 1)) + 1e-8;
     shift = mu;
   }
-  const double eps = def.clip;
-  for (int i = 0; i < M; ++i) {
+  return {shift, sd};
+}
+
+// Per sample: normalised advantage, log-likelihood, ratio (its log limited), the clipped
+// surrogate ell, and in dlogp the marker -1 for a limited ratio (no gradient through it).
+template <class S>
+void per_sample(const Ctx<S>& c, double shift, double sd, PolicyLossStats& st) {
+  const PolicyBatch<S>& b = c.b;
+  PolicyLossWork& w = c.w;
+  const int A = b.A;
+  for (int i = 0; i < b.M; ++i) {
     w.advn[i] = (double(b.adv[i]) - shift) / sd;
-    const bool clipped_lik = def.likelihood == DemoLikelihood::clipped && b.demo && b.demo[i] != 0;
+    const bool clipped_lik =
+        c.def.likelihood == DemoLikelihood::clipped && b.demo && b.demo[i] != 0;
     w.logp[i] = clipped_lik
                     ? clipped_logp(A, b.act + size_t(i) * A, b.mean + size_t(i) * A, b.log_std)
                     : gaussian_logp(A, b.act + size_t(i) * A, b.mean + size_t(i) * A, b.log_std);
     double d = w.logp[i] - double(b.logp_b[i]);
-    const bool limited = std::abs(d) > def.log_ratio_limit;
+    const bool limited = std::abs(d) > c.def.log_ratio_limit;
     if (limited) {
-      d = std::clamp(d, -def.log_ratio_limit, def.log_ratio_limit);
+      d = std::clamp(d, -c.def.log_ratio_limit, c.def.log_ratio_limit);
       ++st.ratio_limited;
     }
     w.ratio[i] = std::exp(d);
     const double r = w.ratio[i], a = w.advn[i];
-    const double rc = std::clamp(r, 1.0 - eps, 1.0 + eps);
+    const double rc = std::clamp(r, 1.0 - c.eps, 1.0 + c.eps);
     w.ell[i] = std::max(-a * r, -a * rc);
-    w.dlogp[i] = limited ? -1.0 : 0.0;  // marker: no gradient through a limited ratio
+    w.dlogp[i] = limited ? -1.0 : 0.0;
   }
-  // dell/dr: -A where the unclipped branch is the active one, else 0.
-  auto dell_dr = [&](int i) {
-    const double r = w.ratio[i], a = w.advn[i];
-    const bool active = a > 0 ? r < 1.0 + eps : (a < 0 ? r > 1.0 - eps : false);
-    return active ? -a : 0.0;
-  };
-  const bool has_demo = b.demo != nullptr && def.demo != DemoTerm::ppo_clip;
-  auto is_demo = [&](int i) { return has_demo && b.demo[i] != 0; };
-  // Members of the demonstrator set D of the loss (injected rows may be left out of it).
-  auto in_d = [&](int i) {
-    return b.demo[i] == 1 || (b.demo[i] == 2 && def.injected == DemoInjected::in);
-  };
+}
 
-  // Agent steps (and, for ppo_clip, every step): plain PPO-clip averaged over |M|.
+// Agent steps (and, for ppo_clip, every step): plain PPO-clip averaged over |M|; fills their
+// dL/dlogp and clears every other row's.
+template <class S>
+void agent_term(const Ctx<S>& c, PolicyLossStats& st) {
+  const int M = c.b.M;
+  PolicyLossWork& w = c.w;
   double agent_sum = 0;
   for (int i = 0; i < M; ++i) {
-    if (is_demo(i)) continue;
+    if (c.is_demo(i)) continue;
     agent_sum += w.ell[i];
     const double r = w.ratio[i];
     st.approx_kl += (r - 1.0) - std::log(r);
-    st.clip_frac += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
+    st.clip_frac += std::abs(r - 1.0) > c.eps ? 1.0 : 0.0;
     ++st.agent;
   }
   st.agent_part = agent_sum / M;
   if (st.agent > 0) st.approx_kl /= st.agent, st.clip_frac /= st.agent;
-  std::vector<double>& g = w.dlogp;  // dL/dlogp, filled below
+  std::vector<double>& g = w.dlogp;
   for (int i = 0; i < M; ++i) {
     const bool limited = g[i] < 0;
     g[i] = 0.0;
-    if (limited || is_demo(i)) continue;
-    g[i] = dell_dr(i) / M * w.ratio[i];
+    if (limited || c.is_demo(i)) continue;
+    g[i] = c.dell_dr(i) / M * w.ratio[i];
   }
-  // Demonstrator steps.
+}
+
+// Demonstrator steps: the importance weights' statistics over D and, for `truncated`, its term
+// and gradients. Returns |D| on this rank.
+template <class S>
+int demo_statistics(const Ctx<S>& c, PolicyLossStats& st) {
+  const int M = c.b.M;
+  const PolicyLossDef& def = c.def;
+  PolicyLossWork& w = c.w;
   int nd = 0;
-  if (has_demo) {
-    for (int i = 0; i < M; ++i) nd += in_d(i);
+  if (c.has_demo) {
+    for (int i = 0; i < M; ++i) nd += c.in_d(i);
     st.demo = nd;
   }
-  if (nd > 0) {
-    double sw = 0, sw2 = 0, rho_sum = 0, lp_sum = 0;
-    for (int i = 0; i < M; ++i) {
-      if (!in_d(i)) continue;
-      const double r = w.ratio[i];
-      rho_sum += r;
-      lp_sum += w.logp[i];
-      st.demo_rho_max = std::max(st.demo_rho_max, r);
-      double wt =
-          def.demo == DemoTerm::truncated ? std::min(r, def.rho_bar) : std::max(r, 1.0 - eps);
-      if (def.demo == DemoTerm::truncated) {
-        st.demo_clipped += r > def.rho_bar ? 1.0 : 0.0;
-      } else {
-        st.demo_clipped += std::abs(r - 1.0) > eps ? 1.0 : 0.0;
-      }
-      sw += wt;
-      sw2 += wt * wt;
-    }
-    st.demo_rho_mean = rho_sum / nd;
-    st.demo_clipped /= nd;
-    st.demo_logp = lp_sum / nd;
-    st.demo_ess = sw2 > 0 ? sw * sw / sw2 : 0.0;
+  if (nd == 0) return 0;
+  double sw = 0, sw2 = 0, rho_sum = 0, lp_sum = 0;
+  for (int i = 0; i < M; ++i) {
+    if (!c.in_d(i)) continue;
+    const double r = w.ratio[i];
+    rho_sum += r;
+    lp_sum += w.logp[i];
+    st.demo_rho_max = std::max(st.demo_rho_max, r);
+    double wt =
+        def.demo == DemoTerm::truncated ? std::min(r, def.rho_bar) : std::max(r, 1.0 - c.eps);
     if (def.demo == DemoTerm::truncated) {
-      double sum = 0;
-      for (int i = 0; i < M; ++i) {
-        if (!in_d(i)) continue;
-        const double c = std::min(w.ratio[i], def.rho_bar);
-        sum += -w.advn[i] * c * w.logp[i];
-        g[i] = -w.advn[i] * c / M;
-      }
-      st.demo_part = sum / M;
+      st.demo_clipped += r > def.rho_bar ? 1.0 : 0.0;
+    } else {
+      st.demo_clipped += std::abs(r - 1.0) > c.eps ? 1.0 : 0.0;
     }
+    sw += wt;
+    sw2 += wt * wt;
   }
-  // sn_clip's Z and sum run over the whole minibatch's D, on every rank (a rank without
-  // demonstrator rows still takes part in the sums).
-  if (has_demo && def.demo == DemoTerm::sn_clip && (nd > 0 || across)) {
-    double z = 0, sum = 0, nd_all = nd;
+  st.demo_rho_mean = rho_sum / nd;
+  st.demo_clipped /= nd;
+  st.demo_logp = lp_sum / nd;
+  st.demo_ess = sw2 > 0 ? sw * sw / sw2 : 0.0;
+  if (def.demo == DemoTerm::truncated) {
+    double sum = 0;
     for (int i = 0; i < M; ++i) {
-      const bool d = in_d(i);
-      if (d) sum += w.ell[i];
-      if (d || (def.norm == IsNorm::all && b.demo[i] == 0)) z += std::max(w.ratio[i], 1.0 - eps);
+      if (!c.in_d(i)) continue;
+      const double cr = std::min(w.ratio[i], def.rho_bar);
+      sum += -w.advn[i] * cr * w.logp[i];
+      w.dlogp[i] = -w.advn[i] * cr / M;
     }
-    if (def.norm == IsNorm::code) z += (1.0 - eps) * (M - nd);
-    if (across) {
-      double s[3] = {z, sum, double(nd)};
-      across->allreduce_sum(s);
-      z = s[0], sum = s[1], nd_all = s[2];
-    }
-    if (nd_all > 0) {
-      st.z = z;
-      st.demo_part = sum / z + def.logz_weight * std::log(z);
-      const double dz = def.logz_weight / z - sum / (z * z);  // dL_demo/dZ
-      for (int i = 0; i < M; ++i) {
-        const bool d = in_d(i);
-        const bool in_z = d || (def.norm == IsNorm::all && b.demo[i] == 0);
-        if (!in_z) continue;
-        const double r = w.ratio[i];
-        if (std::abs(w.logp[i] - double(b.logp_b[i])) > def.log_ratio_limit) continue;
-        double gr = in_z && r > 1.0 - eps ? dz : 0.0;
-        if (d) gr += dell_dr(i) / z;
-        // Across ranks the term is not a mean over rows: undo the ranks' averaging.
-        g[i] += across ? gr * r * ranks : gr * r;
-      }
-    }
+    st.demo_part = sum / M;
   }
-  st.loss = st.agent_part + st.demo_part;
-  st.entropy = gaussian_entropy(A, b.log_std);
-  // Back to the Gaussian's parameters: dlogp/dmean_j = z_j / sigma_j, dlogp/dlog_std_j = z_j^2 - 1.
+  return nd;
+}
+
+// sn_clip's self-normalised term: Z and the sum run over the whole minibatch's D, on every rank
+// (a rank without demonstrator rows still takes part in the sums).
+template <class S>
+void sn_clip_term(const Ctx<S>& c, int nd, PolicyLossStats& st) {
+  const PolicyBatch<S>& b = c.b;
+  const PolicyLossDef& def = c.def;
+  PolicyLossWork& w = c.w;
+  const int M = b.M;
+  const double eps = c.eps;
+  double z = 0, sum = 0, nd_all = nd;
+  for (int i = 0; i < M; ++i) {
+    const bool d = c.in_d(i);
+    if (d) sum += w.ell[i];
+    if (d || (def.norm == IsNorm::all && b.demo[i] == 0)) z += std::max(w.ratio[i], 1.0 - eps);
+  }
+  if (def.norm == IsNorm::code) z += (1.0 - eps) * (M - nd);
+  if (c.across) {
+    double s[3] = {z, sum, double(nd)};
+    c.across->allreduce_sum(s);
+    z = s[0], sum = s[1], nd_all = s[2];
+  }
+  if (!(nd_all > 0)) return;
+  const double ranks = c.across ? c.across->size() : 1;
+  st.z = z;
+  st.demo_part = sum / z + def.logz_weight * std::log(z);
+  const double dz = def.logz_weight / z - sum / (z * z);  // dL_demo/dZ
+  for (int i = 0; i < M; ++i) {
+    const bool d = c.in_d(i);
+    const bool in_z = d || (def.norm == IsNorm::all && b.demo[i] == 0);
+    if (!in_z) continue;
+    const double r = w.ratio[i];
+    if (std::abs(w.logp[i] - double(b.logp_b[i])) > def.log_ratio_limit) continue;
+    double gr = in_z && r > 1.0 - eps ? dz : 0.0;
+    if (d) gr += c.dell_dr(i) / z;
+    // Across ranks the term is not a mean over rows: undo the ranks' averaging.
+    w.dlogp[i] += c.across ? gr * r * ranks : gr * r;
+  }
+}
+
+// Back to the Gaussian's parameters: dlogp/dmean_j = z_j / sigma_j, dlogp/dlog_std_j = z_j^2 - 1
+// (the clipped likelihood's own derivatives on its rows), the entropy bonus on log_std.
+template <class S>
+void gaussian_grads(const Ctx<S>& c, S* dmean, S* dlog_std) {
+  const PolicyBatch<S>& b = c.b;
+  const std::vector<double>& g = c.w.dlogp;
+  const int M = b.M, A = b.A;
   for (int j = 0; j < A; ++j) {
     const double inv_sigma = std::exp(-double(b.log_std[j]));
     double gls = 0;
     for (int i = 0; i < M; ++i) {
       const size_t k = size_t(i) * A + j;
-      if (def.likelihood == DemoLikelihood::clipped && b.demo && b.demo[i] != 0) {
-        const ClippedLogp c =
+      if (c.def.likelihood == DemoLikelihood::clipped && b.demo && b.demo[i] != 0) {
+        const ClippedLogp cl =
             clipped_logp_dim(double(b.act[k]), double(b.mean[k]), double(b.log_std[j]));
-        dmean[k] = S(g[i] * c.dmean);
-        gls += g[i] * c.dlog_std;
+        dmean[k] = S(g[i] * cl.dmean);
+        gls += g[i] * cl.dlog_std;
         continue;
       }
       const double z = (double(b.act[k]) - double(b.mean[k])) * inv_sigma;
       dmean[k] = S(g[i] * z * inv_sigma);
       gls += g[i] * (z * z - 1.0);
     }
-    dlog_std[j] = S(gls - def.ent_coef);
+    dlog_std[j] = S(gls - c.def.ent_coef);
   }
+}
+
+}  // namespace policy_loss_steps
+
+// Returns L_pi - ent_coef * H. Writes dmean (A x M) and dlog_std (A) of that quantity.
+template <class S>
+double policy_loss(const PolicyBatch<S>& b, const PolicyLossDef& def, PolicyLossWork& w, S* dmean,
+                   S* dlog_std, PolicyLossStats* stats) {
+  using namespace policy_loss_steps;
+  w.resize(b.M);
+  PolicyLossStats st;
+  Communicator* const across = b.across && b.across->size() > 1 ? b.across : nullptr;
+  const Ctx<S> c{b, def, w, across, def.clip, b.demo != nullptr && def.demo != DemoTerm::ppo_clip};
+  const auto [shift, sd] = advantage_norm(c);
+  per_sample(c, shift, sd, st);
+  agent_term(c, st);
+  const int nd = demo_statistics(c, st);
+  if (c.has_demo && def.demo == DemoTerm::sn_clip && (nd > 0 || across)) sn_clip_term(c, nd, st);
+  st.loss = st.agent_part + st.demo_part;
+  st.entropy = gaussian_entropy(b.A, b.log_std);
+  gaussian_grads(c, dmean, dlog_std);
   if (stats) *stats = st;
   return st.loss - def.ent_coef * st.entropy;
 }
