@@ -23,6 +23,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "core/bytes.h"
@@ -130,6 +131,18 @@ bool set_field_by_key(D& d, const Config& c, std::string_view key) {
     }
   });
   return found;
+}
+
+// The [lo, hi] the field of `d` with config key `key` declares, if `d` has a numeric one.
+template <class D>
+std::optional<std::pair<double, double>> field_range(const D& d, std::string_view key) {
+  std::optional<std::pair<double, double>> out;
+  visit_fields(d, [&](const char*, const char* k, const auto& v, auto lo, auto hi) {
+    using V = std::decay_t<decltype(v)>;
+    if constexpr (std::is_arithmetic_v<V> && !std::is_same_v<V, bool>)
+      if (k && key == k) out = std::pair<double, double>(double(lo), double(hi));
+  });
+  return out;
 }
 
 // ---- Checkpoint bytes of one value ----

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -371,7 +372,13 @@ class Airl : public RewardHook {
   AirlAccuracy accuracy(const Rollout& rollout, const ExpertBuffer& expert, BatchPolicy& policy,
                         int64_t max_expert);
 
-  void set_lr(double lr) { def_.lr = lr; }
+  // The options a schedule changes between calls (airl:set, anneal.disc_lr), by config key: set
+  // from `c` when present, read and range-checked by their field declarations.
+  static constexpr std::array<const char*, 1> kLiveOptions = {"lr"};
+  void set(const Config& c) {
+    for (const char* key : kLiveOptions)
+      if (c.has(key)) set_field_by_key(def_, c, key);
+  }
 
   // Data-parallel training over K > 1 ranks (not owned; must outlive this), each with the same
   // options and demonstrations and its own rollout, and `batch` (a multiple of K) the whole

@@ -230,6 +230,13 @@ void Ppo::average_gradients() {
   for (float& x : g) x *= inv;
 }
 
+std::pair<double, double> Ppo::live_option_range(const char* key) {
+  const PpoDef d;
+  if (auto r = field_range(d, key)) return *r;
+  if (auto r = field_range(d.loss, key)) return *r;
+  throw std::logic_error(std::string("live option '") + key + "' has no field");
+}
+
 void Ppo::set(const Config& c) {
   for (const char* key : kLiveOptions) {
     if (!c.has(key)) continue;

@@ -182,6 +182,8 @@ class Ppo {
   // it takes effect from the next minibatch step (the guide term's decay keeps counting
   // updates). Marks the keys read, so the caller's c.reject_unknown() names any other key.
   void set(const Config& c);
+  // The [lo, hi] its field declares for a live option.
+  static std::pair<double, double> live_option_range(const char* key);
 
   // Everything needed to continue bit-identically: options, parameters, Adam moments and step,
   // normalisers, the minibatch RNG, the iteration counter, and caller-owned extras (e.g. the

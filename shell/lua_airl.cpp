@@ -303,22 +303,12 @@ int a_save(lua_State* L) {
   return 1;
 }
 
-int a_set_lr(lua_State* L) {
-  LuaAirl& a = check_airl(L, 1);
-  const double lr = luaL_checknumber(L, 2);
-  if (!(lr >= 0.0 && lr <= 1.0))
-    return luaL_error(L, "config key 'lr' = %f is out of range; allowed [0, 1]", lr);
-  a.airl->set_lr(lr);
-  return 0;
-}
-
 // airl:set{lr = x}: the late-stage discriminator learning rate of the phasing schedule.
 int a_set(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
   Config c = config_from_table(L, 2);
-  const double lr = c.number("lr", a.airl->def().lr, 0.0, 1.0);
+  a.airl->set(c);
   c.reject_unknown("airl:set");
-  a.airl->set_lr(lr);
   return 0;
 }
 
@@ -358,7 +348,6 @@ void open_airl_module(lua_State* L) {
     TP_LUA_FIELD(L, "config", a_config);
     TP_LUA_FIELD(L, "reward", a_reward);
     TP_LUA_FIELD(L, "save", a_save);
-    TP_LUA_FIELD(L, "set_lr", a_set_lr);
     TP_LUA_FIELD(L, "set", a_set);
     TP_LUA_FIELD(L, "load", a_load);
     TP_LUA_FIELD(L, "checksum", a_checksum);

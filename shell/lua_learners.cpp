@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "learners/agent.h"
+#include "learners/airl.h"
 #include "shell/lua_airl.h"
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
@@ -320,6 +321,25 @@ void open_learners_module(lua_State* L) {
   push_taskphase_table(L);
   TP_LUA_FIELD(L, "ppo", l_ppo);
   TP_LUA_FIELD(L, "load", l_load);
+  // taskphase.live_options.ppo / .airl: what agent:set and airl:set take, each key's {lo, hi} as
+  // its field declares it (experiment.lua checks anneal.KEY against these).
+  lua_newtable(L);
+  const auto push_ranges = [&](const char* learner, const auto& keys, auto range_of) {
+    lua_newtable(L);
+    for (const char* key : keys) {
+      const auto [lo, hi] = range_of(key);
+      lua_createtable(L, 2, 0);
+      lua_pushnumber(L, lo);
+      lua_rawseti(L, -2, 1);
+      lua_pushnumber(L, hi);
+      lua_rawseti(L, -2, 2);
+      lua_setfield(L, -2, key);
+    }
+    lua_setfield(L, -2, learner);
+  };
+  push_ranges("ppo", Ppo::kLiveOptions, [](const char* k) { return Ppo::live_option_range(k); });
+  push_ranges("airl", Airl::kLiveOptions, [](const char* k) { return *field_range(AirlDef{}, k); });
+  lua_setfield(L, -2, "live_options");
   lua_pop(L, 1);
   // taskphase.evaluate{policy = agent | checkpoint (bytes or path)}.
   register_policy_resolver([](lua_State* L, int idx, VecEnv& env) -> std::shared_ptr<BatchPolicy> {

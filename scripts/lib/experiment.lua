@@ -22,10 +22,12 @@ local selection = require("lib.selection")
 
 local M = {}
 
--- What anneal.KEY=VALUE may set and its range (those of agent:set and airl:set, checked here
--- because curriculum.run applies them only when beta gets there, perhaps hours later).
-local ANNEAL_KEYS = { after = { 0, 1 }, after_steps = { 0, 2 ^ 53 }, lr = { 0, 1 }, ent_coef = { -1, 10 }, clip = { 1e-4, 10 },
-  guide_coef = { 0, 1e6 }, disc_lr = { 0, 1 } }
+-- What anneal.KEY=VALUE may set and its range: when it acts, and the options of agent:set and
+-- airl:set (disc_lr) with the ranges their fields declare (taskphase.live_options), checked here
+-- because curriculum.run applies them only when beta gets there, perhaps hours later.
+local ANNEAL_KEYS = { after = { 0, 1 }, after_steps = { 0, 2 ^ 53 } }
+for key, range in pairs(taskphase.live_options.ppo) do ANNEAL_KEYS[key] = range end
+ANNEAL_KEYS.disc_lr = taskphase.live_options.airl.lr
 
 -- The run's arguments, in the order they are checked and applied. Each: name, kind (how it is
 -- checked: "count" a positive integer, "integer" >= min, "number" in range, "options" given as
