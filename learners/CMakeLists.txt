@@ -12,6 +12,7 @@ add_library(tp_learners STATIC
   iteration_episodes.cpp
   agent.cpp
   airl.cpp
+  airl_state.cpp
   rnd.cpp
   expert_buffer.cpp
   replay_buffer.cpp

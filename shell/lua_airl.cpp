@@ -9,9 +9,9 @@
 
 #include "core/bytes.h"
 #include "core/rng.h"
-#include "core/sealed.h"
 #include "engine/registry.h"
 #include "learners/airl.h"
+#include "learners/airl_state.h"
 #include "learners/expert_buffer.h"
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
@@ -23,18 +23,6 @@ namespace tp::lua {
 namespace {
 
 constexpr const char* kAirlMeta = "taskphase.Airl";
-constexpr const char* kStateMagic = "taskphase-airl-lua-1";
-
-// How the demonstrations were collected, so a saved discriminator can re-collect the very same
-// ones from the env it is loaded with (the demonstrator and the env seeds are deterministic).
-struct DemoSource {
-  int demos = 50;
-  int envs = 50;
-  int64_t transitions = 0;
-  uint64_t seed = 0;
-  bool operator==(const DemoSource&) const = default;
-};
-
 // The demonstrations come from a second batch of the env's domain, made with the same options.
 struct DemoEnv {
   std::string name;
@@ -78,49 +66,10 @@ void push_airl(lua_State* L, std::shared_ptr<Airl> airl, const DemoSource& d, De
   luaL_setmetatable(L, kAirlMeta);
 }
 
-// The outer state: where the demonstrations came from, then the discriminator's own state.
-struct SavedAirl {
-  std::string env_name;
-  DemoSource demo;
-  std::vector<uint8_t> inner;
-};
-
-SavedAirl parse_state(lua_State* L, int idx) {
+AirlState parse_state(lua_State* L, int idx) {
   size_t len = 0;
   const char* s = luaL_checklstring(L, idx, &len);
-  const Unsealed u = unseal(s, len, "AIRL state");
-  ByteReader r(u.data, u.size, "AIRL state");
-  if (r.get_string() != kStateMagic) throw std::runtime_error("not an AIRL state (wrong header)");
-  SavedAirl out;
-  out.env_name = r.get_string();
-  out.demo.demos = r.get<int32_t>();
-  out.demo.envs = r.get<int32_t>();
-  out.demo.transitions = r.get<int64_t>();
-  out.demo.seed = r.get<uint64_t>();
-  out.inner = r.get_vector<uint8_t>();
-  r.expect_done();
-  // The same ranges taskphase.airl accepts: a damaged state must not order the collection of
-  // billions of demonstrations (or a negative number of them) before anything else is checked.
-  if (out.demo.demos < 1 || out.demo.demos > (1 << 24) || out.demo.envs < 1 ||
-      out.demo.envs > (1 << 16) || out.demo.transitions < 1 ||
-      out.demo.transitions > (int64_t(1) << 34) || out.demo.seed > (uint64_t(1) << 53)) {
-    throw std::runtime_error("AIRL state is corrupt: its demonstrations (demos " +
-                             std::to_string(out.demo.demos) + ", envs " +
-                             std::to_string(out.demo.envs) + ", transitions " +
-                             std::to_string(out.demo.transitions) + ") are out of range");
-  }
-  // The discriminator's part records how many transitions it was trained with: a count that
-  // disagrees with the collection the outer part orders is damage, found before collecting.
-  int64_t expert_size = 0;
-  Airl::peek_def(out.inner, &expert_size);
-  const int64_t steps = (out.demo.transitions + out.demo.envs - 1) / out.demo.envs;
-  if (expert_size != steps * out.demo.envs)
-    throw std::runtime_error(
-        "AIRL state is corrupt: it orders " + std::to_string(out.demo.transitions) +
-        " demonstration transitions (" + std::to_string(steps * out.demo.envs) + " over " +
-        std::to_string(out.demo.envs) + " instances) but its discriminator was trained with " +
-        std::to_string(expert_size));
-  return out;
+  return read_airl_state(s, len);
 }
 
 // ---- taskphase.airl(env, {demos=, demo_transitions=, demo_envs=, demo_seed=, <AIRL options>}
@@ -147,7 +96,7 @@ int l_airl(lua_State* L) {
 }
 
 // Checks a saved state against the env it is to be used with.
-void check_fits(const SavedAirl& saved, const LuaEnv& e) {
+void check_fits(const AirlState& saved, const LuaEnv& e) {
   if (saved.env_name != e.name)
     throw std::runtime_error("AIRL state was made on '" + saved.env_name + "', the env is '" +
                              e.name + "'");
@@ -163,7 +112,7 @@ void check_fits(const SavedAirl& saved, const LuaEnv& e) {
 
 // ---- taskphase.load_airl(bytes, env[, taskphase.mpi.world]) ----
 int l_load_airl(lua_State* L) {
-  const SavedAirl saved = parse_state(L, 1);
+  const AirlState saved = parse_state(L, 1);
   LuaEnv& e = check_env(L, 2);
   auto comm = optional_communicator(L, 3, "taskphase.load_airl");
   check_fits(saved, e);
@@ -178,7 +127,7 @@ int l_load_airl(lua_State* L) {
 // from the saved seed and size; either way they must match the state's fingerprint.
 int a_load(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
-  const SavedAirl saved = parse_state(L, 2);
+  const AirlState saved = parse_state(L, 2);
   if (saved.env_name != a.env.name)
     throw std::runtime_error("AIRL state was made on '" + saved.env_name + "', this one on '" +
                              a.env.name + "'");
@@ -290,15 +239,7 @@ int a_reward(lua_State* L) {
 
 int a_save(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
-  ByteWriter w;
-  w.put_string(kStateMagic);
-  w.put_string(a.env.name);
-  w.put<int32_t>(a.demo.demos);
-  w.put<int32_t>(a.demo.envs);
-  w.put<int64_t>(a.demo.transitions);
-  w.put<uint64_t>(a.demo.seed);
-  w.put_vector(a.airl->save());
-  const auto b = seal(w.bytes());
+  const auto b = write_airl_state({a.env.name, a.demo, a.airl->save()});
   lua_pushlstring(L, reinterpret_cast<const char*>(b.data()), b.size());
   return 1;
 }
