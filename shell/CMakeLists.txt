@@ -38,5 +38,7 @@ add_library(tp_shell STATIC
 target_link_libraries(tp_shell PUBLIC tp_learners tp_bench_timing tp_batch tp_engine tp_store tp_sweep tp_core PkgConfig::LUA
                       PkgConfig::LIBEDIT PkgConfig::CAIRO PkgConfig::FONTCONFIG)
 
+target_compile_definitions(tp_shell PRIVATE TP_PROJECT_VERSION="${PROJECT_VERSION}")
+
 add_executable(taskphase main.cpp)
 target_link_libraries(taskphase PRIVATE tp_shell)

@@ -71,7 +71,8 @@ void print_overview(FILE* out) {
   for (const Command* c : kCommands) std::fprintf(out, "  %-16s %s\n", c->name, c->summary);
   std::fprintf(out,
                "\n`taskphase COMMAND --help` describes a command and all of its options.\n"
-               "`taskphase --version` prints the code version stored with every run.\n");
+               "`taskphase --version` prints the release and the commit (the code version stored\n"
+               "with every run).\n");
 }
 
 // Finds the command whose name words match the longest prefix of argv[1..]; returns the number of
@@ -130,7 +131,8 @@ int dispatch(int argc, char** argv) {
     return 0;
   }
   if (!std::strcmp(first, "--version")) {
-    std::printf("taskphase %s\n", tp::store::code_version());
+    // The release (CMake's project version) and the commit every run records.
+    std::printf("taskphase %s (commit %s)\n", TP_PROJECT_VERSION, tp::store::code_version());
     return 0;
   }
   if (!std::strcmp(first, "-i") || !std::strcmp(first, "-e")) {

@@ -167,7 +167,7 @@ TEST(ShellHelp, EveryCommandDocumentsItself) {
   }
   const auto v = run_taskphase(dir, {"--version"});
   EXPECT_EQ(v.exit_code, 0);
-  EXPECT_TRUE(contains(v.out, "taskphase ")) << v.out;
+  EXPECT_TRUE(contains(v.out, "taskphase 0.") && contains(v.out, " (commit ")) << v.out;
 }
 
 // The numbers vary; what must hold is that both workloads ran and reported a positive rate, and
