@@ -84,6 +84,16 @@ add_subdirectory(store)
 add_subdirectory(sweep)
 add_subdirectory(shell)
 add_subdirectory(bench)
+
+# `cmake --install build --prefix P`: the binary in P/bin, the scripts (which `taskphase run NAME`
+# finds there) and the example queries in P/share/taskphase. The maps and arm models are compiled
+# in, the schema too.
+include(GNUInstallDirs)
+install(TARGETS taskphase RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY scripts/ DESTINATION ${CMAKE_INSTALL_DATADIR}/taskphase/scripts)
+install(DIRECTORY data/sql/ DESTINATION ${CMAKE_INSTALL_DATADIR}/taskphase/sql)
+install(FILES LICENSE README.md CHANGELOG.md CITATION.cff DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
 if(TP_BUILD_TESTS OR TP_FUZZ)
   enable_testing()
 endif()

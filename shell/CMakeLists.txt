@@ -14,6 +14,7 @@ add_library(tp_shell STATIC
   commands.cpp
   cmd_run.cpp
   run_args.cpp
+  script_path.cpp    # `taskphase run NAME`: installed and source-tree scripts
   cmd_repl.cpp
   cmd_sql.cpp
   cmd_merge.cpp      # results databases into one
@@ -38,7 +39,8 @@ add_library(tp_shell STATIC
 target_link_libraries(tp_shell PUBLIC tp_learners tp_bench_timing tp_batch tp_engine tp_store tp_sweep tp_core PkgConfig::LUA
                       PkgConfig::LIBEDIT PkgConfig::CAIRO PkgConfig::FONTCONFIG)
 
-target_compile_definitions(tp_shell PRIVATE TP_PROJECT_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(tp_shell PRIVATE TP_PROJECT_VERSION="${PROJECT_VERSION}"
+                                           TP_SOURCE_SCRIPTS="${CMAKE_SOURCE_DIR}/scripts")
 
 add_executable(taskphase main.cpp)
 target_link_libraries(taskphase PRIVATE tp_shell)

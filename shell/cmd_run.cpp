@@ -9,6 +9,7 @@
 #include "shell/lua_state.h"
 #include "shell/repl.h"
 #include "shell/run_args.h"
+#include "shell/script_path.h"
 
 namespace tp::shell {
 namespace {
@@ -37,7 +38,21 @@ int run_main(int argc, char** argv) {
                  "[key=value ...])\n");
     return 2;
   }
-  const char* script = i < argc ? argv[i++] : nullptr;
+  // A script given by name (`taskphase run temporal`) is looked up among the installed and the
+  // source tree's scripts; arg[0] holds the path found.
+  std::string script_path;
+  if (i < argc) {
+    script_path = resolve_script(argv[i]);
+    if (script_path.empty()) {
+      std::string dirs;
+      for (const std::string& d : script_directories()) dirs += (dirs.empty() ? "" : ", ") + d;
+      std::fprintf(stderr, "taskphase run: no script '%s' here or among the scripts in %s\n",
+                   argv[i], dirs.c_str());
+      return 2;
+    }
+    ++i;
+  }
+  const char* script = script_path.empty() ? nullptr : script_path.c_str();
 
   LuaState state = new_lua_state();
   lua_State* L = state.get();
@@ -94,8 +109,11 @@ int run_main(int argc, char** argv) {
 }  // namespace
 
 extern const Command command_run{
-    "run", "[-i] [-e CHUNK] FILE.lua [key=value ...] [positional ...]", "run a Lua script",
-    "Runs FILE.lua in a Lua 5.4 state holding the `taskphase` table.\n\n"
+    "run", "[-i] [-e CHUNK] FILE.lua|NAME [key=value ...] [positional ...]", "run a Lua script",
+    "Runs FILE.lua in a Lua 5.4 state holding the `taskphase` table. A NAME that is not a file\n"
+    "(`taskphase run temporal domain=tank`) is one of the project's scripts: NAME or NAME.lua in\n"
+    "the installed share/taskphase/scripts beside the binary, else in the source tree it was\n"
+    "built from.\n\n"
     "arguments:\n"
     "  key=value     reaches the script as arg.key; values that read as numbers become numbers,\n"
     "                true/false become booleans, anything else stays a string. Dotted keys nest:\n"
