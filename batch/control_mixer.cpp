@@ -134,10 +134,13 @@ void ControlMixer::behave(const uint8_t* mask, float* demo_actions, float* demo_
   }
 }
 
+// CMX2: the streams only; beta belongs to the definition the mixer is built with. CMX1 (before
+// 2026-12-24) also held beta, and still loads.
+constexpr uint32_t kStateTagV1 = 0x434D5831, kStateTag = 0x434D5832;
+
 std::vector<uint8_t> ControlMixer::save_state() const {
   ByteWriter w;
-  w.put<uint32_t>(0x434D5831);  // "CMX1"
-  w.put<double>(def_.beta);
+  w.put<uint32_t>(kStateTag);
   w.put_vector(switch_rng_);
   w.put_vector(inject_rng_);
   w.put_vector(block_agent_);
@@ -146,8 +149,10 @@ std::vector<uint8_t> ControlMixer::save_state() const {
 
 void ControlMixer::load_state(const std::vector<uint8_t>& bytes) {
   ByteReader r(bytes, "control mixer state");
-  if (r.get<uint32_t>() != 0x434D5831) throw std::runtime_error("control mixer state: bad tag");
-  const double beta = r.get<double>();
+  const uint32_t tag = r.get<uint32_t>();
+  if (tag != kStateTag && tag != kStateTagV1)
+    throw std::runtime_error("control mixer state: bad tag");
+  const double beta = tag == kStateTagV1 ? r.get<double>() : def_.beta;
   auto s = r.get_vector<Rng>();
   auto j = r.get_vector<Rng>();
   auto b = r.get_vector<uint8_t>();

@@ -16,6 +16,8 @@ namespace tp {
 namespace {
 
 constexpr uint32_t kCheckpointMagic = 0x4F505054;  // Ppo::save's "TPPO"
+constexpr const char* kAgentExtra = "agent_state";
+constexpr const char* kAgentExtraV1 = "agent";
 
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
@@ -74,15 +76,17 @@ std::unique_ptr<Agent> Agent::load(const std::vector<uint8_t>& bytes, VecEnv& en
                              " instances, the env has " + std::to_string(env.size()));
   a->collector_ = std::make_unique<RolloutCollector>(env.size(), env.act_dim(), 0);
   if (extras.count("collector")) a->collector_->load_state(extras["collector"]);
-  if (extras.count("agent")) {
-    ByteReader r(extras["agent"], "agent state");
+  // "agent_state": steps, mixer generation, whether a mixer exists, its definition (beta there
+  // only) and its state. "agent" (before 2026-12-24) also held beta ahead of the generation.
+  const bool old_layout = !extras.count(kAgentExtra) && extras.count(kAgentExtraV1);
+  if (extras.count(kAgentExtra) || old_layout) {
+    ByteReader r(extras[old_layout ? kAgentExtraV1 : kAgentExtra], "agent state");
     a->total_env_steps_ = r.get<int64_t>();
-    const double beta = r.get<double>();
+    const double beta = old_layout ? r.get<double>() : 0.0;
     a->mixer_generation_ = r.get<uint64_t>();
     const bool has_mixer = r.get<uint8_t>() != 0;
     a->mixer_def_ = read_control_mixer_def(r);
-    // The format stores beta beside the mixer's settings; the agent keeps the one value.
-    a->mixer_def_.beta = beta;
+    if (old_layout) a->mixer_def_.beta = beta;
     if (has_mixer) {
       a->mixer_ =
           std::make_unique<ControlMixer>(env.spec(), env.size(), a->mixer_seed(), a->mixer_def_);
@@ -98,12 +102,11 @@ std::vector<uint8_t> Agent::checkpoint() const {
   extras["collector"] = collector_->save_state();
   ByteWriter w;
   w.put<int64_t>(total_env_steps_);
-  w.put<double>(mixer_def_.beta);
   w.put<uint64_t>(mixer_generation_);
   w.put<uint8_t>(mixer_ != nullptr);
   write_control_mixer_def(w, mixer_def_);
   if (mixer_) w.put_vector(mixer_->save_state());
-  extras["agent"] = w.take();
+  extras[kAgentExtra] = w.take();
   return ppo_->save(extras);
 }
 
