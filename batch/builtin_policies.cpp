@@ -85,12 +85,7 @@ class RandomPolicy : public BuiltinBase {
   void act(const float* /*obs*/, int n, const float* /*noise*/, bool /*deterministic*/,
            float* action, float* logp, float* value) override {
     check_rows(n);
-    const int ad = act_dim();
-    const auto& lo = spec_.action.low;
-    const auto& hi = spec_.action.high;
-    for (int i = 0; i < n; ++i)
-      for (int k = 0; k < ad; ++k)
-        action[size_t(i) * ad + k] = lo[k] + (hi[k] - lo[k]) * rng_[i].uniformf();
+    for (int i = 0; i < n; ++i) random_action(spec_, rng_[i], action + size_t(i) * act_dim());
     zero(n, logp, value);
   }
 
@@ -104,16 +99,24 @@ class IdlePolicy : public BuiltinBase {
   void act(const float* /*obs*/, int n, const float* /*noise*/, bool /*deterministic*/,
            float* action, float* logp, float* value) override {
     check_rows(n);
-    const int ad = act_dim();
-    const auto& idle = spec_.idle_action;
-    for (int i = 0; i < n; ++i)
-      for (int k = 0; k < ad; ++k)
-        action[size_t(i) * ad + k] = idle.empty() ? 0.0f : idle[static_cast<size_t>(k)];
+    for (int i = 0; i < n; ++i) idle_action(spec_, action + size_t(i) * act_dim());
     zero(n, logp, value);
   }
 };
 
 }  // namespace
+
+void random_action(const DomainSpec& spec, Rng& rng, float* out) {
+  const auto& lo = spec.action.low;
+  const auto& hi = spec.action.high;
+  for (int k = 0; k < spec.action.dim(); ++k) out[k] = lo[k] + (hi[k] - lo[k]) * rng.uniformf();
+}
+
+void idle_action(const DomainSpec& spec, float* out) {
+  const auto& idle = spec.idle_action;
+  for (int k = 0; k < spec.action.dim(); ++k)
+    out[k] = idle.empty() ? 0.0f : idle[static_cast<size_t>(k)];
+}
 
 BuiltinPolicy builtin_policy_from_name(const std::string& name) {
   if (name == "demonstrator") return BuiltinPolicy::demonstrator;

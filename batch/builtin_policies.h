@@ -40,6 +40,12 @@ const char* builtin_policy_names();
 std::unique_ptr<BatchPolicy> make_builtin_policy(BuiltinPolicy kind, Domain& domain, int n,
                                                  uint64_t seed, ThreadPool* pool = nullptr);
 
+// One instance's action of the random and the idle policy, for a caller that drives a domain's
+// instances itself (bench/arm_fidelity): exactly what those policies write for a row, the
+// random one drawing act_dim floats from `rng`.
+void random_action(const DomainSpec& spec, Rng& rng, float* out);
+void idle_action(const DomainSpec& spec, float* out);
+
 // The stochastic demonstrator with its random-action probability set to `demo_random_prob`
 // instead of the domain's (0: the plain demonstrator's actions; 1: uniform over the box on every
 // step). Throws ConfigError outside [0, 1].

@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "batch/builtin_policies.h"
 #include "core/rng.h"
 #include "engine/arm/arm_domain.h"
 
@@ -230,10 +231,9 @@ void eval(const std::string& task, const std::string& policy, int episodes, uint
           d->demonstrate(b0, b1, buf.act.data());
         } else {
           for (int i = b0; i < b1; ++i) {
-            for (int k = 0; k < 4; ++k) {
-              buf.act[4 * i + k] =
-                  policy == "random" ? static_cast<float>(rngs[i - b0].uniform(-1, 1)) : 0.0f;
-            }
+            float* a = &buf.act[4 * size_t(i)];
+            policy == "random" ? random_action(d->spec(), rngs[i - b0], a)
+                               : idle_action(d->spec(), a);
           }
         }
         // The whole range steps (a world steps as a whole anyway); an instance whose episode
@@ -316,9 +316,8 @@ void speed(const std::string& task, const std::string& policy, int n, int thread
         d->demonstrate(b0, b1, buf.act.data());
       } else {
         for (int i = b0; i < b1; ++i) {
-          for (int k = 0; k < 4; ++k) {
-            buf.act[4 * i + k] = policy == "random" ? static_cast<float>(rng.uniform(-1, 1)) : 0.f;
-          }
+          float* a = &buf.act[4 * size_t(i)];
+          policy == "random" ? random_action(d->spec(), rng, a) : idle_action(d->spec(), a);
         }
       }
       d->step(b0, b1, buf.act.data(), buf.obs.data(), buf.rew.data(), buf.term.data(),

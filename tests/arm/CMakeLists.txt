@@ -6,4 +6,4 @@ tp_add_gtest(test_arm_allocation test_arm_allocation.cpp LIBS tp_arm LABELS fast
 
 # Measuring tools (plain executables, not tests): fidelity numbers and env-step throughput.
 add_executable(arm_fidelity ${TP_SOURCE_DIR}/bench/arm_fidelity.cpp)
-target_link_libraries(arm_fidelity PRIVATE tp_arm Threads::Threads)
+target_link_libraries(arm_fidelity PRIVATE tp_arm tp_batch Threads::Threads)
