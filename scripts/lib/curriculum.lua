@@ -9,6 +9,7 @@
 
 local checkpoint = require("lib.checkpoint")
 local ranks = require("lib.ranks")
+local presets = require("lib.presets")
 
 local M = {}
 
@@ -103,9 +104,10 @@ function M.run(o)
   check(o, "steps", "number")
   check(o, "budget", "number")
   local method = o.method or "temporal"
-  if method ~= "temporal" and method ~= "reward" and method ~= "ppo" and method ~= "rnd" and method ~= "her"
-      and method ~= "sail" then
-    error("curriculum.run: method must be temporal | reward | ppo | rnd | her | sail", 2)
+  local known = false
+  for _, m in ipairs(presets.methods) do known = known or m == method end
+  if not known then
+    error("curriculum.run: method must be " .. table.concat(presets.methods, " | "), 2)
   end
   if method == "reward" and o.airl == nil then error("curriculum.run: reward phasing needs `airl`", 2) end
   local env, agent, schedule, run = o.env, o.agent, o.schedule, o.run

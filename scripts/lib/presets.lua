@@ -226,6 +226,9 @@ end
 
 -- `paper_batched`: the paper preset with its samples per update collected from BATCH_INSTANCES
 -- instances at once instead of one (docs/phasing.md, "Presets").
+-- Every method by name, in the order of METHODS (what curriculum.run accepts too).
+M.methods = ALL
+
 M.BATCH_INSTANCES = 16
 function M.batched(p, domain)
   local k = M.BATCH_INSTANCES
