@@ -84,6 +84,11 @@ add_subdirectory(store)
 add_subdirectory(sweep)
 add_subdirectory(shell)
 add_subdirectory(bench)
+# The Python package; not under the sanitizers (an instrumented module cannot load into an
+# uninstrumented interpreter).
+if(NOT TP_SANITIZE)
+  add_subdirectory(python)
+endif()
 
 # `cmake --install build --prefix P`: the binary in P/bin, the scripts (which `taskphase run NAME`
 # finds there) and the example queries in P/share/taskphase. The maps and arm models are compiled

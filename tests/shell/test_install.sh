@@ -15,6 +15,13 @@ BIN=$DIR/prefix/bin/taskphase
 [ -x "$BIN" ] || fail "no $BIN"
 [ -f "$DIR/prefix/share/taskphase/scripts/lib/experiment.lua" ] || fail "scripts/lib not installed"
 [ -f "$DIR/prefix/share/doc/taskphase/LICENSE" ] || fail "LICENSE not installed"
+# The Python package, where it was built (not under the sanitizers).
+for pkg in "$DIR"/prefix/lib/python3*/dist-packages/taskphase; do
+  [ -d "$pkg" ] || continue
+  PYTHONPATH=$(dirname "$pkg") /usr/bin/python3 -c "import taskphase; e = taskphase.make_vec('tank', num_envs=2); print(e.reset()[0].shape)" \
+    > "$DIR/py.log" 2>&1 || fail "installed Python package: $(cat "$DIR/py.log")"
+  grep -q "(2, 136)" "$DIR/py.log" || fail "installed Python package: $(cat "$DIR/py.log")"
+done
 mkdir "$DIR/elsewhere"
 cd "$DIR/elsewhere"
 "$BIN" --version | grep -q "^taskphase 0\.[0-9]*\.[0-9]* (commit " || fail "version: $("$BIN" --version)"

@@ -1,0 +1,138 @@
+"""taskphase.make_vec: spaces and dtypes of every domain, the Lua path's observations bit for bit,
+same-step autoreset as declared, two threads stepping two envs, and bad input refused with
+nothing stepped. numpy only; run by ctest (label python) with PYTHONPATH=build/python.
+usage: test_vec_env.py TASKPHASE_BINARY"""
+
+import subprocess
+import sys
+import threading
+
+import numpy as np
+
+import taskphase
+
+TP = sys.argv[1]
+failures = []
+checks = [0]
+
+
+def check(cond, what):
+    checks[0] += 1
+    if not cond:
+        failures.append(what)
+        print("FAIL:", what)
+
+
+# 1. Every domain: shapes, dtypes, spaces, the demonstrator's actions inside the box.
+for name in taskphase.domain_names():
+    with taskphase.make_vec(name, num_envs=3, threads=2, seed=5) as env:
+        obs, infos = env.reset()
+        d_obs = env.single_observation_space.shape[0]
+        d_act = env.single_action_space.shape[0]
+        check(obs.shape == (3, d_obs) and obs.dtype == np.float32, f"{name}: reset obs {obs.shape} {obs.dtype}")
+        check(env.observation_space.shape == (3, d_obs), f"{name}: batched observation space")
+        check(env.action_space.shape == (3, d_act), f"{name}: batched action space")
+        check(env.metadata["autoreset_mode"] is not None, f"{name}: autoreset mode declared")
+        a = env.demonstrator_actions()
+        check(a.shape == (3, d_act) and a.dtype == np.float32, f"{name}: demonstrator actions {a.shape}")
+        lo, hi = env.single_action_space.low, env.single_action_space.high
+        check(bool(np.all(a >= lo) and np.all(a <= hi)), f"{name}: demonstrator inside the box")
+        obs, r, term, trunc, infos = env.step(a)
+        check(obs.shape == (3, d_obs) and r.shape == (3,) and r.dtype == np.float32, f"{name}: step shapes")
+        check(term.dtype == np.bool_ and trunc.dtype == np.bool_, f"{name}: flags are bool")
+
+# 2. The same seed gives the Lua path's observations bit for bit (tank, demonstrator actions).
+STEPS = 40
+lua = (
+    'local env = taskphase.make("tank", {n = 4, seed = 9, threads = 1}) '
+    'local obs = env:reset() '
+    f'for s = 1, {STEPS} do obs = env:step(env:demonstrator()) end '
+    'local t = obs:totable() local out = {} '
+    'for i = 1, #t do for k = 1, #t[i] do out[#out + 1] = string.format("%a", t[i][k]) end end '
+    'print(table.concat(out, " "))'
+)
+res = subprocess.run([TP, "run", "-e", lua], capture_output=True, text=True)
+check(res.returncode == 0, f"Lua path ran: {res.stderr[-300:]}")
+if res.returncode == 0:
+    lua_obs = np.array([float.fromhex(x) for x in res.stdout.split()], dtype=np.float32)
+    with taskphase.make_vec("tank", num_envs=4, threads=2, seed=9) as env:
+        obs, _ = env.reset()
+        for _ in range(STEPS):
+            obs, *_ = env.step(env.demonstrator_actions())
+    check(lua_obs.size == 4 * obs.shape[1] and np.array_equal(lua_obs, obs.reshape(-1)),
+          "python observations equal the Lua path's bit for bit (2 threads against 1)")
+
+# 3. Same-step autoreset: an ended episode's last observation in infos, the new one returned.
+with taskphase.make_vec("pendulum", num_envs=2, threads=1, seed=3) as env:
+    env.reset()
+    T = env.max_episode_steps
+    zeros = np.zeros((2, 1), dtype=np.float32)
+    for t in range(T):
+        obs, r, term, trunc, infos = env.step(zeros)
+        if t < T - 1:
+            check(infos == {}, "no final_obs before the time limit")
+    check(bool(trunc.all()), "the time limit truncates every instance")
+    check(bool(infos["_final_obs"].all()) and infos["final_obs"][0].shape == (obs.shape[1],),
+          "final_obs given for every ended instance")
+    check(not np.array_equal(infos["final_obs"][0], obs[0]), "the returned obs is the new episode's")
+    check(infos["final_info"][1]["length"] == T, "final_info holds the episode's length")
+
+# 4. Two threads step two envs at once (the GIL released while C++ steps), each as it would alone.
+def run(seed, out):
+    with taskphase.make_vec("tank", num_envs=8, threads=1, seed=seed) as env:
+        env.reset()
+        for _ in range(200):
+            obs, *_ = env.step(env.demonstrator_actions())
+        out.append(obs)
+
+alone = []
+run(11, alone)
+together = [[], []]
+threads = [threading.Thread(target=run, args=(11, together[k])) for k in range(2)]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+check(all(np.array_equal(together[k][0], alone[0]) for k in range(2)), "two envs on two threads")
+
+# 5. Bad input: a clear ValueError naming the expected shape, nothing stepped.
+with taskphase.make_vec("tank", num_envs=2, threads=1, seed=1) as env:
+    env.reset()
+    a = env.demonstrator_actions()
+    for bad, word in [(a[:1], "shape"), (a.astype(np.float64), "float32"), (a.reshape(-1), "shape")]:
+        try:
+            env.step(bad)
+            check(False, f"bad actions ({word}) were stepped")
+        except ValueError as e:
+            check("(2, 3)" in str(e), f"the error names the expected shape: {e}")
+    nan = a.copy()
+    nan[1, 0] = np.nan
+    try:
+        env.step(nan)
+        check(False, "NaN actions were stepped")
+    except ValueError as e:
+        check("NaN" in str(e) and "nothing was stepped" in str(e), f"NaN error: {e}")
+    # nothing stepped: the next good step is the first one, as on a fresh env
+    obs1, *_ = env.step(a)
+with taskphase.make_vec("tank", num_envs=2, threads=1, seed=1) as fresh:
+    fresh.reset()
+    obs2, *_ = fresh.step(fresh.demonstrator_actions())
+check(np.array_equal(obs1, obs2), "refused steps left the env as it was")
+for call, word in [(lambda: taskphase.make_vec("chess"), "known"),
+                   (lambda: taskphase.make_vec("tank", episode_stepz=5), "episode_stepz"),
+                   (lambda: taskphase.make_vec("tank", num_envs=0), "num_envs")]:
+    try:
+        call()
+        check(False, f"accepted ({word})")
+    except ValueError as e:
+        check(word in str(e), f"error names {word}: {e}")
+env = taskphase.make_vec("tank", num_envs=1)
+env.close()
+try:
+    env.step(np.zeros((1, 3), dtype=np.float32))
+    check(False, "a closed env stepped")
+except RuntimeError as e:
+    check("closed" in str(e), f"closed env: {e}")
+
+print(f"{checks[0] - len(failures)} passed, {len(failures)} failed")
+sys.exit(1 if failures else 0)
