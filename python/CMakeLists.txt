@@ -14,8 +14,11 @@ endif()
 message(STATUS "Python module: built for ${PYTHON_EXECUTABLE}")
 # The static layers the module links go into a shared object: position-independent code (the
 # same arithmetic, so the results stay those of the executable).
-set_target_properties(tp_core tp_tank tp_arm tp_pendulum tp_engine tp_batch
-                      PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# -fno-semantic-interposition keeps GCC inlining within a file as it does without -fPIC.
+foreach(t tp_core tp_tank tp_arm tp_pendulum tp_engine tp_batch)
+  set_target_properties(${t} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_compile_options(${t} PRIVATE -fno-semantic-interposition)
+endforeach()
 pybind11_add_module(tp_python_core vec_env_module.cpp)
 set_target_properties(tp_python_core PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/taskphase)
