@@ -24,9 +24,17 @@ set_target_properties(tp_python_core PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/taskphase)
 target_link_libraries(tp_python_core PRIVATE tp_batch tp_engine tp_core)
 # The pure-Python part beside the compiled one, so build/python is an importable package.
-add_custom_command(TARGET tp_python_core POST_BUILD
-                   COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/taskphase/__init__.py
-                           ${CMAKE_BINARY_DIR}/python/taskphase/__init__.py)
+set(TP_PYTHON_SOURCES __init__.py sb3.py results.py)
+set(tp_python_copies)
+foreach(f ${TP_PYTHON_SOURCES})
+  set(out ${CMAKE_BINARY_DIR}/python/taskphase/${f})
+  add_custom_command(OUTPUT ${out}
+                     COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/taskphase/${f} ${out}
+                     DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/taskphase/${f})
+  list(APPEND tp_python_copies ${out})
+endforeach()
+add_custom_target(tp_python_package ALL DEPENDS ${tp_python_copies})
+add_dependencies(tp_python_core tp_python_package)
 
 
 # cmake --install: the package under PREFIX/lib/python3.X/dist-packages (on Debian's sys.path
@@ -34,4 +42,5 @@ add_custom_command(TARGET tp_python_core POST_BUILD
 execute_process(COMMAND ${PYTHON_EXECUTABLE} -c "import sys; print(f'{sys.version_info[0]}.{sys.version_info[1]}')"
                 OUTPUT_VARIABLE TP_PYTHON_VERSION OUTPUT_STRIP_TRAILING_WHITESPACE)
 install(TARGETS tp_python_core LIBRARY DESTINATION lib/python${TP_PYTHON_VERSION}/dist-packages/taskphase)
-install(FILES taskphase/__init__.py DESTINATION lib/python${TP_PYTHON_VERSION}/dist-packages/taskphase)
+list(TRANSFORM TP_PYTHON_SOURCES PREPEND taskphase/)
+install(FILES ${TP_PYTHON_SOURCES} DESTINATION lib/python${TP_PYTHON_VERSION}/dist-packages/taskphase)

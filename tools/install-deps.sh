@@ -10,14 +10,15 @@ set -eu
 # Slurm test of `taskphase sweep`, which starts its own daemons from a temporary configuration
 # (the packages' system services are not used). libopenmpi-dev and openmpi-bin are for MPI
 # data-parallel training (TP_MPI, parallel/) and its tests under mpirun; without them it is not built.
-# pybind11-dev, python3-dev and python3-numpy are for the Python package (python/) and its tests.
+# pybind11-dev, python3-dev, python3-numpy and python3-pandas are for the Python package (python/)
+# and its tests.
 PACKAGES="build-essential cmake pkg-config git clang-format
 libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 libedit-dev
 libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread
 clang libclang-rt-14-dev
 slurmctld slurmd slurm-client munge
 libopenmpi-dev openmpi-bin
-pybind11-dev python3-dev python3-numpy"
+pybind11-dev python3-dev python3-numpy python3-pandas"
 if [ "${1:-}" = "--bench" ]; then
   PACKAGES="$PACKAGES python3-torch python3-numpy libopenblas0-openmp"
 elif [ $# -gt 0 ]; then

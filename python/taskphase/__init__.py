@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _core
 
-__all__ = ["make_vec", "domain_names", "VecEnv", "Box"]
+__all__ = ["make_vec", "domain_names", "VecEnv", "Box", "results"]
 
 try:  # gymnasium is optional (it is not a Debian package)
     import gymnasium as _gym
@@ -156,3 +156,10 @@ def make_vec(name, num_envs=1, threads=1, seed=1, **domain_options):
     threads; instance i's episode k is seeded from (seed, i, k) whatever the thread count.
     domain_options are the domain's own (docs/tank.md, docs/arm.md), e.g. episode_steps=2048."""
     return VecEnv(name, num_envs=num_envs, threads=threads, seed=seed, **domain_options)
+
+
+def results(db):
+    """runs, metrics and episodes of a results database as pandas DataFrames (read-only)."""
+    from .results import results as _results
+
+    return _results(db)
