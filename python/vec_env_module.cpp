@@ -140,6 +140,37 @@ class PyVecEnv {
     return rows(e.achieved_goal(), e.size(), e.goal_dim());
   }
 
+  // The goal each instance's current state achieves (after an autoreset: the new episode's).
+  FloatArray current_achieved_goal() const {
+    const VecEnv& e = env();
+    if (e.goal_dim() == 0) throw std::runtime_error("this domain is not goal-conditioned");
+    FloatArray out({e.size(), e.goal_dim()});
+    for (int i = 0; i < e.size(); ++i)
+      e.domain().achieved_goal(i, out.mutable_data() + size_t(i) * e.goal_dim());
+    return out;
+  }
+
+  // The domain's reward of (achieved, desired) goal pairs, rows of goal_dim floats.
+  py::array_t<float> compute_reward(const py::array& achieved, const py::array& desired) const {
+    const VecEnv& e = env();
+    const int g = e.goal_dim();
+    if (g == 0) throw std::runtime_error("this domain is not goal-conditioned");
+    const auto as_rows = [&](const py::array& a, const char* what) {
+      const FloatArray c = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(a);
+      if (!c || c.size() % g != 0 || (c.ndim() >= 1 && c.shape(c.ndim() - 1) != g))
+        throw py::value_error(std::string("compute_reward: ") + what + " must have rows of " +
+                              std::to_string(g) + " floats");
+      return c;
+    };
+    const FloatArray a = as_rows(achieved, "achieved_goal"), d = as_rows(desired, "desired_goal");
+    if (a.size() != d.size())
+      throw py::value_error("compute_reward: achieved_goal and desired_goal differ in size");
+    const int n = static_cast<int>(a.size() / g);
+    py::array_t<float> out(n);
+    e.domain().goal_reward(n, a.data(), d.data(), out.mutable_data());
+    return out;
+  }
+
   py::list episodes() {
     py::list out;
     const auto& keys = env().spec().episode_keys;
@@ -177,6 +208,8 @@ PYBIND11_MODULE(_core, m) {
       .def("step", &PyVecEnv::step)
       .def("demonstrate", &PyVecEnv::demonstrate)
       .def("achieved_goal", &PyVecEnv::achieved_goal)
+      .def("current_achieved_goal", &PyVecEnv::current_achieved_goal)
+      .def("compute_reward", &PyVecEnv::compute_reward)
       .def("episodes", &PyVecEnv::episodes)
       .def("close", &PyVecEnv::close)
       .def_property_readonly("closed", &PyVecEnv::closed)

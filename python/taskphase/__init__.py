@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _core
 
-__all__ = ["make_vec", "domain_names", "VecEnv", "Box", "results"]
+__all__ = ["make_vec", "domain_names", "VecEnv", "GoalVecEnv", "Box", "Dict", "results"]
 
 try:  # gymnasium is optional (it is not a Debian package)
     import gymnasium as _gym
@@ -151,11 +151,84 @@ class VecEnv(_VectorEnvBase):
         return f"taskphase.VecEnv({self.name!r}, num_envs={self.num_envs})"
 
 
-def make_vec(name, num_envs=1, threads=1, seed=1, **domain_options):
+if _gym is not None:
+    Dict = _gym.spaces.Dict
+else:
+
+    class Dict:
+        """The part of gymnasium.spaces.Dict this module needs: named subspaces."""
+
+        def __init__(self, spaces):
+            self.spaces = dict(spaces)
+
+        def __getitem__(self, key):
+            return self.spaces[key]
+
+        def keys(self):
+            return self.spaces.keys()
+
+        def __repr__(self):
+            return "Dict(" + ", ".join(f"{k}: {v}" for k, v in self.spaces.items()) + ")"
+
+
+class GoalVecEnv(VecEnv):
+    """A goal-conditioned arm task (pickplace, slide, reach) in the Fetch convention that
+    Stable-Baselines3's HER replay buffer relies on: observations are dicts of `observation` (the
+    state without the goal), `achieved_goal` and `desired_goal`, and compute_reward gives the
+    task's reward of any (achieved, desired) pairs."""
+
+    def __init__(self, name, num_envs=1, threads=1, seed=1, **domain_options):
+        super().__init__(name, num_envs=num_envs, threads=threads, seed=seed, **domain_options)
+        g = self._env.goal_dim
+        if g == 0:
+            self.close()
+            raise ValueError(f"domain '{name}' is not goal-conditioned (goal tasks: pickplace, slide, reach)")
+        self.goal_dim = g
+        low, high = self.single_observation_space.low, self.single_observation_space.high
+        inf = np.full(g, np.inf, dtype=np.float32)
+        self.single_observation_space = Dict({
+            "observation": Box(low[:-g], high[:-g], dtype=np.float32),
+            "achieved_goal": Box(-inf, inf, dtype=np.float32),
+            "desired_goal": Box(low[-g:], high[-g:], dtype=np.float32),
+        })
+        self.observation_space = Dict({
+            k: Box(np.tile(v.low, (self.num_envs, 1)), np.tile(v.high, (self.num_envs, 1)), dtype=np.float32)
+            for k, v in self.single_observation_space.spaces.items()})
+
+    def _split(self, obs, achieved):
+        g = self.goal_dim
+        return {"observation": obs[..., :-g], "achieved_goal": achieved, "desired_goal": obs[..., -g:]}
+
+    def reset(self, *, seed=None, options=None):
+        obs, infos = super().reset(seed=seed, options=options)
+        return self._split(obs, self._env.current_achieved_goal()), infos
+
+    def step(self, actions):
+        # The goals achieved by this step, read before the autoreset (for the ended instances'
+        # final observations), then the current states' (the new episodes' for those).
+        obs, rewards, terminations, truncations, infos = super().step(actions)
+        step_goal = self._env.achieved_goal()
+        if infos:
+            final = infos["final_obs"]
+            for i in np.flatnonzero(infos["_final_obs"]):
+                final[i] = self._split(final[i], step_goal[i])
+        return self._split(obs, self._env.current_achieved_goal()), rewards, terminations, truncations, infos
+
+    def compute_reward(self, achieved_goal, desired_goal, info=None):
+        """The task's reward of each (achieved, desired) pair; any leading shape, rows of goal_dim."""
+        a = np.asarray(achieved_goal, dtype=np.float32)
+        r = self._env.compute_reward(a, np.asarray(desired_goal, dtype=np.float32))
+        return r.reshape(a.shape[:-1])
+
+
+def make_vec(name, num_envs=1, threads=1, seed=1, dict_obs=False, **domain_options):
     """num_envs instances of domain `name` (tank, pickplace, slide, reach, pendulum) on `threads`
     threads; instance i's episode k is seeded from (seed, i, k) whatever the thread count.
-    domain_options are the domain's own (docs/tank.md, docs/arm.md), e.g. episode_steps=2048."""
-    return VecEnv(name, num_envs=num_envs, threads=threads, seed=seed, **domain_options)
+    domain_options are the domain's own (docs/tank.md, docs/arm.md), e.g. episode_steps=2048.
+    dict_obs=True gives a goal-conditioned arm task as a GoalVecEnv (observation, achieved_goal,
+    desired_goal, and compute_reward)."""
+    cls = GoalVecEnv if dict_obs else VecEnv
+    return cls(name, num_envs=num_envs, threads=threads, seed=seed, **domain_options)
 
 
 def results(db):

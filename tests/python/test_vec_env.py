@@ -95,6 +95,41 @@ for t in threads:
     t.join()
 check(all(np.array_equal(together[k][0], alone[0]) for k in range(2)), "two envs on two threads")
 
+# 4b. The goal-conditioned view (Fetch convention): the step's reward is compute_reward of the
+# goal the step achieved and the episode's desired goal, at every step, episode ends included.
+for name in ("pickplace", "slide", "reach"):
+    with taskphase.make_vec(name, num_envs=4, threads=2, seed=3, dict_obs=True) as env:
+        obs, _ = env.reset()
+        g = env.goal_dim
+        check(set(obs) == {"observation", "achieved_goal", "desired_goal"}, f"{name}: dict keys")
+        check(obs["achieved_goal"].shape == (4, g) and obs["desired_goal"].shape == (4, g), f"{name}: goal shapes")
+        check(obs["observation"].shape[1] + g == env._env.obs_dim, f"{name}: observation without the goal")
+        ended_seen, agree = 0, True
+        for t in range(env.max_episode_steps + 5):
+            desired_before = obs["desired_goal"]
+            obs, r, term, trunc, infos = env.step(env.demonstrator_actions())
+            achieved = np.array([infos["final_obs"][i]["achieved_goal"] if infos and infos["_final_obs"][i]
+                                 else obs["achieved_goal"][i] for i in range(4)])
+            agree &= bool(np.array_equal(env.compute_reward(achieved, desired_before, None), r))
+            if infos:
+                ended_seen += int(infos["_final_obs"].sum())
+                agree &= all(np.array_equal(infos["final_obs"][i]["desired_goal"], desired_before[i])
+                             for i in np.flatnonzero(infos["_final_obs"]))
+        check(agree, f"{name}: rewards equal compute_reward at every step")
+        check(ended_seen >= 4, f"{name}: episodes ended during the check ({ended_seen})")
+        batch = np.zeros((5, 4, g), dtype=np.float32)
+        check(env.compute_reward(batch, batch, None).shape == (5, 4), f"{name}: compute_reward keeps leading dims")
+        try:
+            env.compute_reward(np.zeros((4, g + 1), dtype=np.float32), np.zeros((4, g + 1), dtype=np.float32), None)
+            check(False, f"{name}: compute_reward took rows of the wrong width")
+        except ValueError as e:
+            check(f"rows of {g}" in str(e), f"{name}: compute_reward error: {e}")
+try:
+    taskphase.make_vec("tank", dict_obs=True)
+    check(False, "a dict view of the tank")
+except ValueError as e:
+    check("not goal-conditioned" in str(e), f"dict view of the tank: {e}")
+
 # 5. Bad input: a clear ValueError naming the expected shape, nothing stepped.
 with taskphase.make_vec("tank", num_envs=2, threads=1, seed=1) as env:
     env.reset()
