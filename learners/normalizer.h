@@ -69,6 +69,11 @@ class ObsNormalizer {
   void save(ByteWriter& w) const;
   void load(ByteReader& r);
 
+  // What normalize() applies: clip((x - offset) * scale, -clip, clip), per dimension.
+  const std::vector<float>& offset() const { return offset_; }
+  const std::vector<float>& scale() const { return scale_; }
+  double clip() const { return clip_; }
+
  private:
   RunningMeanStd rms_;
   bool enabled_ = false;

@@ -23,6 +23,7 @@ add_library(tp_shell STATIC
   lua_env.cpp
   cmd_bench_env.cpp
   cmd_plot.cpp       # learning curves
+  cmd_export.cpp     # a PPO agent as numpy arrays
   lua_learners.cpp   # PPO, BC, bench ppo
   lua_iteration.cpp  # agent:iterate's table, both agent kinds
   cmd_bench_ppo.cpp

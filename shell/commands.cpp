@@ -25,6 +25,7 @@
   X(bench_ppo)             \
   X(bench_offpolicy)       \
   X(plot)                  \
+  X(export)                \
   X(render)
 
 namespace tp::shell {

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _core
 
-__all__ = ["make_vec", "domain_names", "VecEnv", "GoalVecEnv", "Box", "Dict", "results"]
+__all__ = ["make_vec", "domain_names", "VecEnv", "GoalVecEnv", "Box", "Dict", "results", "load_policy"]
 
 try:  # gymnasium is optional (it is not a Debian package)
     import gymnasium as _gym
@@ -236,3 +236,10 @@ def results(db):
     from .results import results as _results
 
     return _results(db)
+
+
+def load_policy(path):
+    """An agent written by `taskphase export DB RUN[@ITER] -o agent.npz`, its forward pass in numpy."""
+    from .policy import load_policy as _load
+
+    return _load(path)
