@@ -3,6 +3,8 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <malloc.h>
+
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -119,9 +121,13 @@ class PyVecEnv {
       e.step(act.data());
     }
     const int n = e.size();
+    // The final observations only on a step where some episode ended (most steps end none).
+    bool ended = false;
+    for (int i = 0; i < n && !ended; ++i) ended = e.terminated()[i] || e.truncated()[i];
+    py::object final_obs = py::none();
+    if (ended) final_obs = rows(e.final_obs(), n, e.obs_dim());
     return py::make_tuple(rows(e.obs(), n, e.obs_dim()), rows(e.reward(), n, 1).reshape({n}),
-                          flags(e.terminated(), n), flags(e.truncated(), n),
-                          rows(e.final_obs(), n, e.obs_dim()));
+                          flags(e.terminated(), n), flags(e.truncated(), n), final_obs);
   }
 
   FloatArray demonstrate() {
@@ -199,6 +205,12 @@ class PyVecEnv {
 
 PYBIND11_MODULE(_core, m) {
   using tp::python::PyVecEnv;
+  // Every step hands numpy fresh arrays of (num_envs x obs_dim) floats; above glibc's mmap
+  // threshold each would be a new mapping and its page faults (2 ms a step for 1024 tank
+  // instances, nine times the engine's own step). The heap keeps them instead, as the taskphase
+  // binary does (learners/memory.cpp): process-wide, for the interpreter that imports this.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   m.doc() = "taskphase's batched domains (C++), wrapped by taskphase.make_vec";
   m.def("domain_names", &tp::domain_names);
   py::class_<PyVecEnv>(m, "VecEnv")

@@ -1,7 +1,7 @@
 #!/bin/sh
 # Installs every Debian package the project needs; does nothing when all are present.
-# usage: tools/install-deps.sh [--bench]   (--bench adds the PyTorch peers of bench/: torch,
-# numpy and the OpenMP OpenBLAS they run fastest with; the tests never need them)
+# usage: tools/install-deps.sh [--bench]   (--bench adds the OpenMP OpenBLAS the PyTorch peers of
+# bench/ run fastest with; the tests never need it)
 set -eu
 
 # Keep this list complete: a fresh Debian 12 machine needs nothing else to build and test.
@@ -11,16 +11,16 @@ set -eu
 # (the packages' system services are not used). libopenmpi-dev and openmpi-bin are for MPI
 # data-parallel training (TP_MPI, parallel/) and its tests under mpirun; without them it is not built.
 # pybind11-dev, python3-dev, python3-numpy and python3-pandas are for the Python package (python/)
-# and its tests.
+# and its tests; python3-torch for examples/cleanrl_ppo.py, which a fast test runs.
 PACKAGES="build-essential cmake pkg-config git clang-format
 libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 libedit-dev
 libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread
 clang libclang-rt-14-dev
 slurmctld slurmd slurm-client munge
 libopenmpi-dev openmpi-bin
-pybind11-dev python3-dev python3-numpy python3-pandas"
+pybind11-dev python3-dev python3-numpy python3-pandas python3-torch"
 if [ "${1:-}" = "--bench" ]; then
-  PACKAGES="$PACKAGES python3-torch python3-numpy libopenblas0-openmp"
+  PACKAGES="$PACKAGES libopenblas0-openmp"
 elif [ $# -gt 0 ]; then
   echo "install-deps: unknown option $1 (known: --bench)" >&2
   exit 2
