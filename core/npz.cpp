@@ -55,6 +55,25 @@ void NpzWriter::add(const std::string& name, const std::vector<float>& data,
   entries_.push_back({name + ".npy", npy("<f4", shape, bytes)});
 }
 
+void NpzWriter::add_int64(const std::string& name, const std::vector<int64_t>& data,
+                          const std::vector<int>& shape) {
+  size_t n = 1;
+  for (int s : shape) n *= size_t(s);
+  if (n != data.size()) throw std::logic_error("npz: " + name + " has the wrong number of values");
+  std::string bytes(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(int64_t));
+  entries_.push_back({name + ".npy", npy("<i8", shape, bytes)});
+}
+
+void NpzWriter::add_bools(const std::string& name, const std::vector<uint8_t>& data,
+                          const std::vector<int>& shape) {
+  size_t n = 1;
+  for (int s : shape) n *= size_t(s);
+  if (n != data.size()) throw std::logic_error("npz: " + name + " has the wrong number of values");
+  std::string bytes;
+  for (uint8_t b : data) bytes += char(b ? 1 : 0);
+  entries_.push_back({name + ".npy", npy("|b1", shape, bytes)});
+}
+
 void NpzWriter::add_text(const std::string& name, const std::string& text) {
   entries_.push_back({name + ".npy", npy("|S" + std::to_string(text.empty() ? 1 : text.size()), {},
                                          text.empty() ? std::string(1, '\0') : text)});

@@ -24,7 +24,7 @@ set_target_properties(tp_python_core PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/taskphase)
 target_link_libraries(tp_python_core PRIVATE tp_batch tp_engine tp_core)
 # The pure-Python part beside the compiled one, so build/python is an importable package.
-set(TP_PYTHON_SOURCES __init__.py sb3.py results.py policy.py)
+set(TP_PYTHON_SOURCES __init__.py sb3.py results.py policy.py demos.py)
 set(tp_python_copies)
 foreach(f ${TP_PYTHON_SOURCES})
   set(out ${CMAKE_BINARY_DIR}/python/taskphase/${f})

@@ -24,6 +24,7 @@ add_library(tp_shell STATIC
   cmd_bench_env.cpp
   cmd_plot.cpp       # learning curves
   cmd_export.cpp     # a PPO agent as numpy arrays
+  cmd_demos.cpp      # the demonstrator's episodes as numpy arrays
   lua_learners.cpp   # PPO, BC, bench ppo
   lua_iteration.cpp  # agent:iterate's table, both agent kinds
   cmd_bench_ppo.cpp

@@ -26,6 +26,7 @@
   X(bench_offpolicy)       \
   X(plot)                  \
   X(export)                \
+  X(demos)                 \
   X(render)
 
 namespace tp::shell {

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _core
 
-__all__ = ["make_vec", "domain_names", "VecEnv", "GoalVecEnv", "Box", "Dict", "results", "load_policy"]
+__all__ = ["make_vec", "domain_names", "VecEnv", "GoalVecEnv", "Box", "Dict", "results", "load_policy", "load_demos"]
 
 try:  # gymnasium is optional (it is not a Debian package)
     import gymnasium as _gym
@@ -241,5 +241,12 @@ def results(db):
 def load_policy(path):
     """An agent written by `taskphase export DB RUN[@ITER] -o agent.npz`, its forward pass in numpy."""
     from .policy import load_policy as _load
+
+    return _load(path)
+
+
+def load_demos(path):
+    """Trajectories written by `taskphase demos DOMAIN -n EPISODES -o demos.npz` (imitation's layout)."""
+    from .demos import load_demos as _load
 
     return _load(path)

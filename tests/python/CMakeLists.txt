@@ -28,3 +28,10 @@ if(TARGET tp_python_core)
   set_tests_properties(python.cleanrl_example PROPERTIES LABELS "python;fast" TIMEOUT 300
                        ENVIRONMENT PYTHONPATH=${CMAKE_BINARY_DIR}/python)
 endif()
+if(TARGET tp_python_core)
+  add_test(NAME python.demos
+           COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${CMAKE_BINARY_DIR}/python
+                   ${TP_PYTHON_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_demos.py
+                   $<TARGET_FILE:taskphase> ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(python.demos PROPERTIES LABELS "python;fast" TIMEOUT 300)
+endif()
