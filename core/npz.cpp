@@ -46,32 +46,31 @@ std::string npy(const std::string& descr, const std::vector<int>& shape, const s
 
 }  // namespace
 
-void NpzWriter::add(const std::string& name, const std::vector<float>& data,
-                    const std::vector<int>& shape) {
+// The raw little-endian bytes of `data`, checked against `shape` (x86-64 and numpy's '<').
+template <class T>
+std::string array_bytes(const std::string& name, const std::vector<T>& data,
+                        const std::vector<int>& shape) {
   size_t n = 1;
   for (int s : shape) n *= size_t(s);
   if (n != data.size()) throw std::logic_error("npz: " + name + " has the wrong number of values");
-  std::string bytes(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(float));
-  entries_.push_back({name + ".npy", npy("<f4", shape, bytes)});
+  return std::string(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(T));
+}
+
+void NpzWriter::add(const std::string& name, const std::vector<float>& data,
+                    const std::vector<int>& shape) {
+  entries_.push_back({name + ".npy", npy("<f4", shape, array_bytes(name, data, shape))});
 }
 
 void NpzWriter::add_int64(const std::string& name, const std::vector<int64_t>& data,
                           const std::vector<int>& shape) {
-  size_t n = 1;
-  for (int s : shape) n *= size_t(s);
-  if (n != data.size()) throw std::logic_error("npz: " + name + " has the wrong number of values");
-  std::string bytes(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(int64_t));
-  entries_.push_back({name + ".npy", npy("<i8", shape, bytes)});
+  entries_.push_back({name + ".npy", npy("<i8", shape, array_bytes(name, data, shape))});
 }
 
 void NpzWriter::add_bools(const std::string& name, const std::vector<uint8_t>& data,
                           const std::vector<int>& shape) {
-  size_t n = 1;
-  for (int s : shape) n *= size_t(s);
-  if (n != data.size()) throw std::logic_error("npz: " + name + " has the wrong number of values");
-  std::string bytes;
-  for (uint8_t b : data) bytes += char(b ? 1 : 0);
-  entries_.push_back({name + ".npy", npy("|b1", shape, bytes)});
+  std::vector<uint8_t> b(data.size());
+  for (size_t k = 0; k < data.size(); ++k) b[k] = data[k] ? 1 : 0;
+  entries_.push_back({name + ".npy", npy("|b1", shape, array_bytes(name, b, shape))});
 }
 
 void NpzWriter::add_text(const std::string& name, const std::string& text) {

@@ -10,17 +10,10 @@ import sys
 import numpy as np
 
 import taskphase
+from checks import check, finish
 from taskphase.sb3 import VecEnvAdapter
 
 TP, SCRATCH = sys.argv[1], sys.argv[2]
-failures, checks = [], [0]
-
-
-def check(cond, what):
-    checks[0] += 1
-    if not cond:
-        failures.append(what)
-        print("FAIL:", what)
 
 
 # SB3's contract on the pendulum's time limit (every instance ends on the same step).
@@ -68,5 +61,4 @@ try:
 except Exception as e:  # sqlite3.OperationalError: read-only mode never creates the file
     check(not os.path.exists(os.path.join(SCRATCH, "missing.db")), f"no file created ({e})")
 
-print(f"{checks[0] - len(failures)} passed, {len(failures)} failed")
-sys.exit(1 if failures else 0)
+finish()

@@ -10,16 +10,9 @@ import sys
 import numpy as np
 
 import taskphase
+from checks import check, finish
 
 TP, SCRATCH = sys.argv[1], sys.argv[2]
-failures, checks = [], [0]
-
-
-def check(cond, what):
-    checks[0] += 1
-    if not cond:
-        failures.append(what)
-        print("FAIL:", what)
 
 
 path = os.path.join(SCRATCH, "demos.npz")
@@ -56,5 +49,4 @@ for args, word in [(["demos", "chess", "-n", "2", "-o", path], "chess"),
     r = subprocess.run([TP, *args], capture_output=True, text=True)
     check(r.returncode != 0 and word in r.stderr, f"demos {' '.join(args[1:])}: {r.stderr.strip()}")
 
-print(f"{checks[0] - len(failures)} passed, {len(failures)} failed")
-sys.exit(1 if failures else 0)
+finish()

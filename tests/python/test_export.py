@@ -10,16 +10,9 @@ import sys
 import numpy as np
 
 import taskphase
+from checks import check, finish
 
 TP, REPO, SCRATCH = sys.argv[1], sys.argv[2], sys.argv[3]
-failures, checks = [], [0]
-
-
-def check(cond, what):
-    checks[0] += 1
-    if not cond:
-        failures.append(what)
-        print("FAIL:", what)
 
 
 def run(*args):
@@ -88,5 +81,4 @@ try:
 except ValueError as e:
     check("(n, 28)" in str(e), f"act() error: {e}")
 
-print(f"{checks[0] - len(failures)} passed, {len(failures)} failed")
-sys.exit(1 if failures else 0)
+finish()

@@ -10,17 +10,9 @@ import threading
 import numpy as np
 
 import taskphase
+from checks import check, finish
 
 TP = sys.argv[1]
-failures = []
-checks = [0]
-
-
-def check(cond, what):
-    checks[0] += 1
-    if not cond:
-        failures.append(what)
-        print("FAIL:", what)
 
 
 # 1. Every domain: shapes, dtypes, spaces, the demonstrator's actions inside the box.
@@ -169,5 +161,4 @@ try:
 except RuntimeError as e:
     check("closed" in str(e), f"closed env: {e}")
 
-print(f"{checks[0] - len(failures)} passed, {len(failures)} failed")
-sys.exit(1 if failures else 0)
+finish()
