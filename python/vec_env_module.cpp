@@ -74,11 +74,11 @@ class PyVecEnv {
   }
 
   const VecEnv& env() const {
-    if (!env_) throw std::runtime_error("the environment is closed");
+    if (closed_) throw std::runtime_error("the environment is closed");
     return *env_;
   }
   VecEnv& env() {
-    if (!env_) throw std::runtime_error("the environment is closed");
+    if (closed_) throw std::runtime_error("the environment is closed");
     return *env_;
   }
 
@@ -113,7 +113,9 @@ class PyVecEnv {
     return out;
   }
 
-  py::tuple step(const py::array& actions) {
+  // copy = false: the arrays are views of the engine's buffers (kept alive by `self`), valid
+  // until the next step or reset overwrites them.
+  py::tuple step(const py::array& actions, bool copy, const py::object& self) {
     const std::vector<float> act = checked_actions(actions);
     VecEnv& e = env();
     {
@@ -125,6 +127,17 @@ class PyVecEnv {
     bool ended = false;
     for (int i = 0; i < n && !ended; ++i) ended = e.terminated()[i] || e.truncated()[i];
     py::object final_obs = py::none();
+    if (!copy) {
+      const auto view = [&](const float* p, std::vector<py::ssize_t> shape) {
+        return py::array_t<float>(shape, p, self);
+      };
+      const auto flag_view = [&](const uint8_t* p) {
+        return py::array(py::dtype("?"), {py::ssize_t(n)}, {py::ssize_t(1)}, p, self);
+      };
+      if (ended) final_obs = view(e.final_obs(), {n, e.obs_dim()});
+      return py::make_tuple(view(e.obs(), {n, e.obs_dim()}), view(e.reward(), {n}),
+                            flag_view(e.terminated()), flag_view(e.truncated()), final_obs);
+    }
     if (ended) final_obs = rows(e.final_obs(), n, e.obs_dim());
     return py::make_tuple(rows(e.obs(), n, e.obs_dim()), rows(e.reward(), n, 1).reshape({n}),
                           flags(e.terminated(), n), flags(e.truncated(), n), final_obs);
@@ -193,11 +206,14 @@ class PyVecEnv {
     return out;
   }
 
-  void close() { env_.reset(); }
-  bool closed() const { return !env_; }
+  // Refuses every later call; the engine's buffers live on with this object, so arrays handed
+  // out without a copy (step(copy=False)) stay readable.
+  void close() { closed_ = true; }
+  bool closed() const { return closed_; }
 
  private:
   std::unique_ptr<VecEnv> env_;
+  bool closed_ = false;
 };
 
 }  // namespace
@@ -217,7 +233,12 @@ PYBIND11_MODULE(_core, m) {
       .def(py::init<const std::string&, int, uint64_t, int, const py::dict&>(), py::arg("name"),
            py::arg("num_envs"), py::arg("seed"), py::arg("threads"), py::arg("options"))
       .def("reset", &PyVecEnv::reset, py::arg("seed") = py::none())
-      .def("step", &PyVecEnv::step)
+      .def(
+          "step",
+          [](py::object self, const py::array& actions, bool copy) {
+            return self.cast<PyVecEnv&>().step(actions, copy, self);
+          },
+          py::arg("actions"), py::arg("copy") = true)
       .def("demonstrate", &PyVecEnv::demonstrate)
       .def("achieved_goal", &PyVecEnv::achieved_goal)
       .def("current_achieved_goal", &PyVecEnv::current_achieved_goal)

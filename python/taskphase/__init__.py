@@ -69,7 +69,8 @@ class VecEnv(_VectorEnvBase):
 
     metadata = {"autoreset_mode": _SAME_STEP, "render_modes": []}
 
-    def __init__(self, name, num_envs=1, threads=1, seed=1, **domain_options):
+    def __init__(self, name, num_envs=1, threads=1, seed=1, copy=True, **domain_options):
+        self._copy = bool(copy)
         if name not in _core.domain_names():
             raise ValueError(f"unknown domain '{name}'; known: {', '.join(_core.domain_names())}")
         self._env = _core.VecEnv(name, int(num_envs), int(seed), int(threads), dict(domain_options))
@@ -104,14 +105,14 @@ class VecEnv(_VectorEnvBase):
         return obs, {}
 
     def step(self, actions):
-        obs, rewards, terminations, truncations, final = self._env.step(np.asarray(actions))
+        obs, rewards, terminations, truncations, final = self._env.step(np.asarray(actions), self._copy)
         infos = {}
         ended = terminations | truncations
         if ended.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
             final_info = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(ended):
-                final_obs[i] = final[i]
+                final_obs[i] = final[i].copy()
             for ep in self._env.episodes():
                 final_info[ep["instance"]] = ep
             infos = {"final_obs": final_obs, "_final_obs": ended.copy(),
@@ -177,8 +178,8 @@ class GoalVecEnv(VecEnv):
     state without the goal), `achieved_goal` and `desired_goal`, and compute_reward gives the
     task's reward of any (achieved, desired) pairs."""
 
-    def __init__(self, name, num_envs=1, threads=1, seed=1, **domain_options):
-        super().__init__(name, num_envs=num_envs, threads=threads, seed=seed, **domain_options)
+    def __init__(self, name, num_envs=1, threads=1, seed=1, copy=True, **domain_options):
+        super().__init__(name, num_envs=num_envs, threads=threads, seed=seed, copy=copy, **domain_options)
         g = self._env.goal_dim
         if g == 0:
             self.close()
@@ -221,14 +222,15 @@ class GoalVecEnv(VecEnv):
         return r.reshape(a.shape[:-1])
 
 
-def make_vec(name, num_envs=1, threads=1, seed=1, dict_obs=False, **domain_options):
+def make_vec(name, num_envs=1, threads=1, seed=1, dict_obs=False, copy=True, **domain_options):
     """num_envs instances of domain `name` (tank, pickplace, slide, reach, pendulum) on `threads`
     threads; instance i's episode k is seeded from (seed, i, k) whatever the thread count.
     domain_options are the domain's own (docs/tank.md, docs/arm.md), e.g. episode_steps=2048.
     dict_obs=True gives a goal-conditioned arm task as a GoalVecEnv (observation, achieved_goal,
-    desired_goal, and compute_reward)."""
+    desired_goal, and compute_reward). copy=False returns step()'s arrays as views of the engine's
+    buffers, without a copy: valid until the next step or reset overwrites them."""
     cls = GoalVecEnv if dict_obs else VecEnv
-    return cls(name, num_envs=num_envs, threads=threads, seed=seed, **domain_options)
+    return cls(name, num_envs=num_envs, threads=threads, seed=seed, copy=copy, **domain_options)
 
 
 def results(db):

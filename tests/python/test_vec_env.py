@@ -122,6 +122,24 @@ try:
 except ValueError as e:
     check("not goal-conditioned" in str(e), f"dict view of the tank: {e}")
 
+# 4c. copy=False: the same values as copies, as views the next step overwrites; a closed env's
+# views stay readable.
+with taskphase.make_vec("tank", num_envs=4, seed=8) as a, taskphase.make_vec("tank", num_envs=4, seed=8, copy=False) as b:
+    a.reset(), b.reset()
+    same, kept = True, None
+    for t in range(30):
+        act = a.demonstrator_actions()
+        oa, ra, ta, tra, _ = a.step(act)
+        ob, rb, tb, trb, _ = b.step(act)
+        same &= bool(np.array_equal(oa, ob) and np.array_equal(ra, rb) and np.array_equal(ta, tb) and np.array_equal(tra, trb))
+        if t == 10:
+            kept, kept_copy = ob, ob.copy()
+    check(same, "copy=False gives the values copies give")
+    check(not np.array_equal(kept, kept_copy) and np.array_equal(kept, ob), "a view is overwritten by the next step")
+    check(ob.dtype == np.float32 and tb.dtype == np.bool_, "views' dtypes")
+    b.close()
+    check(np.isfinite(kept).all(), "a closed env's view stays readable")
+
 # 5. Bad input: a clear ValueError naming the expected shape, nothing stepped.
 with taskphase.make_vec("tank", num_envs=2, threads=1, seed=1) as env:
     env.reset()
