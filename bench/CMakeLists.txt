@@ -14,3 +14,12 @@ endif()
 # against the authors' released game (docs/tank.md).
 add_executable(tank_fidelity tank_fidelity.cpp)
 target_link_libraries(tank_fidelity PRIVATE tp_tank tp_batch)
+
+# bf16 against fp32 products (oneDNN, libdnnl-dev) beside the learners' sgemm: the measurements
+# behind the bf16 path's targets (docs/benchmarks.md). Built when oneDNN is found.
+find_package(dnnl CONFIG QUIET)
+find_package(OpenMP QUIET)
+if(dnnl_FOUND AND OpenMP_CXX_FOUND)
+  add_executable(bf16_gemm bf16_gemm.cpp)
+  target_link_libraries(bf16_gemm PRIVATE DNNL::dnnl OpenMP::OpenMP_CXX tp_learners)
+endif()
