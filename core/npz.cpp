@@ -44,8 +44,6 @@ std::string npy(const std::string& descr, const std::vector<int>& shape, const s
   return out + header + data;
 }
 
-}  // namespace
-
 // The raw little-endian bytes of `data`, checked against `shape` (x86-64 and numpy's '<').
 template <class T>
 std::string array_bytes(const std::string& name, const std::vector<T>& data,
@@ -55,6 +53,8 @@ std::string array_bytes(const std::string& name, const std::vector<T>& data,
   if (n != data.size()) throw std::logic_error("npz: " + name + " has the wrong number of values");
   return std::string(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(T));
 }
+
+}  // namespace
 
 void NpzWriter::add(const std::string& name, const std::vector<float>& data,
                     const std::vector<int>& shape) {

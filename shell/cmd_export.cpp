@@ -6,11 +6,10 @@
 
 #include "batch/thread_pool.h"
 #include "core/npz.h"
-#include "learners/agent.h"
 #include "learners/ppo.h"
 #include "shell/commands.h"
+#include "shell/trained_policy.h"
 #include "store/results_store.h"
-#include "store/run_checkpoint.h"
 #include "store/sqlite.h"
 
 namespace tp::shell {
@@ -114,11 +113,8 @@ int export_main(int argc, char** argv) {
     if (!c)
       throw std::runtime_error("run " + std::to_string(run) + " has no checkpoint" +
                                (at ? " at or before iteration " + std::to_string(*at) : ""));
-    const std::string agent = store::unpack_run_checkpoint(c->blob).agent;
-    if (!looks_like_checkpoint(agent.data(), agent.size()))
-      throw std::runtime_error("the run checkpoint holds no agent");
     ThreadPool pool(1);
-    const auto ppo = Ppo::load(std::vector<uint8_t>(agent.begin(), agent.end()), &pool);
+    const auto ppo = Ppo::load(agent_of_run_checkpoint(c->blob), &pool);
     const std::string source = db_path + ":" + std::to_string(run) + "@" + std::to_string(c->iter);
     write_agent(ppo->policy(), domain, source, out);
     std::printf("wrote %s (%s, %s agent of %s)\n", out.c_str(), domain.c_str(), algorithm.c_str(),

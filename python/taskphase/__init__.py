@@ -112,7 +112,8 @@ class VecEnv(_VectorEnvBase):
             final_obs = np.full(self.num_envs, None, dtype=object)
             final_info = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(ended):
-                final_obs[i] = final[i].copy()
+                # Views of the engine's buffers (copy=False) would change with the next step.
+                final_obs[i] = final[i] if self._copy else final[i].copy()
             for ep in self._env.episodes():
                 final_info[ep["instance"]] = ep
             infos = {"final_obs": final_obs, "_final_obs": ended.copy(),
@@ -208,8 +209,8 @@ class GoalVecEnv(VecEnv):
         # The goals achieved by this step, read before the autoreset (for the ended instances'
         # final observations), then the current states' (the new episodes' for those).
         obs, rewards, terminations, truncations, infos = super().step(actions)
-        step_goal = self._env.achieved_goal()
         if infos:
+            step_goal = self._env.achieved_goal()
             final = infos["final_obs"]
             for i in np.flatnonzero(infos["_final_obs"]):
                 final[i] = self._split(final[i], step_goal[i])
