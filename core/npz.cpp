@@ -81,8 +81,8 @@ void NpzWriter::add_text(const std::string& name, const std::string& text) {
 void NpzWriter::write(const std::string& path) const {
   std::string zip, central;
   for (const Entry& e : entries_) {
+    if (e.bytes.size() >= 0xFFFFFFFFu) throw std::runtime_error("npz: " + e.name + " exceeds 4 GiB");
     const uint32_t crc = crc32(e.bytes), size = static_cast<uint32_t>(e.bytes.size());
-    if (e.bytes.size() > 0xFFFFFFFFu) throw std::runtime_error("npz: " + e.name + " exceeds 4 GiB");
     const uint32_t offset = static_cast<uint32_t>(zip.size());
     // Local file header: version 2.0, no flags, stored, no time, CRC, sizes, the name.
     put32(zip, 0x04034b50);

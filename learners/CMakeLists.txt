@@ -4,6 +4,7 @@
 add_library(tp_learners STATIC
   memory.cpp
   gemm.cpp
+  gemm_bf16.cpp
   normalizer.cpp
   gae.cpp
   actor_critic.cpp
@@ -15,6 +16,7 @@ add_library(tp_learners STATIC
   airl_state.cpp
   rnd.cpp
   expert_buffer.cpp
+  demonstrations.cpp
   replay_buffer.cpp
   hindsight.cpp
   ddpg.cpp
@@ -27,3 +29,13 @@ target_link_libraries(tp_learners PUBLIC Eigen3::Eigen tp_batch tp_core tp_paral
 # sqrt/exp without errno let the element-wise passes (Adam above all) vectorise; this changes no
 # result (unlike -ffast-math, which stays off).
 target_compile_options(tp_learners PRIVATE -fno-math-errno)
+# precision=bf16 (learners/gemm_bf16.cpp): oneDNN's matmul (libdnnl-dev, built with OpenMP);
+# without it the option refuses with the reason.
+find_package(dnnl CONFIG QUIET)
+find_package(OpenMP QUIET)
+if(dnnl_FOUND AND OpenMP_CXX_FOUND)
+  target_link_libraries(tp_learners PRIVATE DNNL::dnnl OpenMP::OpenMP_CXX)
+  target_compile_definitions(tp_learners PRIVATE TP_HAVE_DNNL)
+else()
+  message(STATUS "oneDNN not found: precision=bf16 is not built (apt-get install libdnnl-dev)")
+endif()

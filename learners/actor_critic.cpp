@@ -71,12 +71,12 @@ ActorCritic::ActorCritic(const ActorCriticDef& def, ThreadPool* pool)
   if (!def.shared) {
     MlpShape a{def.obs_dim, def.hidden, def.act_dim, def.activation, false};
     MlpShape c{def.obs_dim, def.hidden, 1, def.activation, false};
-    actor_ = Mlp<float>(a);
-    critic_ = Mlp<float>(c);
+    actor_ = Mlp<float>(a, def.precision);
+    critic_ = Mlp<float>(c, def.precision);
     actor_off_ = 0;
     critic_off_ = a.param_count();
     int_off_ = critic_off_ + c.param_count();
-    if (def.int_value) int_critic_ = Mlp<float>(c);
+    if (def.int_value) int_critic_ = Mlp<float>(c, def.precision);
     log_std_off_ = int_off_ + (def.int_value ? c.param_count() : 0);
     params_.assign(log_std_off_ + def.act_dim, 0.0f);
     init_mlp(a, params_.data() + actor_off_, def.seed, 0, root2, 0.01);
@@ -89,10 +89,10 @@ ActorCritic::ActorCritic(const ActorCriticDef& def, ThreadPool* pool)
     MlpShape m{H, {}, def.act_dim, def.activation, false};
     MlpShape v{H, {}, 1, def.activation, false};
     for (auto& c : chunks_) {
-      c.trunk = Mlp<float>(t);
-      c.mean_head = Mlp<float>(m);
-      c.value_head = Mlp<float>(v);
-      if (def.int_value) c.int_head = Mlp<float>(v);
+      c.trunk = Mlp<float>(t, def.precision);
+      c.mean_head = Mlp<float>(m, def.precision);
+      c.value_head = Mlp<float>(v, def.precision);
+      if (def.int_value) c.int_head = Mlp<float>(v, def.precision);
     }
     trunk_off_ = 0;
     mhead_off_ = t.param_count();

@@ -18,17 +18,19 @@ namespace tp {
 // lo, hi); `hidden` is a list of whole layer widths. Read by hand beside the list (read_ppo_def),
 // hence no config key here: the sizes (from the env), `shared` (the two-way choice topology =
 // shared | separate) and `seed` (derived from PPO's seed).
-#define TP_ACTOR_CRITIC_FIELDS(X)                                            \
-  X(int, obs_dim, nullptr, 0, 0, 0)                                          \
-  X(int, act_dim, nullptr, 0, 0, 0)                                          \
+#define TP_ACTOR_CRITIC_FIELDS(X)                                             \
+  X(int, obs_dim, nullptr, 0, 0, 0)                                           \
+  X(int, act_dim, nullptr, 0, 0, 0)                                           \
   X(std::vector<int>, hidden, "hidden", (std::vector<int>{64, 64}), 1, 16384) \
-  X(Activation, activation, "activation", Activation::tanh, 0, 0)            \
-  /* one trunk with mean and value heads (the paper); false: two MLPs */     \
-  X(bool, shared, nullptr, true, 0, 0)                                       \
-  X(double, log_std_init, "log_std_init", 0.0, -5.0, 2.0)                    \
-  X(bool, normalize_obs, "norm_obs", true, 0, 0)                             \
-  X(double, obs_clip, "obs_clip", 10.0, 1e-3, 1e6)                           \
-  X(uint64_t, seed, nullptr, 0, 0, 0)
+  X(Activation, activation, "activation", Activation::tanh, 0, 0)             \
+  /* one trunk with mean and value heads (the paper); false: two MLPs */      \
+  X(bool, shared, nullptr, true, 0, 0)                                        \
+  X(double, log_std_init, "log_std_init", 0.0, -5.0, 2.0)                     \
+  X(bool, normalize_obs, "norm_obs", true, 0, 0)                              \
+  X(double, obs_clip, "obs_clip", 10.0, 1e-3, 1e6)                            \
+  X(uint64_t, seed, nullptr, 0, 0, 0)                                         \
+  /* how the networks' products run (learners/gemm.h) */                      \
+  X(Precision, precision, "precision", Precision::fp32, 0, 0)
 
 struct ActorCriticDef {
   TP_ACTOR_CRITIC_FIELDS(TP_FIELD_DECLARE)

@@ -10,6 +10,7 @@
 #include "batch/builtin_policies.h"
 #include "core/bytes.h"
 #include "core/sealed.h"
+#include "learners/demonstrations.h"
 #include "parallel/rank_seed.h"
 
 namespace tp {
@@ -218,12 +219,46 @@ int64_t Agent::seed_rnd(Rnd& rnd) {
 
 BcWarmStartDef Agent::read_bc_def(const Config& c) const {
   BcWarmStartDef d;
-  d.steps = c.integer("steps", int64_t(env_->size()) * 256, 1, int64_t(1) << 31);
+  d.demo_file = c.text("demo_file", "");
+  // A file's transitions need not fill whole rollouts of the env: all of them unless told.
+  d.steps = c.integer("steps", d.demo_file.empty() ? int64_t(env_->size()) * 256 : 0,
+                      d.demo_file.empty() ? 1 : 0, int64_t(1) << 31);
   d.bc = tp::read_bc_def(c);
   return d;
 }
 
+namespace {
+
+// The first `steps` transitions of a file's trajectories (all when 0), one episode id each.
+BcData bc_data_from_file(const std::string& path, int64_t steps, const VecEnv& env) {
+  const Demonstrations d = read_demonstrations(path);
+  check_demonstrations_fit(d, path, env.spec().name, env.obs_dim(), env.act_dim(), 0, false);
+  if (steps > d.steps())
+    throw ConfigError("agent:bc: steps = " + std::to_string(steps) + " but " + path + " holds " +
+                      std::to_string(d.steps()) + " transitions");
+  const int64_t n = steps > 0 ? steps : d.steps();
+  BcData data;
+  data.obs_dim = d.obs_dim;
+  data.act_dim = d.act_dim;
+  for (int j = 0; j < d.trajectories() && data.size() < n; ++j)
+    for (int64_t t = 0; t < d.length(j) && data.size() < n; ++t) {
+      data.obs.insert(data.obs.end(), d.obs_at(j, t), d.obs_at(j, t) + d.obs_dim);
+      data.act.insert(data.act.end(), d.act_at(j, t), d.act_at(j, t) + d.act_dim);
+      data.episode.push_back(j);
+    }
+  return data;
+}
+
+}  // namespace
+
 BcWarmStartStats Agent::behaviour_clone(const BcWarmStartDef& def) {
+  if (!def.demo_file.empty()) {
+    const BcData data = bc_data_from_file(def.demo_file, def.steps, *env_);
+    BcWarmStartStats out;
+    out.bc = tp::behaviour_clone(ppo_->policy(), data, def.bc);
+    out.demo_episodes = data.episode.empty() ? 0 : data.episode.back() + 1;
+    return out;  // no env step was taken
+  }
   VecEnv& env = *env_;
   const int N = env.size();
   const int64_t steps = def.steps > 0 ? def.steps : int64_t(N) * 256;

@@ -80,11 +80,15 @@ void for_each_scalar(const IterationStats& s, F&& f) {
 // Behaviour cloning of the env's scripted demonstrator (Algorithm 1's training on K_s).
 struct BcWarmStartDef {
   int64_t steps = 0;  // demonstrator steps collected, a multiple of the instances; 0 = 256 each
+  // A demonstrations file (learners/demonstrations.h) to clone instead of the scripted
+  // demonstrator: its first `steps` transitions (all of them when steps is 0).
+  std::string demo_file;
   BcDef bc;
 };
 struct BcWarmStartStats {
   BcStats bc;
-  int64_t demo_episodes = 0;  // demonstrator episodes finished during collection
+  int64_t demo_episodes =
+      0;  // demonstrator episodes finished during collection (or the file's used)
 };
 
 class Agent {

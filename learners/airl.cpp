@@ -170,7 +170,7 @@ void Airl::report(std::vector<std::pair<std::string, double>>& out) const {
 Airl::Airl(const AirlDef& def, std::shared_ptr<const ExpertBuffer> expert, int threads)
     : def_(def),
       expert_(std::move(expert)),
-      disc_(def.obs_dim, def.hidden, def.gamma),
+      disc_(def.obs_dim, def.hidden, def.gamma, def.precision),
       lane1_(def.obs_dim, def.hidden, def.gamma),
       pool_(threads >= 2 ? std::make_unique<ThreadPool>(2) : nullptr),
       norm_(def.obs_dim, def.normalize_obs, def.obs_clip),
@@ -692,8 +692,10 @@ std::unique_ptr<Airl> Airl::load(const std::vector<uint8_t>& bytes,
   const double sum = r.get<double>();
   if (size != a->expert_->size() || sum != a->expert_->checksum())
     throw std::runtime_error(
-        "AIRL state: the demonstrations differ from the ones it was trained with (size " +
-        std::to_string(a->expert_->size()) + " vs " + std::to_string(size) + ")");
+        "AIRL state: the demonstrations differ from the ones it was trained with (" +
+        std::to_string(a->expert_->size()) + " transitions of checksum " +
+        std::to_string(a->expert_->checksum()) + ", it was trained on " + std::to_string(size) +
+        " of checksum " + std::to_string(sum) + ")");
   auto params = r.get_vector<float>();
   auto m = r.get_vector<float>();
   auto v = r.get_vector<float>();

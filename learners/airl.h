@@ -55,11 +55,12 @@ template <class S>
 class AirlDiscriminator {
  public:
   AirlDiscriminator() = default;
-  AirlDiscriminator(int obs_dim, const std::vector<int>& hidden, double gamma)
+  AirlDiscriminator(int obs_dim, const std::vector<int>& hidden, double gamma,
+                    Precision precision = Precision::fp32)
       : obs_dim_(obs_dim),
         gamma_(gamma),
-        g_(MlpShape{obs_dim, hidden, 1, Activation::relu, false}),
-        h_(MlpShape{obs_dim, hidden, 1, Activation::relu, false}),
+        g_(MlpShape{obs_dim, hidden, 1, Activation::relu, false}, precision),
+        h_(MlpShape{obs_dim, hidden, 1, Activation::relu, false}, precision),
         params_(g_.shape().param_count() + h_.shape().param_count(), S(0)),
         grads_(params_.size(), S(0)) {}
 
@@ -261,7 +262,8 @@ inline std::span<const char* const> field_names(DenseNorm) {
   X(double, gp_eps, "gp_eps", 0.1, 1e-4, 10.0)                                 \
   X(DenseNorm, dense_norm, "dense_norm", DenseNorm::none, 0, 0)                \
   X(int, auc_expert, "auc_expert", 2048, 0, 1 << 24)                           \
-  X(int, warmup, "warmup", 0, 0, 1 << 30)
+  X(int, warmup, "warmup", 0, 0, 1 << 30)                                      \
+  X(Precision, precision, "precision", Precision::fp32, 0, 0)
 
 struct AirlDef {
   TP_AIRL_FIELDS(TP_FIELD_DECLARE)

@@ -10,18 +10,21 @@
 namespace tp {
 namespace {
 
-constexpr const char* kStateMagic = "taskphase-airl-lua-1";
+constexpr const char* kStateMagic = "taskphase-airl-lua-2";
+constexpr const char* kStateMagicV1 = "taskphase-airl-lua-1";  // before demonstration files
 
 }  // namespace
 
 std::vector<uint8_t> write_airl_state(const AirlState& s) {
   ByteWriter w;
-  w.put_string(kStateMagic);
+  // Collected demonstrations keep header 1's bytes: states of runs without a file stay as before.
+  w.put_string(s.demo.file.empty() ? kStateMagicV1 : kStateMagic);
   w.put_string(s.env_name);
   w.put<int32_t>(s.demo.demos);
   w.put<int32_t>(s.demo.envs);
   w.put<int64_t>(s.demo.transitions);
   w.put<uint64_t>(s.demo.seed);
+  if (!s.demo.file.empty()) w.put_string(s.demo.file);
   w.put_vector(s.inner);
   return seal(w.bytes());
 }
@@ -29,13 +32,20 @@ std::vector<uint8_t> write_airl_state(const AirlState& s) {
 AirlState read_airl_state(const void* data, size_t size) {
   const Unsealed u = unseal(data, size, "AIRL state");
   ByteReader r(u.data, u.size, "AIRL state");
-  if (r.get_string() != kStateMagic) throw std::runtime_error("not an AIRL state (wrong header)");
+  const std::string magic = r.get_string();
+  if (magic != kStateMagic && magic != kStateMagicV1)
+    throw std::runtime_error("not an AIRL state (wrong header)");
   AirlState out;
   out.env_name = r.get_string();
   out.demo.demos = r.get<int32_t>();
   out.demo.envs = r.get<int32_t>();
   out.demo.transitions = r.get<int64_t>();
   out.demo.seed = r.get<uint64_t>();
+  if (magic == kStateMagic) {
+    out.demo.file = r.get_string();
+    if (out.demo.file.empty())
+      throw std::runtime_error("AIRL state is corrupt: an empty file name");
+  }
   out.inner = r.get_vector<uint8_t>();
   r.expect_done();
   if (out.demo.demos < 1 || out.demo.demos > (1 << 24) || out.demo.envs < 1 ||

@@ -10,12 +10,15 @@
 namespace tp {
 
 // How the demonstrations were collected: `demos` episodes' worth, `transitions` in all over
-// `envs` instances of a second batch of the env's domain, seeded by `seed`.
+// `envs` instances of a second batch of the env's domain, seeded by `seed`; or, when `file` is
+// not empty, read from that .npz (learners/demonstrations.h): then `demos` counts its
+// trajectories, `transitions` its steps, and `envs` is 1 and `seed` 0.
 struct DemoSource {
   int demos = 50;
   int envs = 50;
   int64_t transitions = 0;
   uint64_t seed = 0;
+  std::string file;
   bool operator==(const DemoSource&) const = default;
 };
 
@@ -25,8 +28,9 @@ struct AirlState {
   std::vector<uint8_t> inner;  // Airl::save()
 };
 
-// Sealed bytes (core/sealed.h) of the header "taskphase-airl-lua-1", the env name, the source
-// and the inner state.
+// Sealed bytes (core/sealed.h) of a header, the env name, the source and the inner state: header
+// "taskphase-airl-lua-1" for collected demonstrations, "taskphase-airl-lua-2" with the file's
+// name after the source for demonstrations from a file.
 std::vector<uint8_t> write_airl_state(const AirlState& s);
 // Reads and checks them: the source in the ranges taskphase.airl accepts (a damaged state must
 // not order billions of demonstrations before anything else is checked), and the discriminator's

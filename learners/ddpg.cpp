@@ -63,8 +63,8 @@ Ddpg::Ddpg(const DdpgDef& def) : def_(def) {
     throw std::invalid_argument("DDPG: observation and action sizes must be positive");
   MlpShape a{def_.obs_dim, def_.hidden, def_.act_dim, def_.activation, false};
   MlpShape q{def_.obs_dim + def_.act_dim, def_.hidden, 1, def_.activation, false};
-  actor_net_ = Mlp<float>(a);
-  critic_net_ = Mlp<float>(q);
+  actor_net_ = Mlp<float>(a, def_.precision);
+  critic_net_ = Mlp<float>(q, def_.precision);
   actor_.assign(a.param_count(), 0.0f);
   init_linear_default(a, actor_.data(), def_.seed, 0);
   actor_t_ = actor_;

@@ -35,29 +35,30 @@ namespace tp {
 //                     Q(s, a_demo) > Q(s, pi(s)) with q_filter
 //   norm_obs          normalise observations by running statistics clipped at +-obs_clip (the
 //                     HER reference: 5), updated from every stored episode
-#define TP_DDPG_FIELDS(X)                                                     \
-  X(int, obs_dim, nullptr, 0, 0, 0)                                           \
-  X(int, act_dim, nullptr, 0, 0, 0)                                           \
+#define TP_DDPG_FIELDS(X)                                                      \
+  X(int, obs_dim, nullptr, 0, 0, 0)                                            \
+  X(int, act_dim, nullptr, 0, 0, 0)                                            \
   X(std::vector<int>, hidden, "hidden", (std::vector<int>{256, 256}), 1, 4096) \
-  X(Activation, activation, "activation", Activation::relu, 0, 0)             \
-  X(bool, twin, "twin", false, 0, 0)                                          \
-  X(int, policy_delay, "policy_delay", 1, 1, 1000)                            \
-  X(double, target_noise, "target_noise", 0.0, 0.0, 10.0)                     \
-  X(double, target_noise_clip, "target_noise_clip", 0.5, 0.0, 10.0)           \
-  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                   \
-  X(double, polyak, "polyak", 0.995, 0.0, 1.0)                                \
-  X(double, actor_lr, "actor_lr", 1e-3, 0.0, 1.0)                             \
-  X(double, critic_lr, "critic_lr", 1e-3, 0.0, 1.0)                           \
-  X(double, adam_eps, "adam_eps", 1e-8, 1e-12, 1.0)                           \
-  X(double, action_l2, "action_l2", 0.0, 0.0, 1e3)                            \
-  X(double, target_low, "target_low", -1e30, -1e30, 1e30)                     \
-  X(double, target_high, "target_high", 1e30, -1e30, 1e30)                    \
-  X(double, q_coef, "q_coef", 1.0, 0.0, 1e6)                                  \
-  X(double, bc_coef, "bc_coef", 0.0, 0.0, 1e6)                                \
-  X(bool, q_filter, "q_filter", true, 0, 0)                                   \
-  X(bool, normalize_obs, "norm_obs", false, 0, 0)                             \
-  X(double, obs_clip, "obs_clip", 5.0, 1e-3, 1e6)                             \
-  X(uint64_t, seed, nullptr, 1, 0, 0)
+  X(Activation, activation, "activation", Activation::relu, 0, 0)              \
+  X(bool, twin, "twin", false, 0, 0)                                           \
+  X(int, policy_delay, "policy_delay", 1, 1, 1000)                             \
+  X(double, target_noise, "target_noise", 0.0, 0.0, 10.0)                      \
+  X(double, target_noise_clip, "target_noise_clip", 0.5, 0.0, 10.0)            \
+  X(double, gamma, "gamma", 0.99, 0.0, 1.0)                                    \
+  X(double, polyak, "polyak", 0.995, 0.0, 1.0)                                 \
+  X(double, actor_lr, "actor_lr", 1e-3, 0.0, 1.0)                              \
+  X(double, critic_lr, "critic_lr", 1e-3, 0.0, 1.0)                            \
+  X(double, adam_eps, "adam_eps", 1e-8, 1e-12, 1.0)                            \
+  X(double, action_l2, "action_l2", 0.0, 0.0, 1e3)                             \
+  X(double, target_low, "target_low", -1e30, -1e30, 1e30)                      \
+  X(double, target_high, "target_high", 1e30, -1e30, 1e30)                     \
+  X(double, q_coef, "q_coef", 1.0, 0.0, 1e6)                                   \
+  X(double, bc_coef, "bc_coef", 0.0, 0.0, 1e6)                                 \
+  X(bool, q_filter, "q_filter", true, 0, 0)                                    \
+  X(bool, normalize_obs, "norm_obs", false, 0, 0)                              \
+  X(double, obs_clip, "obs_clip", 5.0, 1e-3, 1e6)                              \
+  X(uint64_t, seed, nullptr, 1, 0, 0)                                          \
+  X(Precision, precision, "precision", Precision::fp32, 0, 0)
 
 struct DdpgDef {
   TP_DDPG_FIELDS(TP_FIELD_DECLARE)

@@ -26,6 +26,44 @@ ExpertBuffer ExpertBuffer::from_rollout(Rollout demonstrations) {
   return b;
 }
 
+ExpertBuffer ExpertBuffer::from_demonstrations(const Demonstrations& d) {
+  if (d.steps() < 1) throw std::invalid_argument("expert buffer needs at least 1 transition");
+  if (d.steps() > (int64_t(1) << 30))
+    throw std::invalid_argument("expert buffer: " + std::to_string(d.steps()) +
+                                " demonstration transitions are too many");
+  const int od = d.obs_dim, ad = d.act_dim;
+  ExpertBuffer b;
+  Rollout& r = b.data_;
+  r.resize(static_cast<int>(d.steps()), 1, od, ad);
+  for (int j = 0; j < d.trajectories(); ++j) {
+    const int64_t L = d.length(j);
+    for (int64_t t = 0; t < L; ++t) {
+      const size_t k = size_t(d.start[size_t(j)] + t);
+      std::copy(d.obs_at(j, t), d.obs_at(j, t) + od, &r.obs[k * od]);
+      std::copy(d.act_at(j, t), d.act_at(j, t) + ad, &r.actions[k * ad]);
+      r.env_rewards[k] = r.rewards[k] = d.rew_at(j, t);
+      r.demo[k] = 1;
+      r.logp[k] = 0.0f;
+      r.values[k] = 0.0f;
+      if (t + 1 < L) continue;
+      r.terminated[k] = d.terminal[size_t(j)];
+      r.truncated[k] = !d.terminal[size_t(j)];
+      r.final_row[k] = static_cast<int32_t>(r.final_obs.size() / od);
+      r.final_obs.insert(r.final_obs.end(), d.obs_at(j, L), d.obs_at(j, L) + od);
+    }
+    EpisodeRecord e;
+    e.episode = j;
+    e.length = L;
+    for (int64_t t = 0; t < L; ++t) e.ret += d.rew_at(j, t);
+    e.terminated = d.terminal[size_t(j)] != 0;
+    r.episodes.push_back(std::move(e));
+  }
+  // Every trajectory ended, so nothing reads last_obs; it holds the final observation.
+  std::copy(r.final_obs.end() - od, r.final_obs.end(), r.last_obs.begin());
+  b.checksum_ = b.sum_values();
+  return b;
+}
+
 ExpertBuffer ExpertBuffer::collect(VecEnv& env, int64_t transitions) {
   if (transitions < 1) throw std::invalid_argument("expert buffer needs at least 1 transition");
   const int N = env.size(), od = env.obs_dim(), ad = env.act_dim();

@@ -1,4 +1,4 @@
-// Demonstrations for AIRL: noise-free transitions of the deterministic demonstrator.
+// Demonstrations for AIRL: noise-free transitions of the deterministic demonstrator, or a file's.
 #pragma once
 
 #include <cstdint>
@@ -6,6 +6,7 @@
 
 #include "batch/rollout.h"
 #include "batch/vec_env.h"
+#include "learners/demonstrations.h"
 
 namespace tp {
 
@@ -22,6 +23,9 @@ class ExpertBuffer {
   // Demonstrations recorded elsewhere (e.g. one rank's share of a collected buffer): the
   // rollout's observations, actions and end flags are the demonstrator's transitions.
   static ExpertBuffer from_rollout(Rollout demonstrations);
+  // A file's trajectories (learners/demonstrations.h) as one instance's consecutive episodes: a
+  // [steps x 1] rollout whose trajectory ends are terminated or truncated as the file says.
+  static ExpertBuffer from_demonstrations(const Demonstrations& d);
 
   // The default number of demonstration episodes (phasing.md §3.1): 50, but never fewer than
   // 50 x 1024 transitions. Tank (T = 20480): 50 whole games. Arm (T = 50): 1024 episodes, the

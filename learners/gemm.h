@@ -1,14 +1,38 @@
-// Single-threaded float matrix products for the networks: OpenBLAS when available, else Eigen.
+// Single-threaded float matrix products for the networks: OpenBLAS when available, else Eigen;
+// and the same products with bfloat16 inputs through oneDNN (AVX-512 BF16).
 #pragma once
 
+#include <span>
 #include <string>
 
 namespace tp {
+
+// How a network's products run. fp32: sgemm below. bf16: both inputs rounded to bfloat16
+// (nearest even, 8-bit mantissa), products accumulated in fp32, the result fp32; everything
+// around the products (activations, gradients' sums, Adam, reductions) stays fp32.
+enum class Precision { fp32, bf16 };
+
+inline std::span<const char* const> field_names(Precision) {  // core/fields.h
+  static constexpr const char* names[] = {"fp32", "bf16"};
+  return names;
+}
 
 // C = op(A) * op(B) with column-major storage (C is m x n, op(A) m x k, op(B) k x n), never
 // threaded internally: the learners' lanes already give each core a whole network.
 void sgemm(bool trans_a, bool trans_b, int m, int n, int k, const float* a, int lda, const float* b,
            int ldb, float* c, int ldc);
+
+// C = op(A) * op(B) as sgemm, in precision p. bf16 is deterministic for one build and CPU (one
+// oneDNN thread per call, kernels chosen by shape), never bit-equal to fp32.
+void gemm(Precision p, bool trans_a, bool trans_b, int m, int n, int k, const float* a, int lda,
+          const float* b, int ldb, float* c, int ldc);
+
+// Throws std::runtime_error saying why when precision p cannot run here: bf16 needs a build with
+// oneDNN (libdnnl-dev) and a CPU with AVX-512 BF16 (lscpu flag avx512_bf16). A learner checks
+// at construction, so a run refuses at its start and never falls back to a slow emulation.
+void check_precision(Precision p);
+// Whether bf16 products can run here (check_precision would not throw).
+bool bf16_available();
 
 // "auto" (default: OpenBLAS if libopenblas.so.0 loads, else Eigen), "openblas" or "eigen".
 // Chosen once per process, before the first product; results differ between backends in the

@@ -77,9 +77,15 @@ class Mlp {
   using CMapV = Eigen::Map<const VecS>;
 
   Mlp() = default;
-  explicit Mlp(const MlpShape& shape) : shape_(shape) {}
+  // `precision` is how a float network's products run (learners/gemm.h); a double network's are
+  // Eigen's, in double.
+  explicit Mlp(const MlpShape& shape, Precision precision = Precision::fp32)
+      : shape_(shape), precision_(precision) {
+    check_precision(precision);
+  }
 
   const MlpShape& shape() const { return shape_; }
+  Precision precision() const { return precision_; }
   int capacity() const { return capacity_; }
 
   // Grows the buffers to hold n samples. Outside the hot path; never shrinks.
@@ -169,7 +175,7 @@ class Mlp {
       CMapM dZ(dz, no, n);
       MapM dW(grads + shape_.weight_offset(l), no, ni);
       if constexpr (std::is_same_v<S, float>) {
-        sgemm(false, true, no, ni, n, dZ.data(), no, X.data(), ni, dW.data(), no);
+        gemm(precision_, false, true, no, ni, n, dZ.data(), no, X.data(), ni, dW.data(), no);
       } else {
         dW.noalias() = dZ * X.transpose();
       }
@@ -178,7 +184,7 @@ class Mlp {
       S* target = l == 0 ? dx : scratch_[ping].data();
       MapM dX(target, ni, n);
       if constexpr (std::is_same_v<S, float>) {
-        sgemm(true, false, ni, n, no, W.data(), no, dZ.data(), no, dX.data(), ni);
+        gemm(precision_, true, false, ni, n, no, W.data(), no, dZ.data(), no, dX.data(), ni);
       } else {
         dX.noalias() = W.transpose() * dZ;
       }
@@ -202,7 +208,7 @@ class Mlp {
     CMapM X(in, ni, n);
     MapM Y(y, no, n);
     if constexpr (std::is_same_v<S, float>) {
-      sgemm(false, false, no, n, ni, W.data(), no, X.data(), ni, Y.data(), no);
+      gemm(precision_, false, false, no, n, ni, W.data(), no, X.data(), ni, Y.data(), no);
     } else {
       Y.noalias() = W * X;
     }
@@ -237,6 +243,7 @@ class Mlp {
   }
 
   MlpShape shape_;
+  Precision precision_ = Precision::fp32;
   int capacity_ = 0;
   std::vector<Mat> acts_;   // post-activation output of each layer
   Mat scratch_[2];          // ping-pong buffers for input gradients, sized by the first backward

@@ -165,6 +165,39 @@ void OffPolicyAgent::collect_demonstrations(OffPolicyStats& st) {
   st.demo_steps = demo_steps_;
 }
 
+void OffPolicyAgent::use_demonstrations(const Demonstrations& d, const std::string& path) {
+  const int n = env_->size(), od = env_->obs_dim(), ad = env_->act_dim(), gd = env_->goal_dim();
+  check_demonstrations_fit(d, path, env_->spec().name, od, ad, gd, true);
+  if (def_.demo_episodes < 1)
+    throw ConfigError(path + ": demonstrations need 'demo_episodes' > 0 (the trajectories used)");
+  if (def_.demo_resets > 0)
+    throw ConfigError(
+        "config key 'demo_resets' restarts episodes from the demonstrator's "
+        "simulator states, which " +
+        path + " does not hold");
+  if (ext_ || demo_) throw ConfigError("the agent already has its demonstrations");
+  if (d.trajectories() < def_.demo_episodes)
+    throw ConfigError(path + " holds " + std::to_string(d.trajectories()) +
+                      " trajectories, demo_episodes asks for " +
+                      std::to_string(def_.demo_episodes));
+  int64_t capacity = 0;
+  for (int j = 0; j < def_.demo_episodes; ++j) capacity += d.length(j);
+  demo_ = std::make_unique<ReplayBuffer>(ReplayShape{od, ad, gd, n, capacity});
+  std::vector<float> scaled(static_cast<size_t>(ad));
+  for (int j = 0; j < def_.demo_episodes; ++j) {
+    const int64_t L = d.length(j);
+    for (int64_t t = 0; t < L; ++t) {
+      to_scaled(d.act_at(j, t), 1, scaled.data());
+      const bool end = t + 1 == L;
+      demo_->add(0, d.obs_at(j, t), scaled.data(), d.rew_at(j, t), d.obs_at(j, t + 1),
+                 end && d.terminal[size_t(j)], gd ? d.achieved_at(j, t + 1) : nullptr, end);
+    }
+    // The statistics see the demonstrations' states as the collected ones would (s_t, not s_T).
+    ddpg_->obs_normalizer().update(d.obs_at(j, 0), static_cast<int>(L), static_cast<int>(L));
+    demo_steps_ += L;
+  }
+}
+
 bool OffPolicyAgent::maybe_reset_to_demonstration(int i) {
   if (def_.demo_resets <= 0 || demo_states_.empty()) return false;
   if (!(explore_rng_.uniform() < def_.demo_resets)) return false;

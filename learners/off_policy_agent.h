@@ -15,6 +15,7 @@
 #include "core/config.h"
 #include "core/fields.h"
 #include "learners/ddpg.h"
+#include "learners/demonstrations.h"
 #include "learners/hindsight.h"
 #include "learners/iteration_episodes.h"
 #include "learners/off_policy_extension.h"
@@ -138,6 +139,12 @@ class OffPolicyAgent : public BatchPolicy {
     ext_ = ext;
   }
   OffPolicyExtension* extension() const { return ext_; }
+
+  // Fills the demonstration buffer from a file's trajectories (learners/demonstrations.h) instead
+  // of collecting demo_episodes from the scripted demonstrator: its first demo_episodes ones. No
+  // env step is taken or counted. Refused with demo_resets (a file holds no simulator states), with
+  // an extension, once demonstrations are held, and for a file that does not fit the env.
+  void use_demonstrations(const Demonstrations& d, const std::string& path);
 
   // Collects `steps` env steps (a multiple of the instances; 0 = one per instance), then
   // round(steps * updates_per_step) updates once start_steps have been taken.

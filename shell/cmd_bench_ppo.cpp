@@ -6,13 +6,15 @@
 #include <thread>
 
 #include "bench/timing/ppo_bench.h"
+#include "learners/gemm.h"
 #include "shell/commands.h"
 
 namespace tp::shell {
 namespace {
 
 const char* kUsage =
-    "[--threads N] [--arch separate|shared] [--only a,b,c] [--seed S] [--quick] [--wait-idle S]";
+    "[--threads N] [--arch separate|shared] [--only a,b,c] [--precision fp32|bf16] [--seed S]\n"
+    "[--quick] [--wait-idle S]";
 const char* kHelp =
     "Times the PPO learner on the workloads of the PyTorch peer benchmark\n"
     "(shared/anchors/torch_ppo_bench.py) and prints one `name key=value ...` line each:\n"
@@ -29,6 +31,10 @@ const char* kHelp =
     "  --arch A      separate (default: actor and critic MLPs, as the peer) or shared (one trunk;\n"
     "                line names end in _shared)\n"
     "  --only LIST   comma list of a, b, c (default a,b,c)\n"
+    "  --precision P fp32 (default) or bf16: then every workload runs in fp32 and again with\n"
+    "                bf16 products (lines ending in _bf16), each forward line beside the rate of\n"
+    "                its products alone (gemm_only_gflop_per_s: OpenBLAS for fp32, oneDNN for "
+    "bf16)\n"
     "  --seed S      seed of the networks and the synthetic batch (default 12345)\n"
     "  --quick       one repetition of everything\n"
     "  --wait-idle S before each section wait up to S seconds for other load < 0.15 cores\n";
@@ -81,6 +87,22 @@ int bench_ppo_main(int argc, char** argv) {
           std::fprintf(stderr, "taskphase bench ppo: --only takes a comma list of a, b, c\n");
           return 2;
         }
+    } else if (k == "--precision") {
+      const std::string v = value();
+      if (v != "fp32" && v != "bf16") {
+        std::fprintf(stderr, "taskphase bench ppo: --precision must be fp32 or bf16 (got %s)\n",
+                     v.c_str());
+        return 2;
+      }
+      if (v == "bf16") {
+        try {
+          check_precision(Precision::bf16);
+        } catch (const std::exception& e) {
+          std::fprintf(stderr, "taskphase bench ppo: %s\n", e.what());
+          return 2;
+        }
+        o.precisions = {Precision::fp32, Precision::bf16};
+      }
     } else if (k == "--seed") {
       o.seed = std::strtoull(value(), nullptr, 10);
     } else if (k == "--wait-idle") {

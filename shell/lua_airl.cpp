@@ -12,6 +12,7 @@
 #include "engine/registry.h"
 #include "learners/airl.h"
 #include "learners/airl_state.h"
+#include "learners/demonstrations.h"
 #include "learners/expert_buffer.h"
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
@@ -23,11 +24,13 @@ namespace tp::lua {
 namespace {
 
 constexpr const char* kAirlMeta = "taskphase.Airl";
-// The demonstrations come from a second batch of the env's domain, made with the same options.
+// The demonstrations come from a second batch of the env's domain, made with the same options,
+// or from a file that must fit the env.
 struct DemoEnv {
   std::string name;
   Config options;  // the env's domain options without n, seed, threads
   int threads = 1;
+  int obs_dim = 0, act_dim = 0;
 };
 
 struct LuaAirl {
@@ -42,7 +45,7 @@ LuaAirl& check_airl(lua_State* L, int idx) {
 }
 
 DemoEnv demo_env(const LuaEnv& e) {
-  DemoEnv d{e.name, {}, e.env->threads()};
+  DemoEnv d{e.name, {}, e.env->threads(), e.env->obs_dim(), e.env->act_dim()};
   for (const auto& [k, v] : e.config.values())
     if (k != "n" && k != "seed" && k != "threads") d.options.set(k, v);
   return d;
@@ -54,6 +57,11 @@ int disc_threads(const LuaEnv& e) {
 }
 
 std::shared_ptr<const ExpertBuffer> collect_demos(const DemoEnv& e, const DemoSource& d) {
+  if (!d.file.empty()) {
+    const Demonstrations demos = read_demonstrations(d.file);
+    check_demonstrations_fit(demos, d.file, e.name, e.obs_dim, e.act_dim, 0, false);
+    return std::make_shared<const ExpertBuffer>(ExpertBuffer::from_demonstrations(demos));
+  }
   auto env = std::make_unique<VecEnv>(make_domain(e.name, d.envs, e.options), d.seed, e.threads);
   return std::make_shared<const ExpertBuffer>(ExpertBuffer::collect(*env, d.transitions));
 }
@@ -73,19 +81,36 @@ AirlState parse_state(lua_State* L, int idx) {
 }
 
 // ---- taskphase.airl(env, {demos=, demo_transitions=, demo_envs=, demo_seed=, <AIRL options>}
-//      [, taskphase.mpi.world]) ----
+//      [, taskphase.mpi.world]) or with demo_file=PATH (a .npz of `taskphase demos`' layout)
+//      instead of the four collection options ----
 int l_airl(lua_State* L) {
   LuaEnv& e = check_env(L, 1);
   Config cfg = config_from_table(L, 2);
   auto comm = optional_communicator(L, 3, "taskphase.airl");
   VecEnv& env = *e.env;
   DemoSource d;
+  const AirlDef def = read_airl_def(cfg, env.obs_dim(), env.act_dim(), env.size());
+  d.file = cfg.text("demo_file", "");
+  if (!d.file.empty()) {
+    for (const char* k : {"demos", "demo_transitions", "demo_envs", "demo_seed"})
+      if (cfg.has(k))
+        throw ConfigError(std::string("taskphase.airl: '") + k +
+                          "' collects demonstrations; demo_file gives them instead (use one)");
+    cfg.reject_unknown("taskphase.airl");
+    auto expert = collect_demos(demo_env(e), d);
+    d.demos = static_cast<int>(expert->episodes().size());
+    d.envs = 1;
+    d.transitions = expert->size();
+    d.seed = 0;
+    push_airl(L, std::make_shared<Airl>(def, std::move(expert), disc_threads(e)), d, demo_env(e),
+              std::move(comm));
+    return 1;
+  }
   // demos counts episodes; demo_transitions (default demos x T) overrides the size directly.
   const int T = std::max(env.spec().max_episode_steps, 1);
   d.demos = static_cast<int>(cfg.integer("demos", ExpertBuffer::default_demos(T), 1, 1 << 24));
   d.transitions = cfg.integer("demo_transitions", int64_t(d.demos) * T, 1, int64_t(1) << 34);
   d.envs = static_cast<int>(cfg.integer("demo_envs", std::min(d.demos, 64), 1, 1 << 16));
-  const AirlDef def = read_airl_def(cfg, env.obs_dim(), env.act_dim(), env.size());
   d.seed = static_cast<uint64_t>(
       cfg.integer("demo_seed", static_cast<int64_t>(derive_seed(def.seed, 0x44454D4F) >> 12), 0,
                   int64_t(1) << 53));
@@ -188,12 +213,16 @@ int a_stats(lua_State* L) {
 int a_config(lua_State* L) {
   LuaAirl& a = check_airl(L, 1);
   const AirlDef& d = a.airl->def();
-  Config c;
-  config_fields(d, c);
+  Config all, c;
+  config_fields(d, all);
+  // precision only when not fp32, so the configs of runs before it existed read as they did.
+  for (const auto& [k, v] : all.values())
+    if (k != "precision" || d.precision != Precision::fp32) c.set(k, v);
   c.set("demos", double(a.demo.demos));
   c.set("demo_transitions", double(a.demo.transitions));
   c.set("demo_envs", double(a.demo.envs));
   c.set("demo_seed", double(a.demo.seed));
+  if (!a.demo.file.empty()) c.set("demo_file", a.demo.file);
   c.set("state_only", true);
   push_config(L, c);
   return 1;

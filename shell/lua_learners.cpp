@@ -12,6 +12,7 @@
 
 #include "learners/agent.h"
 #include "learners/airl.h"
+#include "learners/demonstrations.h"
 #include "shell/lua_airl.h"
 #include "shell/lua_array.h"
 #include "shell/lua_env.h"
@@ -294,6 +295,21 @@ int a_share_learner(lua_State* L) {
   return 0;
 }
 
+// ---- taskphase.demonstrations(path): a demonstrations file read and checked, summarised as
+//      {domain=, obs_dim=, act_dim=, goal_dim=, trajectories=, steps=} ----
+int l_demonstrations(lua_State* L) {
+  const Demonstrations d = read_demonstrations(luaL_checkstring(L, 1));
+  lua_createtable(L, 0, 6);
+  lua_pushstring(L, d.domain.c_str());
+  lua_setfield(L, -2, "domain");
+  SetField{L}("obs_dim", d.obs_dim);
+  SetField{L}("act_dim", d.act_dim);
+  SetField{L}("goal_dim", d.goal_dim);
+  SetField{L}("trajectories", d.trajectories());
+  SetField{L}("steps", d.steps());
+  return 1;
+}
+
 }  // namespace
 }  // namespace tp::lua
 
@@ -321,6 +337,7 @@ void open_learners_module(lua_State* L) {
   push_taskphase_table(L);
   TP_LUA_FIELD(L, "ppo", l_ppo);
   TP_LUA_FIELD(L, "load", l_load);
+  TP_LUA_FIELD(L, "demonstrations", l_demonstrations);
   // taskphase.live_options.ppo / .airl: what agent:set and airl:set take, each key's {lo, hi} as
   // its field declares it (experiment.lua checks anneal.KEY against these).
   lua_newtable(L);

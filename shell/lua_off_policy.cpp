@@ -8,6 +8,7 @@
 #include <variant>
 #include <vector>
 
+#include "learners/demonstrations.h"
 #include "learners/off_policy_agent.h"
 #include "learners/sail.h"
 #include "shell/lua_env.h"
@@ -52,9 +53,19 @@ int make_agent(lua_State* L, const char* algo) {
   LuaEnv& e = check_env(L, 1);
   Config c = lua_isnoneornil(L, 2) ? Config{} : config_from_table(L, 2);
   OffPolicyDef d = off_policy_defaults(algo);
+  // demo_file=PATH: the demonstration buffer from a file, all its trajectories unless
+  // demo_episodes says how many of the first.
+  const std::string file = c.text("demo_file", "");
+  Demonstrations demos;
+  if (!file.empty()) {
+    demos = read_demonstrations(file);
+    if (!c.has("demo_episodes")) d.demo_episodes = demos.trajectories();
+  }
   read_off_policy_def(c, d);
   c.reject_unknown(std::string("taskphase.") + algo);
-  push_off_policy(L, std::make_shared<OffPolicyAgent>(d, *e.env), algo, 1);
+  auto agent = std::make_shared<OffPolicyAgent>(d, *e.env);
+  if (!file.empty()) agent->use_demonstrations(demos, file);
+  push_off_policy(L, std::move(agent), algo, 1);
   return 1;
 }
 
@@ -78,6 +89,9 @@ int l_sail(lua_State* L) {
   Config c = lua_isnoneornil(L, 2) ? Config{} : config_from_table(L, 2);
   OffPolicyDef d = sail_off_policy_defaults();
   SailDef s;
+  if (c.has("demo_file"))
+    throw ConfigError(
+        "taskphase.sail: demo_file is not read (SAIL's teacher plays the domain's script)");
   read_sail_def(c, d, s);
   c.reject_unknown("taskphase.sail");
   push_sail(L, std::make_shared<SailAgent>(d, s, *e.env), 1);

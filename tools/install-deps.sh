@@ -12,7 +12,7 @@ set -eu
 # data-parallel training (TP_MPI, parallel/) and its tests under mpirun; without them it is not built.
 # pybind11-dev, python3-dev, python3-numpy and python3-pandas are for the Python package (python/)
 # and its tests; python3-torch for examples/cleanrl_ppo.py, which a fast test runs; libdnnl-dev
-# (oneDNN) for bench/bf16_gemm.
+# (oneDNN) for bench/bf16_gemm; zlib1g-dev to read numpy's compressed .npz demonstrations.
 PACKAGES="build-essential cmake pkg-config git clang-format
 libeigen3-dev libbox2d-dev libbullet-dev liblua5.4-dev libsqlite3-dev sqlite3 libedit-dev
 libgtest-dev libcairo2-dev gnuplot-nox libopenblas0-pthread
@@ -20,7 +20,7 @@ clang libclang-rt-14-dev
 slurmctld slurmd slurm-client munge
 libopenmpi-dev openmpi-bin
 pybind11-dev python3-dev python3-numpy python3-pandas python3-torch
-libdnnl-dev"
+libdnnl-dev zlib1g-dev"
 if [ "${1:-}" = "--bench" ]; then
   PACKAGES="$PACKAGES libopenblas0-openmp"
 elif [ $# -gt 0 ]; then

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "batch/thread_pool.h"
-#include "core/rng.h"
 #include "bench/timing/bench_timing.h"
+#include "core/rng.h"
 #include "learners/gemm.h"
 #include "learners/ppo.h"
 
@@ -66,8 +66,10 @@ std::vector<std::vector<int>> workload_nets(const Workload& w) {
   return {actor, critic};
 }
 
-void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& pool, std::FILE* out) {
+void run_workload(const Workload& w, const PpoBenchOptions& opt, Precision precision,
+                  ThreadPool& pool, std::FILE* out) {
   PpoDef d;
+  d.net.precision = precision;
   d.net.obs_dim = w.obs;
   d.net.act_dim = w.act;
   d.net.hidden = w.hidden;
@@ -87,7 +89,8 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
   d.normalize_reward = false;
   Ppo ppo(d, 1, &pool);
   ActorCritic& pi = ppo.policy();
-  const std::string suffix = opt.shared ? "_shared" : "";
+  const std::string suffix =
+      std::string(opt.shared ? "_shared" : "") + (precision == Precision::bf16 ? "_bf16" : "");
   const double fwd_flops = pi.forward_flops(), fb_flops = pi.train_flops();
   std::fprintf(out,
                "# net %s: obs=%d act=%d params=%zu gemm_flop_per_sample fwd=%.0f fwd+bwd=%.0f "
@@ -127,7 +130,8 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
     const double med = median(times), best = *std::min_element(times.begin(), times.end());
     // The same products through the BLAS alone (separate networks only: the shared trunk's
     // lanes split columns instead).
-    const double gemm = opt.shared ? 0.0 : blas_mlp_gflops(workload_nets(w), B, pool, reps);
+    const double gemm =
+        opt.shared ? 0.0 : blas_mlp_gflops(workload_nets(w), B, pool, reps, precision);
     const double gflops = fwd_flops * B / med / 1e9;
     std::fprintf(out,
                  "taskphase_fwd_%s_b%d%s samples_per_s=%.6g ms_per_batch=%.6g "
@@ -172,7 +176,7 @@ void run_workload(const Workload& w, const PpoBenchOptions& opt, ThreadPool& poo
 }  // namespace
 
 double blas_mlp_gflops(const std::vector<std::vector<int>>& nets, int batch, ThreadPool& pool,
-                       int reps) {
+                       int reps, Precision precision) {
   if (nets.empty() || batch < 1 || reps < 1)
     throw std::invalid_argument("blas_mlp_gflops: needs a network, batch >= 1 and reps >= 1");
   struct Net {
@@ -206,7 +210,7 @@ double blas_mlp_gflops(const std::vector<std::vector<int>>& nets, int batch, Thr
     float* out = n.pong.data();
     for (size_t l = 0; l + 1 < n.dims.size(); ++l) {
       const int ni = n.dims[l], no = n.dims[l + 1];
-      sgemm(false, false, no, batch, ni, n.weights[l].data(), no, in, ni, out, no);
+      gemm(precision, false, false, no, batch, ni, n.weights[l].data(), no, in, ni, out, no);
       std::swap(in, out);
     }
   };
@@ -263,10 +267,11 @@ void run_ppo_bench(const PpoBenchOptions& opt, std::FILE* out) {
   ThreadPool pool(opt.threads);
   std::fprintf(out,
                "# taskphase_ppo_bench threads=%d isa=%s gemm=%s eigen=%d.%d.%d float32 "
-               "lanes=%s malloc=mallopt thp=madvise\n",
+               "lanes=%s malloc=mallopt thp=madvise bf16=%s\n",
                opt.threads, build_isa(), gemm_backend().c_str(), EIGEN_WORLD_VERSION,
                EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION,
-               opt.shared ? "column-halves" : "actor|critic");
+               opt.shared ? "column-halves" : "actor|critic",
+               bf16_available() ? "onednn:avx512_bf16" : "unavailable");
   std::fflush(out);
   std::vector<Workload> ws;
   if (opt.tank_forward || opt.tank_update)
@@ -297,7 +302,8 @@ void run_ppo_bench(const PpoBenchOptions& opt, std::FILE* out) {
                   true,
                   true,
                   opt.reps_fetch});
-  for (const auto& w : ws) run_workload(w, opt, pool, out);
+  for (const auto& w : ws)
+    for (Precision p : opt.precisions) run_workload(w, opt, p, pool, out);
 }
 
 }  // namespace tp

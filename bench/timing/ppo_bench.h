@@ -28,6 +28,9 @@ struct PpoBenchOptions {
   int reps_fwd = 7, reps_update = 3, reps_fetch = 7;
   bool tank_forward = true, tank_update = true, arm = true;
   double wait_idle = 0;  // before each section wait up to this many seconds for a quiet machine
+  // The precisions each workload runs in, one after the other (--precision bf16: fp32, then
+  // bf16, whose line names end in _bf16, each beside its own product rate).
+  std::vector<Precision> precisions = {Precision::fp32};
 };
 
 // Runs the workloads and prints one `name key=value ...` line per measurement to `out`:
@@ -40,7 +43,7 @@ void run_ppo_bench(const PpoBenchOptions& opt, std::FILE* out);
 // pool's threads as the learners' lanes spread actor and critic: the rate a learner's passes are
 // held to (docs/benchmarks.md). Best of `reps` after a warm-up.
 double blas_mlp_gflops(const std::vector<std::vector<int>>& nets, int batch, ThreadPool& pool,
-                       int reps);
+                       int reps, Precision precision = Precision::fp32);
 
 // The instruction set this build targets ("avx512", "avx2", "sse2", ...).
 const char* build_isa();

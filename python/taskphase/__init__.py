@@ -13,7 +13,7 @@ import numpy as np
 
 from . import _core
 
-__all__ = ["make_vec", "domain_names", "VecEnv", "GoalVecEnv", "Box", "Dict", "results", "load_policy", "load_demos"]
+__all__ = ["make_vec", "domain_names", "VecEnv", "GoalVecEnv", "Box", "Dict", "results", "load_policy", "load_demos", "save_demos"]
 
 try:  # gymnasium is optional (it is not a Debian package)
     import gymnasium as _gym
@@ -253,3 +253,10 @@ def load_demos(path):
     from .demos import load_demos as _load
 
     return _load(path)
+
+
+def save_demos(path, trajectories, domain=None):
+    """Trajectories (dicts of obs, acts[, rews, terminal, achieved_goals]) written for demos=PATH."""
+    from .demos import save_demos as _save
+
+    return _save(path, trajectories, domain)

@@ -66,6 +66,11 @@ local ARGS = {
       .. "before iteration ITER) in the results database PATH (its parameters, observation statistics and reward "
       .. "scale; fresh Adam, this run's own options), e.g. to fine-tune a trained policy with other learner settings "
       .. "(PPO methods; replaces the preset's behaviour-cloning warm start)" },
+  { "demos", "value", stored = true,
+    help = "PATH: demonstrations from a .npz (the layout of `taskphase demos` and imitation's) instead of the domain's "
+      .. "script, for reward phasing's discriminator, the behaviour-cloning warm start (the file's first pretrain_steps "
+      .. "transitions when pretrain_steps= is given, else all) and the her method's demonstration buffer; temporal "
+      .. "phasing's demonstrator in the loop stays the script (docs/python.md)" },
   { "bc", "options", stored = true, ppo_only = true,
     needs = { "pretrain_steps", "this method and preset have no behaviour-cloning warm start (add pretrain_steps=N)" },
     help = "one behaviour-cloning option of the warm start (e.g. bc.loss=nll)" },
@@ -364,6 +369,18 @@ function APPLY.init(ctx, c)
   c.init = nil  -- what the store keeps is the checkpoint read_init finds
 end
 
+function APPLY.demos(ctx, c, path)
+  if ctx.method == "sail" then fail(ctx, "demos=: SAIL's teacher plays the domain's script; it reads no file") end
+  if path:sub(1, 1) ~= "/" and os.getenv("PWD") then path = os.getenv("PWD") .. "/" .. path end
+  -- Read and checked before the run exists: a file that cannot serve leaves the store as it was.
+  local ok, info = pcall(taskphase.demonstrations, path)
+  if not ok then fail(ctx, "demos=: %s", tostring(info)) end
+  if info.domain ~= "" and info.domain ~= c.domain then
+    fail(ctx, "demos=%s holds demonstrations of %s, the run's domain is %s", path, info.domain, c.domain)
+  end
+  c.demos = path
+end
+
 function APPLY.ppo(_, c, t)
   for k, v in pairs(t) do
     -- ppo.rnd.KEY=VALUE changes one RND option, like rnd.KEY=VALUE; it does not replace the table.
@@ -411,6 +428,13 @@ end
 
 -- Checks between arguments, made once the first of them is resolved (given or not).
 local AFTER = {}
+
+function AFTER.demos(ctx, c)
+  if c.demos and ctx.method ~= "reward" and ctx.method ~= "her" and not c.pretrain_steps then
+    fail(ctx, "demos=: nothing in this %s run reads demonstrations; add pretrain_steps=N to clone the file's first N "
+      .. "transitions (temporal phasing's demonstrator in the loop always plays the domain's script)", ctx.method)
+  end
+end
 
 function AFTER.steps(ctx, c)
   if c.steps % c.n ~= 0 then
@@ -576,6 +600,7 @@ local function new_agent(ctx, c, env, ppo_opts, world, init_blob)
   if ctx.method == "her" or ctx.method == "sail" then
     local opts = copy(c[ctx.method])
     opts.seed = c.seed
+    opts.demo_file = c.demos
     agent = taskphase[ctx.method](env, opts)
   else
     agent = taskphase.ppo(env, ppo_opts, world)
@@ -587,6 +612,9 @@ local function new_agent(ctx, c, env, ppo_opts, world, init_blob)
   if ctx.method == "reward" then
     local airl_opts = copy(c.airl)
     airl_opts.seed = c.seed
+    if c.demos then  -- the file gives the demonstrations the preset's count would collect
+      airl_opts.demo_file, airl_opts.demos = c.demos, nil
+    end
     airl = taskphase.airl(env, airl_opts, world)  -- the same seed on every rank: one network
   end
   return agent, airl
@@ -599,14 +627,18 @@ local function warm_start(ctx, c, env, agent, run)
     -- (on rank 0 alone; agent:share_learner below gives the clone to the other ranks).
     local bc_opts = copy(c.bc)
     bc_opts.steps = c.pretrain_steps
+    if c.demos then
+      bc_opts.demo_file = c.demos
+      if ctx.args.pretrain_steps == nil then bc_opts.steps = 0 end  -- the whole file
+    end
     local bc = agent:bc(bc_opts)
     -- The cloned agent alone on the evaluation episodes: where the curriculum starts from.
     local bc_eval = curriculum.evaluate(env, agent, c.eval_episodes, 1000003)
     run:log(0, { bc_val_agreement = bc.val_agreement, bc_val_loss = bc.val_loss,
       bc_eval_score = bc_eval.eval_score }, { env_steps = 0 })
     if not c.quiet then
-      print(("behaviour cloning on %d demonstrator steps: agreement %.3f, agent alone %.3f"):format(
-        c.pretrain_steps, bc.val_agreement, bc_eval.eval_score))
+      print(("behaviour cloning on %d demonstrator steps%s: agreement %.3f, agent alone %.3f"):format(
+        bc.train_rows + bc.val_rows, c.demos and (" of " .. c.demos) or "", bc.val_agreement, bc_eval.eval_score))
     end
   end
   if c.pretrain_steps then agent:share_learner() end
@@ -707,13 +739,14 @@ function M.main(method, args)
   if ctx.args.resume then
     run, resume_state, agent, airl = resume_run(ctx, db, env, world)
   else
+    -- The agent first: options or demonstrations it refuses leave the store without a run.
+    agent, airl = new_agent(ctx, c, env, ppo_opts, world, init_blob)
     if ctx.lead then
       run = db:new_run {
         name = c.name or ("%s-%s-%s-s%d"):format(method, c.domain, c.preset, c.seed),
         domain = c.domain, algorithm = method, seed = c.seed, experiment = c.experiment, config = config,
       }
     end
-    agent, airl = new_agent(ctx, c, env, ppo_opts, world, init_blob)
     warm_start(ctx, c, env, agent, run)
   end
 

@@ -12,6 +12,7 @@ set(tp_fuzz_harnesses
     agent_checkpoint:tp_shell
     airl_checkpoint:tp_shell
     run_checkpoint:tp_shell
+    demonstrations:tp_learners
     config_lua:tp_shell)
 
 foreach(pair ${tp_fuzz_harnesses})

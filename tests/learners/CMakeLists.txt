@@ -10,3 +10,5 @@ tp_add_gtest(test_guide_term test_guide_term.cpp LIBS tp_learners tp_batch LABEL
 tp_add_gtest(test_rnd test_rnd.cpp LIBS tp_learners tp_batch LABELS fast)
 tp_add_gtest(test_off_policy test_off_policy.cpp LIBS tp_learners tp_batch LABELS fast)
 tp_add_gtest(test_sail test_sail.cpp LIBS tp_learners tp_batch LABELS fast)
+tp_add_gtest(test_demonstrations test_demonstrations.cpp LIBS tp_learners tp_engine LABELS fast)
+tp_add_gtest(test_bf16_products test_bf16_products.cpp LIBS tp_learners LABELS fast)

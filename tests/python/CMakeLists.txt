@@ -13,6 +13,8 @@ if(TARGET tp_python_core)
   tp_python_test(adapters test_adapters.py ${CMAKE_CURRENT_BINARY_DIR})
   tp_python_test(export test_export.py ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR})
   tp_python_test(demos test_demos.py ${CMAKE_CURRENT_BINARY_DIR})
+  tp_python_test(demos_into_learners test_demos_into_learners.py ${CMAKE_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/demos_into_learners)
   # The CleanRL-style torch example runs two updates on the pendulum and on the tank.
   add_test(NAME python.cleanrl_example
            COMMAND sh -c "set -e; for d in 'pendulum --total-timesteps 8192 --eval-episodes 5' 'tank --num-envs 4 --num-steps 64 --total-timesteps 512 --eval-episodes 1'; do ${TP_PYTHON_EXECUTABLE} ${CMAKE_SOURCE_DIR}/examples/cleanrl_ppo.py --domain $d > out.json; grep -q '\"updates\": 2' out.json; grep -q 'eval_return' out.json; done; echo '2 passed, 0 failed'"
