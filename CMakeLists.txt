@@ -89,6 +89,13 @@ add_subdirectory(bench)
 if(NOT TP_SANITIZE)
   add_subdirectory(python)
 endif()
+# What ./setup.sh builds for users: the binary and, where pybind11 is found, the Python package
+# (so `PYTHONPATH=build/python python3 -c "import taskphase"` works after it).
+add_custom_target(user_programs)
+add_dependencies(user_programs taskphase)
+if(TARGET tp_python_core)
+  add_dependencies(user_programs tp_python_core)
+endif()
 
 # `cmake --install build --prefix P`: the binary in P/bin, the scripts (which `taskphase run NAME`
 # finds there) and the example queries in P/share/taskphase. The maps and arm models are compiled
