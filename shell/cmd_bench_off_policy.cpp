@@ -4,6 +4,7 @@
 #include <string>
 #include <thread>
 
+#include "bench/timing/bench_timing.h"
 #include "bench/timing/off_policy_bench.h"
 #include "bench/timing/ppo_bench.h"
 #include "shell/commands.h"
@@ -11,7 +12,8 @@
 namespace tp::shell {
 namespace {
 
-const char* kUsage = "[--seed S] [--reps N] [--seconds T] [--quick] [--wait-idle S]";
+const char* kUsage =
+    "[--seed S] [--reps N] [--seconds T] [--precision fp32|bf16] [--quick] [--wait-idle S]";
 const char* kHelp =
     "Times the off-policy update on the workloads of the PyTorch peer (bench/torch_off_policy.py)\n"
     "and prints one `name key=value ...` line each:\n"
@@ -24,6 +26,8 @@ const char* kHelp =
     "  --seed S      seed of the networks and the synthetic batch (default 12345)\n"
     "  --reps N      repetitions (default 5)\n"
     "  --seconds T   minimum seconds per repetition (default 1)\n"
+    "  --precision P fp32 (default) or bf16: every workload in fp32, then with bf16 products\n"
+    "                (lines ending in _bf16)\n"
     "  --quick       one repetition of 0.3 s\n"
     "  --wait-idle S before each workload wait up to S seconds for other load < 0.15 cores\n";
 
@@ -57,6 +61,13 @@ int bench_offpolicy_main(int argc, char** argv) {
       o.seconds = number(0.01, 3600);
     } else if (k == "--wait-idle") {
       o.wait_idle = number(0, 3600);
+    } else if (k == "--precision") {
+      try {
+        o.precisions = bench::precisions_to_run(value());
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "taskphase bench offpolicy: %s\n", e.what());
+        return 2;
+      }
     } else if (k == "--quick") {
       o.reps = 1;
       o.seconds = 0.3;

@@ -5,8 +5,8 @@
 #include <string>
 #include <thread>
 
+#include "bench/timing/bench_timing.h"
 #include "bench/timing/ppo_bench.h"
-#include "learners/gemm.h"
 #include "shell/commands.h"
 
 namespace tp::shell {
@@ -88,20 +88,11 @@ int bench_ppo_main(int argc, char** argv) {
           return 2;
         }
     } else if (k == "--precision") {
-      const std::string v = value();
-      if (v != "fp32" && v != "bf16") {
-        std::fprintf(stderr, "taskphase bench ppo: --precision must be fp32 or bf16 (got %s)\n",
-                     v.c_str());
+      try {
+        o.precisions = bench::precisions_to_run(value());
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "taskphase bench ppo: %s\n", e.what());
         return 2;
-      }
-      if (v == "bf16") {
-        try {
-          check_precision(Precision::bf16);
-        } catch (const std::exception& e) {
-          std::fprintf(stderr, "taskphase bench ppo: %s\n", e.what());
-          return 2;
-        }
-        o.precisions = {Precision::fp32, Precision::bf16};
       }
     } else if (k == "--seed") {
       o.seed = std::strtoull(value(), nullptr, 10);

@@ -9,11 +9,24 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "learners/gemm.h"
+
 namespace tp::bench {
+
+// The precisions a benchmark's --precision P runs: fp32 alone, or fp32 then bf16 (side by side,
+// one sitting). Throws std::runtime_error naming the choices, or why bf16 cannot run here.
+inline std::vector<Precision> precisions_to_run(const std::string& p) {
+  if (p == "fp32") return {Precision::fp32};
+  if (p != "bf16")
+    throw std::runtime_error("--precision must be fp32 or bf16 (got " + p + ")");
+  check_precision(Precision::bf16);
+  return {Precision::fp32, Precision::bf16};
+}
 
 // CPU (in cores) used by other processes while a section runs: total busy time from /proc/stat
 // minus this process's own user+system time (the peer script's method).

@@ -37,7 +37,10 @@ double update_flops(const Workload& w) {
   return f + actor / d.policy_delay;
 }
 
-void run_workload(const Workload& w, const OffPolicyBenchOptions& opt, std::FILE* out) {
+void run_workload(Workload w, Precision precision, const OffPolicyBenchOptions& opt,
+                  std::FILE* out) {
+  w.def.precision = precision;
+  if (precision == Precision::bf16) w.name += "_bf16";
   Ddpg ddpg(w.def);
   DdpgBatch b;
   resize_batch(b, w.batch, w.def.obs_dim, w.def.act_dim);
@@ -96,8 +99,8 @@ void run_off_policy_bench(const OffPolicyBenchOptions& opt, std::FILE* out) {
   her.def.bc_coef = 0.0078;
   her.def.q_filter = true;
   her.def.seed = opt.seed;
-  run_workload(td3, opt, out);
-  run_workload(her, opt, out);
+  for (const Workload& w : {td3, her})
+    for (Precision p : opt.precisions) run_workload(w, p, opt, out);
 }
 
 }  // namespace tp

@@ -4,6 +4,9 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <vector>
+
+#include "learners/gemm.h"
 
 namespace tp {
 
@@ -12,6 +15,8 @@ struct OffPolicyBenchOptions {
   int reps = 5;  // medians of this many timed repetitions of >= `seconds` each
   double seconds = 1.0;
   double wait_idle = 0;  // before each workload wait up to this many seconds for a quiet machine
+  // Each workload runs in these precisions in turn (bf16 lines end in _bf16).
+  std::vector<Precision> precisions = {Precision::fp32};
 };
 
 // Prints one `name key=value ...` line per workload to `out`:
