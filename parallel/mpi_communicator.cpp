@@ -26,9 +26,13 @@ bool finalised = false;
 
 // Sums are not MPI_Allreduce with MPI_SUM: its reduction order (and so the rounding) is the
 // implementation's choice and may change with the message size, the rank count or the network,
-// which would break "same np and seed, same bits". Gathering every rank's buffer and adding in
-// rank order costs K times the buffer in memory and bandwidth, which is cheap at the rank counts
-// a PPO batch is split over.
+// which would break "same np and seed, same bits". Each element is instead summed in rank order
+// 0..K-1 in double and rounded once, by one rank: a reduce-scatter (rank r receives every rank's
+// copy of chunk r of the buffer and sums it) then an all-gather of the summed chunks, so each
+// rank sends and receives about 2 (K - 1) / K buffers whatever K is. The older form, every rank
+// gathering all K buffers and summing all of them, received (K - 1) buffers per rank; it gives
+// the same bits and is kept for buffers too small to be worth two collectives and for
+// comparison (TP_ALLREDUCE=gather, bench/ppo_mpi_bench).
 class MpiWorld final : public Communicator {
  public:
   MpiWorld() {
@@ -105,6 +109,10 @@ class MpiWorld final : public Communicator {
     if (size_ == 1 || v.empty()) return;
     const size_t n = v.size();
     if (n > size_t(1) << 30) throw std::invalid_argument("allreduce_sum: buffer too large");
+    if (!gather_all_ && n >= kScatterFrom) {
+      reduce_scatter_then_gather(v, type, buf);
+      return;
+    }
     buf.resize(n * size_t(size_));
     check(MPI_Allgather(v.data(), int(n), type, buf.data(), int(n), type, MPI_COMM_WORLD),
           "MPI_Allgather");
@@ -115,8 +123,48 @@ class MpiWorld final : public Communicator {
     }
   }
 
+  // Chunk k of an n-element buffer: [k n / K, (k + 1) n / K).
+  template <class T>
+  void reduce_scatter_then_gather(std::span<T> v, MPI_Datatype type, std::vector<T>& buf) {
+    const size_t n = v.size(), K = size_t(size_);
+    counts_.resize(K);
+    offsets_.resize(K);
+    for (size_t k = 0; k < K; ++k) {
+      offsets_[k] = int(k * n / K);
+      counts_[k] = int((k + 1) * n / K) - offsets_[k];
+    }
+    const int mine = counts_[size_t(rank_)];
+    recv_counts_.assign(K, mine);
+    recv_offsets_.resize(K);
+    for (size_t k = 0; k < K; ++k) recv_offsets_[k] = int(k) * mine;
+    buf.resize(size_t(mine) * K);
+    check(MPI_Alltoallv(v.data(), counts_.data(), offsets_.data(), type, buf.data(),
+                        recv_counts_.data(), recv_offsets_.data(), type, MPI_COMM_WORLD),
+          "MPI_Alltoallv");
+    T* out = v.data() + offsets_[size_t(rank_)];
+    for (int i = 0; i < mine; ++i) {
+      double s = 0;  // rank order, in double, one rounding: as the gathering form
+      for (size_t k = 0; k < K; ++k) s += double(buf[k * size_t(mine) + size_t(i)]);
+      out[i] = static_cast<T>(s);
+    }
+    check(MPI_Allgatherv(MPI_IN_PLACE, 0, type, v.data(), counts_.data(), offsets_.data(), type,
+                         MPI_COMM_WORLD),
+          "MPI_Allgatherv");
+  }
+
+  // Below this many elements one gathering collective beats two (latency, not bandwidth).
+  static constexpr size_t kScatterFrom = 4096;
+
   int rank_ = 0, size_ = 1;
   bool owns_ = false;
+  bool gather_all_ = [] {
+    const char* a = std::getenv("TP_ALLREDUCE");
+    if (!a || std::string(a) == "reduce_scatter") return false;
+    if (std::string(a) == "gather") return true;
+    throw std::runtime_error(std::string("TP_ALLREDUCE=") + a +
+                             " is not one of reduce_scatter (default), gather");
+  }();
+  std::vector<int> counts_, offsets_, recv_counts_, recv_offsets_;
   std::vector<double> gd_;
   std::vector<float> gf_;
 };

@@ -22,8 +22,7 @@ namespace tp::bench {
 // one sitting). Throws std::runtime_error naming the choices, or why bf16 cannot run here.
 inline std::vector<Precision> precisions_to_run(const std::string& p) {
   if (p == "fp32") return {Precision::fp32};
-  if (p != "bf16")
-    throw std::runtime_error("--precision must be fp32 or bf16 (got " + p + ")");
+  if (p != "bf16") throw std::runtime_error("--precision must be fp32 or bf16 (got " + p + ")");
   check_precision(Precision::bf16);
   return {Precision::fp32, Precision::bf16};
 }

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "core/rng.h"
 #include "bench/timing/bench_timing.h"
+#include "core/rng.h"
 #include "learners/ddpg.h"
 #include "learners/hindsight.h"
 
