@@ -2,8 +2,10 @@
 // and the same products with bfloat16 inputs through oneDNN (AVX-512 BF16).
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <string>
+#include <vector>
 
 namespace tp {
 
@@ -26,6 +28,22 @@ void sgemm(bool trans_a, bool trans_b, int m, int n, int k, const float* a, int 
 // oneDNN thread per call, kernels chosen by shape), never bit-equal to fp32.
 void gemm(Precision p, bool trans_a, bool trans_b, int m, int n, int k, const float* a, int lda,
           const float* b, int ldb, float* c, int ldc);
+
+// Whether gemm(bf16, ...) rounds this shape: a product with a dimension below 16 (a single
+// instance's forward pass, a network's 1- to 4-wide output layer) runs in fp32, where rounding the
+// operands would cost more than the product saves.
+inline bool bf16_shape(int m, int n, int k) {
+  return m >= 16 && n >= 16 && k >= 16;
+}
+
+// Building blocks of the bf16 path for a caller that rounds an operand once and uses it in
+// several products (a network's layer input in the forward pass and in its weight gradient).
+// round_to_bf16: a column-major rows x cols block of leading dimension ld into `out`, rounded to
+// nearest even, with the same leading dimension. gemm_rounded: gemm on operands so rounded.
+using Bf16Buffer = std::vector<uint16_t>;
+void round_to_bf16(const float* x, int rows, int cols, int ld, Bf16Buffer& out);
+void gemm_rounded(bool trans_a, bool trans_b, int m, int n, int k, const uint16_t* a, int lda,
+                  const uint16_t* b, int ldb, float* c, int ldc);
 
 // Throws std::runtime_error saying why when precision p cannot run here: bf16 needs a build with
 // oneDNN (libdnnl-dev) and a CPU with AVX-512 BF16 (lscpu flag avx512_bf16). A learner checks

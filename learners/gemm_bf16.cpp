@@ -49,17 +49,6 @@ __attribute__((target("avx512f,avx512bf16"))) void round_run(const float* x, int
   for (; i < n; ++i) o[i] = to_bf16(x[i]);
 }
 
-// A column-major rows x cols block with leading dimension ld, rounded into a dense bf16 copy
-// with the same leading dimension (so the strides oneDNN is given stay the caller's).
-void round_block(const float* x, int rows, int cols, int ld, std::vector<uint16_t>& out) {
-  out.resize(size_t(ld) * size_t(cols - 1) + size_t(rows));
-  if (ld == rows) {  // contiguous: one run
-    round_run(x, rows * cols, out.data());
-    return;
-  }
-  for (int j = 0; j < cols; ++j) round_run(x + size_t(j) * ld, rows, out.data() + size_t(j) * ld);
-}
-
 // One product shape's primitive and its memory descriptors, made once per thread and shape
 // (making one costs far more than running it).
 struct Product {
@@ -71,8 +60,27 @@ struct ThreadState {
   dnnl::engine eng{dnnl::engine::kind::cpu, 0};
   dnnl::stream strm{eng};
   std::map<std::tuple<bool, bool, int, int, int, int, int, int>, Product> products;
-  std::vector<uint16_t> a16, b16;
+  Bf16Buffer a16, b16;
 };
+
+}  // namespace
+
+void round_to_bf16(const float* x, int rows, int cols, int ld, Bf16Buffer& out) {
+  if (rows <= 0 || cols <= 0) return;
+  out.resize(size_t(ld) * size_t(cols - 1) + size_t(rows));
+  if (!cpu_has_bf16()) {  // the same values without the instruction
+    for (int j = 0; j < cols; ++j)
+      for (int i = 0; i < rows; ++i) out[size_t(j) * ld + i] = to_bf16(x[size_t(j) * ld + i]);
+    return;
+  }
+  if (ld == rows) {  // contiguous: one run
+    round_run(x, rows * cols, out.data());
+    return;
+  }
+  for (int j = 0; j < cols; ++j) round_run(x + size_t(j) * ld, rows, out.data() + size_t(j) * ld);
+}
+
+namespace {
 
 ThreadState& thread_state() {
   thread_local ThreadState* s = [] {
@@ -97,12 +105,10 @@ void check_precision(Precision p) {
 
 // Column-major C (m x n) = op(A) op(B) is row-major C^T (n x m) = op(B)^T (n x k) op(A)^T (k x m):
 // oneDNN's src is op(B)^T, its weights op(A)^T, its dst C^T with row stride ldc.
-void bf16_gemm(bool ta, bool tb, int m, int n, int k, const float* a, int lda, const float* b,
-               int ldb, float* c, int ldc) {
+void gemm_rounded(bool ta, bool tb, int m, int n, int k, const uint16_t* a, int lda,
+                  const uint16_t* b, int ldb, float* c, int ldc) {
+  if (m <= 0 || n <= 0 || k <= 0) return;
   ThreadState& s = thread_state();
-  // op(A) is m x k: stored as A (m x k, ld lda) or, transposed, as k x m.
-  round_block(a, ta ? k : m, ta ? m : k, lda, s.a16);
-  round_block(b, tb ? n : k, tb ? k : n, ldb, s.b16);
   const auto key = std::make_tuple(ta, tb, m, n, k, lda, ldb, ldc);
   auto it = s.products.find(key);
   if (it == s.products.end()) {
@@ -116,10 +122,25 @@ void bf16_gemm(bool ta, bool tb, int m, int n, int k, const float* a, int lda, c
     it = s.products.emplace(key, Product{dnnl::matmul(pd), src, wei, dst}).first;
   }
   Product& p = it->second;
-  dnnl::memory sm(p.src, s.eng, s.b16.data()), wm(p.wei, s.eng, s.a16.data()), dm(p.dst, s.eng, c);
+  // oneDNN reads the inputs only; its memory objects take non-const pointers.
+  dnnl::memory sm(p.src, s.eng, const_cast<uint16_t*>(b)),
+      wm(p.wei, s.eng, const_cast<uint16_t*>(a)), dm(p.dst, s.eng, c);
   p.prim.execute(s.strm, {{DNNL_ARG_SRC, sm}, {DNNL_ARG_WEIGHTS, wm}, {DNNL_ARG_DST, dm}});
   s.strm.wait();
 }
+
+namespace {
+
+void bf16_gemm(bool ta, bool tb, int m, int n, int k, const float* a, int lda, const float* b,
+               int ldb, float* c, int ldc) {
+  ThreadState& s = thread_state();
+  // op(A) is m x k: stored as A (m x k, ld lda) or, transposed, as k x m.
+  round_to_bf16(a, ta ? k : m, ta ? m : k, lda, s.a16);
+  round_to_bf16(b, tb ? n : k, tb ? k : n, ldb, s.b16);
+  gemm_rounded(ta, tb, m, n, k, s.a16.data(), lda, s.b16.data(), ldb, c, ldc);
+}
+
+}  // namespace
 
 #else  // built without oneDNN
 
@@ -134,15 +155,26 @@ void check_precision(Precision p) {
         "rebuild)");
 }
 
+void round_to_bf16(const float*, int, int, int, Bf16Buffer&) {
+  check_precision(Precision::bf16);
+}
+
+void gemm_rounded(bool, bool, int, int, int, const uint16_t*, int, const uint16_t*, int, float*,
+                  int) {
+  check_precision(Precision::bf16);
+}
+
+namespace {
 void bf16_gemm(bool, bool, int, int, int, const float*, int, const float*, int, float*, int) {
   check_precision(Precision::bf16);
 }
+}  // namespace
 
 #endif
 
 void gemm(Precision p, bool trans_a, bool trans_b, int m, int n, int k, const float* a, int lda,
           const float* b, int ldb, float* c, int ldc) {
-  if (p == Precision::fp32 || m <= 0 || n <= 0 || k <= 0) {
+  if (p == Precision::fp32 || !bf16_shape(m, n, k)) {
     sgemm(trans_a, trans_b, m, n, k, a, lda, b, ldb, c, ldc);
     return;
   }

@@ -174,8 +174,19 @@ class Mlp {
       CMapM X(in, ni, n);
       CMapM dZ(dz, no, n);
       MapM dW(grads + shape_.weight_offset(l), no, ni);
+      // bf16: dZ is rounded once for both of its products, and the layer's input as the
+      // forward pass rounded it (the first layer's again: its input is the caller's).
+      bool dz_rounded = false;
       if constexpr (std::is_same_v<S, float>) {
-        gemm(precision_, false, true, no, ni, n, dZ.data(), no, X.data(), ni, dW.data(), no);
+        if (rounds(no, ni, n)) {
+          round_to_bf16(dZ.data(), no, n, no, dz16_);
+          dz_rounded = true;
+          if (l == 0) round_to_bf16(x, ni, n, ni, x16_[0]);
+          gemm_rounded(false, true, no, ni, n, dz16_.data(), no, x16_[size_t(l)].data(), ni,
+                       dW.data(), no);
+        } else {
+          gemm(precision_, false, true, no, ni, n, dZ.data(), no, X.data(), ni, dW.data(), no);
+        }
       } else {
         dW.noalias() = dZ * X.transpose();
       }
@@ -184,7 +195,13 @@ class Mlp {
       S* target = l == 0 ? dx : scratch_[ping].data();
       MapM dX(target, ni, n);
       if constexpr (std::is_same_v<S, float>) {
-        gemm(precision_, true, false, ni, n, no, W.data(), no, dZ.data(), no, dX.data(), ni);
+        if (rounds(ni, n, no)) {
+          if (!dz_rounded) round_to_bf16(dZ.data(), no, n, no, dz16_);
+          round_to_bf16(W.data(), no, ni, no, w16_);
+          gemm_rounded(true, false, ni, n, no, w16_.data(), no, dz16_.data(), no, dX.data(), ni);
+        } else {
+          gemm(precision_, true, false, ni, n, no, W.data(), no, dZ.data(), no, dX.data(), ni);
+        }
       } else {
         dX.noalias() = W.transpose() * dZ;
       }
@@ -208,7 +225,16 @@ class Mlp {
     CMapM X(in, ni, n);
     MapM Y(y, no, n);
     if constexpr (std::is_same_v<S, float>) {
-      gemm(precision_, false, false, no, n, ni, W.data(), no, X.data(), ni, Y.data(), no);
+      if (rounds(no, n, ni)) {
+        // The rounded input is kept for backward()'s weight gradient of this layer.
+        if (x16_.size() < size_t(shape_.layers())) x16_.resize(size_t(shape_.layers()));
+        round_to_bf16(in, ni, n, ni, x16_[size_t(l)]);
+        round_to_bf16(W.data(), no, ni, no, w16_);
+        gemm_rounded(false, false, no, n, ni, w16_.data(), no, x16_[size_t(l)].data(), ni, Y.data(),
+                     no);
+      } else {
+        gemm(precision_, false, false, no, n, ni, W.data(), no, X.data(), ni, Y.data(), no);
+      }
     } else {
       Y.noalias() = W * X;
     }
@@ -241,6 +267,14 @@ class Mlp {
       db += D.col(j);
     }
   }
+
+  // bf16 products: whether this product shape is rounded (learners/gemm.h), the layers' rounded
+  // inputs of the last forward pass, and scratch for a rounded weight matrix and dZ.
+  bool rounds(int m, int n, int k) const {
+    return precision_ == Precision::bf16 && bf16_shape(m, n, k);
+  }
+  std::vector<Bf16Buffer> x16_;
+  Bf16Buffer w16_, dz16_;
 
   MlpShape shape_;
   Precision precision_ = Precision::fp32;

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "core/rng.h"
@@ -41,17 +42,41 @@ float at(const std::vector<float>& a, bool trans, int i, int p, int ld) {
 
 TEST(Bf16Products, AHandComputedProductIsExact) {
   SKIP_WITHOUT_BF16();
-  // Values with at most 8 significant bits are bf16 already; the sums are exact in fp32.
-  const std::vector<float> a = {1, 0.5f, -2, 3, 0.25f, 4};   // 2 x 3 column-major
-  const std::vector<float> b = {2, -1, 0.5f, 1, 3, -0.75f};  // 3 x 2 column-major
-  std::vector<float> c(4, 99.0f);
-  gemm(Precision::bf16, false, false, 2, 2, 3, a.data(), 2, b.data(), 3, c.data(), 2);
-  // c(0,0) = 1*2 + -2*-1 + 0.25*0.5 = 4.125; c(1,0) = 0.5*2 + 3*-1 + 4*0.5 = 0
-  // c(0,1) = 1*1 + -2*3 + 0.25*-0.75 = -5.1875; c(1,1) = 0.5*1 + 3*3 + 4*-0.75 = 6.5
-  EXPECT_EQ(c[0], 4.125f);
-  EXPECT_EQ(c[1], 0.0f);
-  EXPECT_EQ(c[2], -5.1875f);
-  EXPECT_EQ(c[3], 6.5f);
+  // 16 x 16 (the smallest shape rounded): entries that are multiples of 1/4 below 2 have at most
+  // 8 significant bits, so they are bf16 already and every sum is exact in fp32.
+  const int N = 16;
+  std::vector<float> a(N * N), b(N * N), c(N * N, 99.0f);
+  for (int i = 0; i < N; ++i)
+    for (int p = 0; p < N; ++p) {
+      a[size_t(i) + size_t(p) * N] = float((i + 2 * p) % 5 - 2) * 0.5f;
+      b[size_t(i) + size_t(p) * N] = float((3 * i + p) % 7 - 3) * 0.25f;
+    }
+  gemm(Precision::bf16, false, false, N, N, N, a.data(), N, b.data(), N, c.data(), N);
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) {
+      double want = 0;  // by hand: the sum over p of a(i, p) b(p, j)
+      for (int p = 0; p < N; ++p)
+        want += double(a[size_t(i) + size_t(p) * N]) * b[size_t(p) + size_t(j) * N];
+      ASSERT_EQ(c[size_t(i) + size_t(j) * N], float(want)) << i << ", " << j;
+    }
+  // c(0, 0) by hand: a(0, p) = -1 0 1 -.5 .5 -1 0 1 -.5 .5 -1 0 1 -.5 .5 -1 and b(p, 0) =
+  // -.75 0 .75 -.25 .5 -.5 .25 -.75 0 .75 -.25 .5 -.5 .25 -.75 0, whose products sum to 1.25.
+  EXPECT_EQ(c[0], 1.25f);
+}
+
+TEST(Bf16Products, ProductsWithADimensionBelow16RunInFp32) {
+  SKIP_WITHOUT_BF16();
+  Rng rng = Rng::stream(4, 1, 2);
+  for (const auto [m, n, k] :
+       {std::tuple{3, 64, 512}, std::tuple{512, 1, 512}, std::tuple{64, 64, 3}}) {
+    std::vector<float> a(size_t(m) * k), b(size_t(k) * n), c16(size_t(m) * n), c32(c16);
+    for (float& x : a) x = float(rng.normal());
+    for (float& x : b) x = float(rng.normal());
+    EXPECT_FALSE(bf16_shape(m, n, k));
+    gemm(Precision::bf16, false, false, m, n, k, a.data(), m, b.data(), k, c16.data(), m);
+    gemm(Precision::fp32, false, false, m, n, k, a.data(), m, b.data(), k, c32.data(), m);
+    EXPECT_EQ(c16, c32) << m << "x" << n << "x" << k;
+  }
 }
 
 TEST(Bf16Products, WithinTheRoundingBoundOfFp32ForEveryTransposeAndOddShapes) {
@@ -60,7 +85,7 @@ TEST(Bf16Products, WithinTheRoundingBoundOfFp32ForEveryTransposeAndOddShapes) {
   struct Case {
     int m, n, k, pad;
   };
-  for (const Case cs : {Case{37, 19, 53, 3}, Case{512, 64, 136, 0}, Case{1, 7, 300, 1}}) {
+  for (const Case cs : {Case{37, 19, 53, 3}, Case{512, 64, 136, 0}, Case{16, 300, 17, 1}}) {
     for (int t = 0; t < 4; ++t) {
       const bool ta = t & 1, tb = t & 2;
       const int lda = (ta ? cs.k : cs.m) + cs.pad, ldb = (tb ? cs.n : cs.k) + cs.pad,
