@@ -83,11 +83,11 @@ void round_to_bf16(const float* x, int rows, int cols, int ld, Bf16Buffer& out) 
 namespace {
 
 ThreadState& thread_state() {
-  thread_local ThreadState* s = [] {
+  thread_local ThreadState s = [] {
     omp_set_num_threads(1);  // one oneDNN thread per caller: the learners' lanes own the cores
-    return new ThreadState;  // never freed: oneDNN's objects outlive thread exit in its runtime
+    return ThreadState{};
   }();
-  return *s;
+  return s;
 }
 
 }  // namespace
