@@ -2,21 +2,22 @@
 -- instances are split into Bullet worlds: PPO with the demonstrator mixed in (temporal phasing's
 -- update) and PPO on an AIRL reward (reward phasing's), on every domain, trained through the
 -- real shell and compared by the agent's parameter checksum, every iteration's statistics and
--- the discriminator's saved state, byte for byte.
+-- the discriminator's saved state, byte for byte; with bf16 products as with fp32.
 local here = debug.getinfo(1, "S").source:match("^@(.*)/[^/]*$") or "."
 package.path = here .. "/?.lua;" .. package.path
 local t = require("harness")
 
 local ARM = { pickplace = true, slide = true, reach = true }
 
-local function train(domain, threads, per_world, with_airl, seed)
+local function train(domain, threads, per_world, with_airl, seed, precision)
   local opts = { n = 6, seed = seed or 3, threads = threads }
   if domain == "tank" then opts.episode_steps = 64 end
   if domain == "pendulum" then opts.max_steps = 64 end  -- episodes end within an iteration
   if ARM[domain] then opts.instances_per_world = per_world end
   local env = taskphase.make(domain, opts)
-  local agent = taskphase.ppo(env, { hidden = { 32, 32 }, seed = 4, minibatch = 96, epochs = 2 })
-  local airl = with_airl and taskphase.airl(env, { demos = 2, demo_transitions = 192, batch = 96, seed = 5 }) or nil
+  local agent = taskphase.ppo(env, { hidden = { 32, 32 }, seed = 4, minibatch = 96, epochs = 2, precision = precision })
+  local airl = with_airl and taskphase.airl(env, { demos = 2, demo_transitions = 192, batch = 96, seed = 5,
+    precision = precision }) or nil
   local out = {}
   for it = 1, 3 do
     local s = agent:iterate { steps = 6 * 64, beta = it == 1 and 0.5 or 1, reward = airl,
@@ -50,5 +51,24 @@ for _, domain in ipairs { "tank", "pickplace", "slide", "reach", "pendulum" } do
       end
     end)
   end
+end
+-- bf16 products (where the CPU has them): the same bits for every thread count, not fp32's.
+local ok, err = pcall(taskphase.ppo, taskphase.make("pendulum", { n = 1 }), { precision = "bf16" })
+if ok then
+  for _, domain in ipairs { "tank", "pickplace" } do
+    for _, with_airl in ipairs { false, true } do
+      t.test(domain .. (with_airl and ", AIRL" or ", PPO") .. " in bf16: 1, 2 and 4 threads", function()
+        local want = train(domain, 1, 1, with_airl, nil, "bf16")
+        if want == train(domain, 1, 1, with_airl) then error("bf16 gave fp32's results") end
+        for _, threads in ipairs { 2, 4 } do
+          if train(domain, threads, 1, with_airl, nil, "bf16") ~= want then
+            error(("bf16: threads=%d differs from threads=1"):format(threads))
+          end
+        end
+      end)
+    end
+  end
+else
+  print("skipped the bf16 cases: " .. tostring(err))
 end
 t.finish()
