@@ -103,8 +103,8 @@ void IntrinsicRewardNormalizer::load(ByteReader& r) {
 
 Rnd::Rnd(const RndDef& def)
     : def_(def),
-      target_(shape()),
-      predictor_(shape()),
+      target_(shape(), def_.precision),
+      predictor_(shape(), def_.precision),
       obs_norm_(def.obs_dim, true, def.obs_clip),
       int_norm_(def.n_envs, def.int_gamma),
       rng_(Rng::stream(def.seed, 0x524E44, 0x4D41534B)) {  // "RND", "MASK"

@@ -48,7 +48,8 @@ namespace tp {
   X(double, adam_eps, "adam_eps", 1e-5, 1e-12, 1.0)                         \
   X(double, obs_clip, "obs_clip", 5.0, 1e-3, 1e6)                           \
   X(int, init_steps, "init_steps", 6400, 0, 1 << 24)                        \
-  X(uint64_t, seed, nullptr, 0, 0, 0)
+  X(uint64_t, seed, nullptr, 0, 0, 0)                                       \
+  X(Precision, precision, "precision", Precision::fp32, 0, 0)
 
 struct RndDef {
   // Off unless taskphase.ppo got `rnd`; not a field: a checkpoint has RND exactly when it holds
