@@ -5,10 +5,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "core/memory_limit.h"
 #include "core/npz.h"
@@ -160,7 +162,7 @@ std::string header_value(const std::string& h, const std::string& key, const Fai
   return h.substr(at, end - at);
 }
 
-NpyArray parse_npy(std::string bytes, const std::string& name, const Fail& fail) {
+NpyArray parse_npy(std::string&& bytes, const std::string& name, const Fail& fail) {
   if (bytes.size() < 10 || bytes.compare(0, 6, "\x93NUMPY") != 0)
     fail(name + " is not a .npy array");
   const int major = static_cast<unsigned char>(bytes[6]);
@@ -185,7 +187,9 @@ NpyArray parse_npy(std::string bytes, const std::string& name, const Fail& fail)
   }
   if (order == "True" && a.shape.size() > 1)
     fail(name + " is stored in Fortran order (save it with numpy.ascontiguousarray)");
-  a.bytes = bytes.substr(start);
+  // The data in place of the entry's bytes (no second copy of a large array).
+  a.bytes = std::move(bytes);
+  a.bytes.erase(0, start);
   return a;
 }
 
@@ -204,10 +208,16 @@ int64_t NpyArray::count() const {
 }
 
 NpzReader::NpzReader(const std::string& path) : path_(path) {
-  std::ifstream f(path, std::ios::binary);
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    Fail{path_}("is not a file");
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
   if (!f) Fail{path_}("cannot open");
-  const std::string z((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (f.bad()) Fail{path_}("read error");
+  const std::streamoff size = f.tellg();
+  if (size < 0) Fail{path_}("read error");
+  std::string z(static_cast<size_t>(size), '\0');
+  f.seekg(0);
+  if (!f.read(z.data(), std::streamsize(z.size()))) Fail{path_}("read error");
   read(z);
 }
 

@@ -17,14 +17,13 @@ constexpr const char* kStateMagicV1 = "taskphase-airl-lua-1";  // before demonst
 
 std::vector<uint8_t> write_airl_state(const AirlState& s) {
   ByteWriter w;
-  // Collected demonstrations keep header 1's bytes: states of runs without a file stay as before.
-  w.put_string(s.demo.file.empty() ? kStateMagicV1 : kStateMagic);
+  w.put_string(kStateMagic);
   w.put_string(s.env_name);
   w.put<int32_t>(s.demo.demos);
   w.put<int32_t>(s.demo.envs);
   w.put<int64_t>(s.demo.transitions);
   w.put<uint64_t>(s.demo.seed);
-  if (!s.demo.file.empty()) w.put_string(s.demo.file);
+  w.put_string(s.demo.file);
   w.put_vector(s.inner);
   return seal(w.bytes());
 }
@@ -41,11 +40,7 @@ AirlState read_airl_state(const void* data, size_t size) {
   out.demo.envs = r.get<int32_t>();
   out.demo.transitions = r.get<int64_t>();
   out.demo.seed = r.get<uint64_t>();
-  if (magic == kStateMagic) {
-    out.demo.file = r.get_string();
-    if (out.demo.file.empty())
-      throw std::runtime_error("AIRL state is corrupt: an empty file name");
-  }
+  if (magic == kStateMagic) out.demo.file = r.get_string();
   out.inner = r.get_vector<uint8_t>();
   r.expect_done();
   if (out.demo.demos < 1 || out.demo.demos > (1 << 24) || out.demo.envs < 1 ||

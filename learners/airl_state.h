@@ -28,9 +28,9 @@ struct AirlState {
   std::vector<uint8_t> inner;  // Airl::save()
 };
 
-// Sealed bytes (core/sealed.h) of a header, the env name, the source and the inner state: header
-// "taskphase-airl-lua-1" for collected demonstrations, "taskphase-airl-lua-2" with the file's
-// name after the source for demonstrations from a file.
+// Sealed bytes (core/sealed.h) of the header "taskphase-airl-lua-2", the env name, the source
+// (its file name last, empty for collected demonstrations) and the inner state; states of header
+// "taskphase-airl-lua-1" (before demonstration files: no file name) still read.
 std::vector<uint8_t> write_airl_state(const AirlState& s);
 // Reads and checks them: the source in the ranges taskphase.airl accepts (a damaged state must
 // not order billions of demonstrations before anything else is checked), and the discriminator's

@@ -36,7 +36,8 @@ struct Demonstrations {
     return &acts[size_t(start[size_t(j)] + t) * act_dim];
   }
   float rew_at(int j, int64_t t) const { return rews[size_t(start[size_t(j)] + t)]; }
-  // Every value summed in double in storage order: the fingerprint a resumed learner checks.
+  // Every value summed in double in storage order (a resumed AIRL checks its expert buffer's own
+  // fingerprint, ExpertBuffer::checksum, not this one).
   double checksum() const;
 };
 

@@ -3,7 +3,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <string>
-#include <vector>
 
 #include "batch/vec_env.h"
 #include "core/config.h"
@@ -61,10 +60,8 @@ int demos_main(int argc, char** argv) {
     VecEnv env(make_domain(domain, n, options), static_cast<uint64_t>(seed), int(threads));
     const Demonstrations d = record_demonstrations(env, domain, episodes);
     write_demonstrations(d, out);
-    const long long steps = d.steps();
-    const size_t trajectories = size_t(d.trajectories());
-    std::printf("wrote %s: %zu episodes of %s, %lld steps\n", out.c_str(), trajectories,
-                domain.c_str(), steps);
+    std::printf("wrote %s: %d episodes of %s, %lld steps\n", out.c_str(), d.trajectories(),
+                domain.c_str(), static_cast<long long>(d.steps()));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "taskphase demos: %s\n", e.what());
     return 1;
@@ -82,9 +79,8 @@ extern const Command command_demos{
     "ended in imitation's trajectory layout: obs (each trajectory's observations, one row more\n"
     "than its actions: the last is the episode's final observation), acts, rews, terminal (ended\n"
     "by the task, not the time limit) and indices (where acts splits between trajectories; obs\n"
-    "splits at indices + 1, 2, ...); goal-conditioned domains add achieved_goals (the goal "
-    "achieved\n"
-    "at every obs row, which HER relabels with). key=value pairs are domain options\n"
+    "splits at indices + 1, 2, ...); goal-conditioned domains add achieved_goals (the goal\n"
+    "achieved at every obs row, which HER relabels with). key=value pairs are domain options\n"
     "(episode_steps=2048). The file feeds demos=PATH of reward phasing, the warm start and her.\n",
     demos_main};
 
