@@ -93,7 +93,7 @@ Sail::Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env)
                       " or lower demo_episodes to " + std::to_string(def_.demo_buffer_size / T));
   if (def_.disc_hidden.empty()) throw ConfigError("config key 'disc_hidden' must list a layer");
   teacher_ = TeacherBuffer(obs_dim_, act_dim_, agent.demo_episodes, def_.demo_buffer_size);
-  disc_ = SailDiscriminator<float>(obs_dim_ + act_dim_, def_.disc_hidden);
+  disc_ = SailDiscriminator<float>(obs_dim_ + act_dim_, def_.disc_hidden, agent.ddpg.precision);
   disc_.init(def_.seed);
   adam_ = Adam<float>(disc_.params().size());
   rms_ = RunningMeanStd(obs_dim_);

@@ -23,12 +23,13 @@ double sigmoid_d(double x) {
   return e / (1.0 + e);
 }
 
-// C = op(A) op(B), column-major (as sgemm); Eigen for double, the project's sgemm for float.
+// C = op(A) op(B), column-major (as sgemm); Eigen for double, the project's gemm in precision p
+// for float.
 template <class S>
-void gemm(bool ta, bool tb, int m, int n, int k, const S* a, int lda, const S* b, int ldb, S* c,
-          int ldc) {
+void gemm(Precision p, bool ta, bool tb, int m, int n, int k, const S* a, int lda, const S* b,
+          int ldb, S* c, int ldc) {
   if constexpr (std::is_same_v<S, float>) {
-    sgemm(ta, tb, m, n, k, a, lda, b, ldb, c, ldc);
+    tp::gemm(p, ta, tb, m, n, k, a, lda, b, ldb, c, ldc);
   } else {
     using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
     using Stride = Eigen::OuterStride<>;
@@ -50,9 +51,10 @@ void gemm(bool ta, bool tb, int m, int n, int k, const S* a, int lda, const S* b
 }  // namespace
 
 template <class S>
-SailDiscriminator<S>::SailDiscriminator(int in, const std::vector<int>& hidden)
-    : net_(MlpShape{in, hidden, 1, Activation::tanh, false}),
-      gp_net_(MlpShape{in, hidden, 1, Activation::tanh, false}) {
+SailDiscriminator<S>::SailDiscriminator(int in, const std::vector<int>& hidden, Precision precision)
+    : precision_(precision),
+      net_(MlpShape{in, hidden, 1, Activation::tanh, false}, precision),
+      gp_net_(MlpShape{in, hidden, 1, Activation::tanh, false}, precision) {
   if (in < 1 || hidden.empty())
     throw std::invalid_argument("SAIL discriminator: needs inputs and at least one hidden layer");
   params_.assign(net_.shape().param_count(), S(0));
@@ -142,8 +144,8 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
       for (int j = 0; j < M; ++j) std::copy(wH, wH + no, g.begin() + size_t(j) * no);
     } else {
       const int no1 = sh.layer_out(l + 1);
-      gemm<S>(true, false, no, M, no1, P + sh.weight_offset(l + 1), no1, din_[size_t(l + 1)].data(),
-              no1, g.data(), no);
+      gemm<S>(precision_, true, false, no, M, no1, P + sh.weight_offset(l + 1), no1,
+              din_[size_t(l + 1)].data(), no1, g.data(), no);
     }
     std::vector<S>& d = din_[size_t(l)];
     d.resize(g.size());
@@ -152,7 +154,8 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
   }
   const int in = sh.in, n0 = sh.layer_out(0);
   g0_.resize(size_t(in) * M);
-  gemm<S>(true, false, in, M, n0, P + sh.weight_offset(0), n0, din_[0].data(), n0, g0_.data(), in);
+  gemm<S>(precision_, true, false, in, M, n0, P + sh.weight_offset(0), n0, din_[0].data(), n0,
+          g0_.data(), in);
   // The penalty and its adjoint at G0.
   double pen = 0;
   const double c = gp_coef / M;
@@ -170,12 +173,13 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
   for (int l = 0; l < H; ++l) {
     const int ni = sh.layer_in(l), no = sh.layer_out(l);
     tmp_.resize(size_t(no) * ni);
-    gemm<S>(false, true, no, ni, M, din_[size_t(l)].data(), no, gbar_.data(), ni, tmp_.data(), no);
+    gemm<S>(precision_, false, true, no, ni, M, din_[size_t(l)].data(), no, gbar_.data(), ni,
+            tmp_.data(), no);
     S* dW = gp.data() + sh.weight_offset(l);
     for (size_t k = 0; k < tmp_.size(); ++k) dW[k] += tmp_[k];
     dbar_.resize(size_t(no) * M);
-    gemm<S>(false, false, no, M, ni, P + sh.weight_offset(l), no, gbar_.data(), ni, dbar_.data(),
-            no);
+    gemm<S>(precision_, false, false, no, M, ni, P + sh.weight_offset(l), no, gbar_.data(), ni,
+            dbar_.data(), no);
     const S* a = A(l);
     const std::vector<S>& g = gout_[size_t(l)];
     std::vector<S>& inj = ainj_[size_t(l)];
@@ -199,14 +203,14 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
     if (l + 1 < H) {
       const int no1 = sh.layer_out(l + 1);
       tmp_.resize(size_t(no) * M);
-      gemm<S>(true, false, no, M, no1, P + sh.weight_offset(l + 1), no1, zbar_next_.data(), no1,
-              tmp_.data(), no);
+      gemm<S>(precision_, true, false, no, M, no1, P + sh.weight_offset(l + 1), no1,
+              zbar_next_.data(), no1, tmp_.data(), no);
       for (size_t k = 0; k < zbar_.size(); ++k) zbar_[k] += tmp_[k];
     }
     const S* a = A(l);
     for (size_t k = 0; k < zbar_.size(); ++k) zbar_[k] *= S(1) - a[k] * a[k];
     tmp_.resize(size_t(no) * ni);
-    gemm<S>(false, true, no, ni, M, zbar_.data(), no, A(l - 1), ni, tmp_.data(), no);
+    gemm<S>(precision_, false, true, no, ni, M, zbar_.data(), no, A(l - 1), ni, tmp_.data(), no);
     S* dW = gp.data() + sh.weight_offset(l);
     for (size_t k = 0; k < tmp_.size(); ++k) dW[k] += tmp_[k];
     S* db = gp.data() + sh.bias_offset(l);

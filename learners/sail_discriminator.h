@@ -32,7 +32,9 @@ struct SailDiscLoss {
 // Input: a column per transition, the (normalised) observation followed by the action (in [-1,
 // 1]); output: one logit. Hidden layers tanh, the output affine (the reference's
 // DiscriminatorCalssifier, gail/adversary.py: two tanh layers of 256). Parameters in MlpShape's
-// layout. Templated on the scalar so the gradient check runs in double.
+// layout. Templated on the scalar so the gradient check runs in double. `precision` is how a float
+// discriminator's products run, the penalty's included (learners/gemm.h); a double one's are
+// Eigen's.
 //
 // loss = mean_agent softplus(x) + mean_teacher softplus(-x) - ent_coef * mean_both H(x)
 //        + gp_coef * mean_j (|d x / d input at inter_j| - 1)^2,
@@ -42,9 +44,10 @@ template <class S>
 class SailDiscriminator {
  public:
   SailDiscriminator() = default;
-  SailDiscriminator(int in, const std::vector<int>& hidden);
+  SailDiscriminator(int in, const std::vector<int>& hidden, Precision precision = Precision::fp32);
 
   const MlpShape& shape() const { return net_.shape(); }
+  Precision precision() const { return precision_; }
   int in() const { return shape().in; }
   std::vector<S>& params() { return params_; }
   const std::vector<S>& params() const { return params_; }
@@ -65,6 +68,7 @@ class SailDiscriminator {
   // Adds gp_coef * mean (|grad|-1)^2's parameter gradient at `inter` into grads_; returns it.
   double penalty(const S* inter, int M, double gp_coef);
 
+  Precision precision_ = Precision::fp32;
   Mlp<S> net_, gp_net_;
   std::vector<S> params_, grads_, dl_;
   // The penalty's scratch: per hidden layer, d logit / d output, d logit / d pre-activation and

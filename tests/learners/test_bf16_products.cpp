@@ -13,6 +13,7 @@
 #include "core/rng.h"
 #include "learners/gemm.h"
 #include "learners/mlp.h"
+#include "learners/sail_discriminator.h"
 
 namespace tp {
 namespace {
@@ -179,6 +180,39 @@ TEST(Bf16Products, ANetworksForwardAndGradientsFollowFp32) {
     nn16 += double(g16[i]) * g16[i];
   }
   EXPECT_GT(dot / std::sqrt(nn32 * nn16), 0.999) << "the gradients point the same way";
+}
+
+// SAIL's discriminator: its loss, the gradient penalty's double backpropagation included, in bf16
+// beside fp32 on the same parameters and batch (the same bounds as a network's).
+TEST(Bf16Products, SailsDiscriminatorFollowsFp32ThroughItsGradientPenalty) {
+  SKIP_WITHOUT_BF16();
+  const int in = 31, M = 64;
+  SailDiscriminator<float> d32(in, {64, 64}), d16(in, {64, 64}, Precision::bf16);
+  EXPECT_EQ(d16.precision(), Precision::bf16);
+  d32.init(7);
+  d16.params() = d32.params();
+  Rng rng = Rng::stream(5, 1, 2);
+  std::vector<float> x(size_t(in) * 2 * M), inter(size_t(in) * M);
+  for (float& v : x) v = float(rng.normal());
+  for (float& v : inter) v = float(rng.normal());
+  const SailDiscLoss l32 = d32.loss_and_grad(x.data(), M, inter.data(), 0.01, 10.0);
+  const SailDiscLoss l16 = d16.loss_and_grad(x.data(), M, inter.data(), 0.01, 10.0);
+  EXPECT_NE(l32.total, l16.total) << "bf16 products cannot be bit-equal to fp32 here";
+  EXPECT_NEAR(l16.total, l32.total, 0.05 * std::fabs(l32.total));
+  EXPECT_NEAR(l16.penalty, l32.penalty, 0.05 * l32.penalty);
+  EXPECT_GT(l32.penalty, 0.0);
+  const std::vector<float>&g32 = d32.grads(), &g16 = d16.grads();
+  double dot = 0, nn32 = 0, nn16 = 0;
+  for (size_t i = 0; i < g32.size(); ++i) {
+    dot += double(g32[i]) * g16[i];
+    nn32 += double(g32[i]) * g32[i];
+    nn16 += double(g16[i]) * g16[i];
+  }
+  EXPECT_GT(dot / std::sqrt(nn32 * nn16), 0.999) << "the gradients point the same way";
+  // The same bits on a second call.
+  const std::vector<float> first = g16;
+  d16.loss_and_grad(x.data(), M, inter.data(), 0.01, 10.0);
+  EXPECT_EQ(d16.grads(), first);
 }
 
 TEST(Bf16Products, RefusedWhereItCannotRun) {

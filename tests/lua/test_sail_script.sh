@@ -55,6 +55,21 @@ done
 grep -q "resuming run 1 from iteration 4" "$DIR/resume.log" || fail "did not resume from iteration 4: $(head -n 3 "$DIR/resume.log")"
 same_rows "$DIR/full.db" "$DIR/part.db"
 
+# bf16 products (where the CPU has them), the discriminator's as well as TD3's: the same rows with
+# one and two threads, not fp32's.
+BF16="skipped (no AVX-512 BF16 here)"
+if "$TP" run "$REPO/scripts/sail.lua" $ARGS budget=800 sail.precision=bf16 db="$DIR/bf2.db" > "$DIR/bf2.log" 2>&1; then
+  ARGS1=$(echo "$ARGS" | sed 's/threads=2/threads=1/')
+  "$TP" run "$REPO/scripts/sail.lua" $ARGS1 budget=800 sail.precision=bf16 db="$DIR/bf1.db" > "$DIR/bf1.log" 2>&1 ||
+    fail "the bf16 run on one thread failed: $(tail -n 5 "$DIR/bf1.log")"
+  same_rows "$DIR/bf2.db" "$DIR/bf1.db"
+  LOSS="SELECT printf('%.17g', value) FROM metrics WHERE run = 1 AND key = 'disc_loss' AND iter = 4"
+  [ "$(q "$DIR/bf2.db" "$LOSS")" != "$(q "$DIR/part.db" "$LOSS")" ] || fail "bf16 gave fp32's discriminator loss"
+  BF16="the same on 1 and 2 threads, not fp32's"
+else
+  grep -q "avx512_bf16\|oneDNN" "$DIR/bf2.log" || fail "the bf16 run failed: $(tail -n 5 "$DIR/bf2.log")"
+fi
+
 # The binding itself: taskphase.sail's target clip from the reward range (pick-and-place 0/1:
 # [~0, (0.1 * 18.42 + 1) / 0.02]; reach -1/0: [-50, 92.1]), its info, and a checkpoint loaded back
 # by taskphase.load_off_policy as a SAIL agent that evaluates and iterates on.
@@ -99,5 +114,5 @@ bad "the sail method takes sail.KEY=VALUE" $ARGS budget=100 ppo.lr=1
 bad "her.KEY=VALUE: only the her method" $ARGS budget=100 her.batch=1
 bad "'demo_buffer_size' = 600000 cannot hold the teacher buffer's 50 whole trajectories of up to 20480 steps" \
   domain=tank preset=paper seed=1 budget=100 final_eval=0
-echo "sail.lua: 6 iterations logged; stopped at 4 and resumed, identical to the uninterrupted run; the binding's clip, info and load; bad options named"
+echo "sail.lua: 6 iterations logged; stopped at 4 and resumed, identical to the uninterrupted run; bf16: $BF16; the binding's clip, info and load; bad options named"
 echo "1 passed, 0 failed"
