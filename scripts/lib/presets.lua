@@ -96,7 +96,14 @@ local TEMPORAL = {
     quick = with(warm_start(1024 * 50), { ppo = { topology = "separate" }, budget = 3500000, eval_every = 50 }),
   },
   pickplace = { base = { schedule = { threshold = 0.2 } } },
-  slide = { base = { schedule = { threshold = 0.1 } } },
+  -- Slide's quick preset updates on 16 x 1024 steps, as its reward-phasing preset does: an update of
+  -- 1024 holds about one success of the push script's clone (docs/results.md, "Slide: larger
+  -- updates"); phase_window 3 keeps the schedule's window at about 50 x 1024 steps.
+  slide = {
+    base = { schedule = { threshold = 0.1 } },
+    quick = { pretrain_steps = 204800, steps = 16384, budget = 5000000, eval_every = 10, phase_window = 3,
+      ppo = { hidden = { 256, 256, 256 }, minibatch = 4096, lr = 1e-4, epochs = 4, value_clip = false, max_grad_norm = 10 } },
+  },
 }
 
 local REWARD = {
