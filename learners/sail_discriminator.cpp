@@ -52,8 +52,7 @@ void gemm(Precision p, bool ta, bool tb, int m, int n, int k, const S* a, int ld
 
 template <class S>
 SailDiscriminator<S>::SailDiscriminator(int in, const std::vector<int>& hidden, Precision precision)
-    : precision_(precision),
-      net_(MlpShape{in, hidden, 1, Activation::tanh, false}, precision),
+    : net_(MlpShape{in, hidden, 1, Activation::tanh, false}, precision),
       gp_net_(MlpShape{in, hidden, 1, Activation::tanh, false}, precision) {
   if (in < 1 || hidden.empty())
     throw std::invalid_argument("SAIL discriminator: needs inputs and at least one hidden layer");
@@ -127,6 +126,7 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
   const MlpShape& sh = shape();
   const int H = sh.layers() - 1;
   const S* P = params_.data();
+  const Precision prec = precision();
   std::vector<S>& gp = gp_;
   gp.assign(params_.size(), S(0));
   gp_net_.forward(P, inter, M);
@@ -144,7 +144,7 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
       for (int j = 0; j < M; ++j) std::copy(wH, wH + no, g.begin() + size_t(j) * no);
     } else {
       const int no1 = sh.layer_out(l + 1);
-      gemm<S>(precision_, true, false, no, M, no1, P + sh.weight_offset(l + 1), no1,
+      gemm<S>(prec, true, false, no, M, no1, P + sh.weight_offset(l + 1), no1,
               din_[size_t(l + 1)].data(), no1, g.data(), no);
     }
     std::vector<S>& d = din_[size_t(l)];
@@ -154,8 +154,8 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
   }
   const int in = sh.in, n0 = sh.layer_out(0);
   g0_.resize(size_t(in) * M);
-  gemm<S>(precision_, true, false, in, M, n0, P + sh.weight_offset(0), n0, din_[0].data(), n0,
-          g0_.data(), in);
+  gemm<S>(prec, true, false, in, M, n0, P + sh.weight_offset(0), n0, din_[0].data(), n0, g0_.data(),
+          in);
   // The penalty and its adjoint at G0.
   double pen = 0;
   const double c = gp_coef / M;
@@ -173,12 +173,12 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
   for (int l = 0; l < H; ++l) {
     const int ni = sh.layer_in(l), no = sh.layer_out(l);
     tmp_.resize(size_t(no) * ni);
-    gemm<S>(precision_, false, true, no, ni, M, din_[size_t(l)].data(), no, gbar_.data(), ni,
-            tmp_.data(), no);
+    gemm<S>(prec, false, true, no, ni, M, din_[size_t(l)].data(), no, gbar_.data(), ni, tmp_.data(),
+            no);
     S* dW = gp.data() + sh.weight_offset(l);
     for (size_t k = 0; k < tmp_.size(); ++k) dW[k] += tmp_[k];
     dbar_.resize(size_t(no) * M);
-    gemm<S>(precision_, false, false, no, M, ni, P + sh.weight_offset(l), no, gbar_.data(), ni,
+    gemm<S>(prec, false, false, no, M, ni, P + sh.weight_offset(l), no, gbar_.data(), ni,
             dbar_.data(), no);
     const S* a = A(l);
     const std::vector<S>& g = gout_[size_t(l)];
@@ -203,14 +203,14 @@ double SailDiscriminator<S>::penalty(const S* inter, int M, double gp_coef) {
     if (l + 1 < H) {
       const int no1 = sh.layer_out(l + 1);
       tmp_.resize(size_t(no) * M);
-      gemm<S>(precision_, true, false, no, M, no1, P + sh.weight_offset(l + 1), no1,
-              zbar_next_.data(), no1, tmp_.data(), no);
+      gemm<S>(prec, true, false, no, M, no1, P + sh.weight_offset(l + 1), no1, zbar_next_.data(),
+              no1, tmp_.data(), no);
       for (size_t k = 0; k < zbar_.size(); ++k) zbar_[k] += tmp_[k];
     }
     const S* a = A(l);
     for (size_t k = 0; k < zbar_.size(); ++k) zbar_[k] *= S(1) - a[k] * a[k];
     tmp_.resize(size_t(no) * ni);
-    gemm<S>(precision_, false, true, no, ni, M, zbar_.data(), no, A(l - 1), ni, tmp_.data(), no);
+    gemm<S>(prec, false, true, no, ni, M, zbar_.data(), no, A(l - 1), ni, tmp_.data(), no);
     S* dW = gp.data() + sh.weight_offset(l);
     for (size_t k = 0; k < tmp_.size(); ++k) dW[k] += tmp_[k];
     S* db = gp.data() + sh.bias_offset(l);

@@ -47,7 +47,7 @@ class SailDiscriminator {
   SailDiscriminator(int in, const std::vector<int>& hidden, Precision precision = Precision::fp32);
 
   const MlpShape& shape() const { return net_.shape(); }
-  Precision precision() const { return precision_; }
+  Precision precision() const { return net_.precision(); }
   int in() const { return shape().in; }
   std::vector<S>& params() { return params_; }
   const std::vector<S>& params() const { return params_; }
@@ -68,7 +68,6 @@ class SailDiscriminator {
   // Adds gp_coef * mean (|grad|-1)^2's parameter gradient at `inter` into grads_; returns it.
   double penalty(const S* inter, int M, double gp_coef);
 
-  Precision precision_ = Precision::fp32;
   Mlp<S> net_, gp_net_;
   std::vector<S> params_, grads_, dl_;
   // The penalty's scratch: per hidden layer, d logit / d output, d logit / d pre-activation and

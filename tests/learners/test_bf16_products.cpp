@@ -36,6 +36,17 @@ float at(const std::vector<float>& a, bool trans, int i, int p, int ld) {
   return trans ? a[size_t(p) + size_t(i) * ld] : a[size_t(i) + size_t(p) * ld];
 }
 
+// The cosine of the angle between two gradients, summed in double.
+double cosine(const std::vector<float>& a, const std::vector<float>& b) {
+  double dot = 0, na = 0, nb = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    dot += double(a[i]) * b[i];
+    na += double(a[i]) * a[i];
+    nb += double(b[i]) * b[i];
+  }
+  return dot / std::sqrt(na * nb);
+}
+
 #define SKIP_WITHOUT_BF16()                                 \
   if (!bf16_available())                                    \
   GTEST_SKIP() << "this CPU or build has no AVX-512 BF16; " \
@@ -173,13 +184,7 @@ TEST(Bf16Products, ANetworksForwardAndGradientsFollowFp32) {
   std::vector<float> g32(params.size()), g16(params.size()), d32 = dout, d16 = dout;
   n32.backward(params.data(), g32.data(), x.data(), 128, d32.data(), nullptr);
   n16.backward(params.data(), g16.data(), x.data(), 128, d16.data(), nullptr);
-  double dot = 0, nn32 = 0, nn16 = 0;
-  for (size_t i = 0; i < params.size(); ++i) {
-    dot += double(g32[i]) * g16[i];
-    nn32 += double(g32[i]) * g32[i];
-    nn16 += double(g16[i]) * g16[i];
-  }
-  EXPECT_GT(dot / std::sqrt(nn32 * nn16), 0.999) << "the gradients point the same way";
+  EXPECT_GT(cosine(g32, g16), 0.999) << "the gradients point the same way";
 }
 
 // SAIL's discriminator: its loss, the gradient penalty's double backpropagation included, in bf16
@@ -202,13 +207,7 @@ TEST(Bf16Products, SailsDiscriminatorFollowsFp32ThroughItsGradientPenalty) {
   EXPECT_NEAR(l16.penalty, l32.penalty, 0.05 * l32.penalty);
   EXPECT_GT(l32.penalty, 0.0);
   const std::vector<float>&g32 = d32.grads(), &g16 = d16.grads();
-  double dot = 0, nn32 = 0, nn16 = 0;
-  for (size_t i = 0; i < g32.size(); ++i) {
-    dot += double(g32[i]) * g16[i];
-    nn32 += double(g32[i]) * g32[i];
-    nn16 += double(g16[i]) * g16[i];
-  }
-  EXPECT_GT(dot / std::sqrt(nn32 * nn16), 0.999) << "the gradients point the same way";
+  EXPECT_GT(cosine(g32, g16), 0.999) << "the gradients point the same way";
   // The same bits on a second call.
   const std::vector<float> first = g16;
   d16.loss_and_grad(x.data(), M, inter.data(), 0.01, 10.0);
