@@ -36,6 +36,7 @@ struct RunCurve {
 struct PlotArgs {
   std::string db, out = "curve.png", metric = "eval_score", x = "env_steps", title;
   std::string beta_key = "beta", demo_key = "demo_level";
+  bool demo_key_given = false;
   // algorithm | experiment | name | a stored config key (e.g. ppo.guide_coef)
   std::string group_by = "algorithm";
   std::vector<int64_t> runs;
@@ -121,6 +122,7 @@ bool parse(int argc, char** argv, PlotArgs& a) {
     } else if (k == "--demo-key") {
       if (!(v = need())) return false;
       a.demo_key = v;
+      a.demo_key_given = true;
     } else if (k == "--group-by") {
       if (!(v = need())) return false;
       a.group_by = v;
@@ -181,6 +183,14 @@ struct PlotRequestError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The demonstrator's level is a score: drawn beside score metrics (eval_score, train_score_300,
+// sealed_score, ...) or when --demo-key names it, never beside entropy or a loss, whose axis it
+// would mislabel; --demo-key none hides it.
+bool draws_demo_level(const PlotArgs& a) {
+  if (a.demo_key == "none") return false;
+  return a.demo_key_given || a.metric.find("score") != std::string::npos;
+}
+
 // The runs asked for, each with its group, metric, beta and demonstrator level.
 std::vector<RunCurve> read_runs(store::Database& db, const PlotArgs& a) {
   // The group of a run: a column, its experiment's name, or a config key as stored (flat keys
@@ -213,6 +223,7 @@ std::vector<RunCurve> read_runs(store::Database& db, const PlotArgs& a) {
   for (auto& r : runs) {
     r.metric = series(db, r.id, a.metric, a.x);
     r.beta = series(db, r.id, a.beta_key, a.x);
+    if (!draws_demo_level(a)) continue;
     auto d = series(db, r.id, a.demo_key, a.x);
     if (!d.empty()) r.demo_level = d.back().y;
   }
@@ -369,6 +380,12 @@ void print_summary(const Groups& groups, const PlotArgs& a, size_t runs) {
                   members.size() > 1 ? "s" : "");
       sep = ", ";
     }
+    double demo_sum = 0.0;
+    int demo_n = 0;
+    for (const auto& [group, members] : members_of)
+      for (const RunCurve* r : members)
+        if (std::isfinite(r->demo_level)) demo_sum += r->demo_level, ++demo_n;
+    if (demo_n > 0) std::printf("; demonstrator %.3f", demo_sum / demo_n);
     std::printf("\n");
   }
 }
@@ -417,7 +434,8 @@ extern const Command command_plot{
     "a common grid\n"
     "over the range all of them cover. β (metric `beta`) is drawn dashed on the right axis, and "
     "the\n"
-    "demonstrator's level (metric `demo_level`) as a dotted horizontal line. A metric logged once\n"
+    "demonstrator's level (metric `demo_level`) as a dotted horizontal line beside a score metric\n"
+    "(a name with \"score\" in it) or when --demo-key is given. A metric logged once\n"
     "per run (final_eval_score, sealed_score from scripts/evaluate.lua record=true) is drawn as\n"
     "its mean ± 1σ with error bars.\n"
     "  --runs ID,...   only these run ids (default: every run)\n"
@@ -426,7 +444,7 @@ extern const Command command_plot{
     "  -o, --output F  PNG file to write (default curve.png)\n"
     "  --title T       figure title\n"
     "  --beta-key K    metric drawn on the right axis (default beta)\n"
-    "  --demo-key K    metric giving the demonstrator's level (default demo_level)\n"
+    "  --demo-key K    metric giving the demonstrator's level (default demo_level; none: no line)\n"
     "  --group-by G    algorithm (default), experiment, name, or a stored config key such as\n"
     "                  ppo.guide_coef or fixed_beta: one curve, band and β line per value,\n"
     "                  named in the legend\n",

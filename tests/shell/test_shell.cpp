@@ -531,6 +531,39 @@ TEST(ShellPlot, GroupsRunsByExperimentOrByAConfigKey) {
   EXPECT_FALSE(std::filesystem::exists(dir.file("e.png")));
 }
 
+// The demonstrator's level is a score: its line is drawn beside score metrics only, so an entropy
+// plot does not carry a "demonstrator" line on its axis; --demo-key none hides it everywhere.
+TEST(ShellPlot, DrawsTheDemonstratorsLevelBesideScoresOnly) {
+  TempDir dir;
+  const std::string db = dir.file("d.db");
+  const auto script = dir.write(
+      "mk.lua",
+      "local db = taskphase.store.open(arg.db)\n"
+      "for s = 1, 2 do\n"
+      "  local run = db:new_run{name = 'r' .. s, domain = 'slide', algorithm = 'temporal', seed = "
+      "s}\n"
+      "  for i = 0, 4 do\n"
+      "    run:log(i, {eval_score = i / 8, entropy = -i, demo_level = 0.25}, {env_steps = i})\n"
+      "  end\n"
+      "  run:finish()\n"
+      "end\n");
+  ASSERT_EQ(run_taskphase(dir, {"run", script, "db=" + db}).exit_code, 0);
+  auto r = run_taskphase(dir, {"plot", db, "-o", dir.file("score.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "slide: temporal (2 runs); demonstrator 0.250")) << r.out;
+  r = run_taskphase(dir, {"plot", db, "--metric", "entropy", "-o", dir.file("entropy.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(contains(r.out, "demonstrator")) << r.out;
+  EXPECT_TRUE(std::filesystem::file_size(dir.file("entropy.png")) > 1000);
+  r = run_taskphase(dir, {"plot", db, "--demo-key", "none", "-o", dir.file("none.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(contains(r.out, "demonstrator")) << r.out;
+  r = run_taskphase(dir, {"plot", db, "--metric", "entropy", "--demo-key", "demo_level", "-o",
+                          dir.file("asked.png")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.out, "demonstrator 0.250")) << r.out;
+}
+
 TEST(ShellProgress, PlainLinesWhenNotATerminal) {
   TempDir dir;
   const auto script = dir.write("p.lua",
