@@ -68,7 +68,7 @@ std::pair<double, double> sail_target_range(const OffPolicyDef& d, const SailDef
   return {bound(std::min(0.0, lo)), bound(std::max(0.0, hi))};
 }
 
-Sail::Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env)
+Sail::Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env, bool check_capacity)
     : def_(def),
       obs_dim_(env.obs_dim()),
       act_dim_(env.act_dim()),
@@ -84,7 +84,7 @@ Sail::Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env)
   if (T < 1)
     throw ConfigError("SAIL needs a domain with a time limit; '" + env.spec().name + "' has none");
   const int64_t need = int64_t(agent.demo_episodes) * T;
-  if (need > def_.demo_buffer_size)
+  if (check_capacity && need > def_.demo_buffer_size)
     throw ConfigError("config key 'demo_buffer_size' = " + std::to_string(def_.demo_buffer_size) +
                       " cannot hold the teacher buffer's " + std::to_string(agent.demo_episodes) +
                       " whole trajectories of up to " + std::to_string(T) + " steps ('" +
@@ -368,7 +368,7 @@ std::unique_ptr<SailAgent> SailAgent::load(const std::vector<uint8_t>& bytes, Ve
     if (h < 1 || h > 4096) throw std::runtime_error("SAIL checkpoint: layer width out of range");
   std::unique_ptr<SailAgent> a(new SailAgent());
   a->agent_ = OffPolicyAgent::load(r.get_vector<uint8_t>(), env);
-  a->sail_ = std::make_unique<Sail>(def, a->agent_->def(), env);
+  a->sail_ = std::make_unique<Sail>(def, a->agent_->def(), env, /*check_capacity=*/false);
   a->sail_->load(r);
   r.expect_done();
   a->agent_->set_extension(a->sail_.get());

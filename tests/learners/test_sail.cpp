@@ -453,6 +453,29 @@ TEST(Sail, BadInputIsRefusedByName) {
             std::string::npos);
 }
 
+// A checkpoint evaluated on longer episodes than it trained on (the tank's sealed 20480-step games
+// after 2048-step training) loads: its teacher buffer is already filled and is not refilled there.
+TEST(Sail, ACheckpointLoadsIntoAnEnvWithLongerEpisodes) {
+  auto env = tiny_env(TinyKind::reach, 4, 1);  // 20 steps: 4 demonstrations need 80 transitions
+  OffPolicyDef d = sail_off_policy_defaults();
+  SailDef s;
+  shrink(d, s, 4, 20);
+  SailAgent a(d, s, *env);
+  a.iterate(64);
+  auto longer = tiny_env(TinyKind::far_reach, 4, 1);  // 40 steps: a new run would need 160
+  EXPECT_NE(error_of([&] { SailAgent b(d, s, *longer); }).find("'demo_buffer_size' = 80"),
+            std::string::npos);
+  std::unique_ptr<SailAgent> loaded;
+  ASSERT_NO_THROW(loaded = SailAgent::load(a.checkpoint(), *longer));
+  // The same actor: the same actions and values on the same observations.
+  const std::vector<float> obs(size_t(4) * 2, 0.5f);
+  std::vector<float> act(4), act_a(4), logp(4), value(4), value_a(4);
+  loaded->agent().act(obs.data(), 4, nullptr, true, act.data(), logp.data(), value.data());
+  a.agent().act(obs.data(), 4, nullptr, true, act_a.data(), logp.data(), value_a.data());
+  EXPECT_EQ(act, act_a);
+  EXPECT_EQ(value, value_a);
+}
+
 TEST(Sail, TheTargetClipFollowsTheRewardRange) {
   auto read = [](Config c) {
     OffPolicyDef d = sail_off_policy_defaults();
