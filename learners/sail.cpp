@@ -68,7 +68,7 @@ std::pair<double, double> sail_target_range(const OffPolicyDef& d, const SailDef
   return {bound(std::min(0.0, lo)), bound(std::max(0.0, hi))};
 }
 
-Sail::Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env, bool check_capacity)
+Sail::Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env)
     : def_(def),
       obs_dim_(env.obs_dim()),
       act_dim_(env.act_dim()),
@@ -83,14 +83,6 @@ Sail::Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env, boo
   const int64_t T = env.spec().max_episode_steps;
   if (T < 1)
     throw ConfigError("SAIL needs a domain with a time limit; '" + env.spec().name + "' has none");
-  const int64_t need = int64_t(agent.demo_episodes) * T;
-  if (check_capacity && need > def_.demo_buffer_size)
-    throw ConfigError("config key 'demo_buffer_size' = " + std::to_string(def_.demo_buffer_size) +
-                      " cannot hold the teacher buffer's " + std::to_string(agent.demo_episodes) +
-                      " whole trajectories of up to " + std::to_string(T) + " steps ('" +
-                      env.spec().name + "' episodes) = " + std::to_string(need) +
-                      " transitions; raise demo_buffer_size to " + std::to_string(need) +
-                      " or lower demo_episodes to " + std::to_string(def_.demo_buffer_size / T));
   if (def_.disc_hidden.empty()) throw ConfigError("config key 'disc_hidden' must list a layer");
   teacher_ = TeacherBuffer(obs_dim_, act_dim_, agent.demo_episodes, def_.demo_buffer_size);
   disc_ = SailDiscriminator<float>(obs_dim_ + act_dim_, def_.disc_hidden, agent.ddpg.precision);
@@ -335,9 +327,29 @@ void Sail::load(ByteReader& r) {
   partial_ = std::move(partial);
 }
 
+namespace {
+
+// A new run fills the teacher buffer with demo_episodes whole episodes of env's horizon; a loaded
+// checkpoint's buffer is already filled, and the env it is loaded into (e.g. an evaluation's
+// longer games) does not refill it, so only a new run checks the capacity.
+void check_teacher_capacity(const SailDef& sail, const OffPolicyDef& def, const VecEnv& env) {
+  const int64_t T = env.spec().max_episode_steps;
+  const int64_t need = int64_t(def.demo_episodes) * T;
+  if (need <= sail.demo_buffer_size) return;
+  throw ConfigError("config key 'demo_buffer_size' = " + std::to_string(sail.demo_buffer_size) +
+                    " cannot hold the teacher buffer's " + std::to_string(def.demo_episodes) +
+                    " whole trajectories of up to " + std::to_string(T) + " steps ('" +
+                    env.spec().name + "' episodes) = " + std::to_string(need) +
+                    " transitions; raise demo_buffer_size to " + std::to_string(need) +
+                    " or lower demo_episodes to " + std::to_string(sail.demo_buffer_size / T));
+}
+
+}  // namespace
+
 SailAgent::SailAgent(const OffPolicyDef& def, const SailDef& sail, VecEnv& env)
     : agent_(std::make_unique<OffPolicyAgent>(def, env)),
       sail_(std::make_unique<Sail>(sail, def, env)) {
+  check_teacher_capacity(sail, def, env);
   agent_->set_extension(sail_.get());
 }
 
@@ -368,7 +380,7 @@ std::unique_ptr<SailAgent> SailAgent::load(const std::vector<uint8_t>& bytes, Ve
     if (h < 1 || h > 4096) throw std::runtime_error("SAIL checkpoint: layer width out of range");
   std::unique_ptr<SailAgent> a(new SailAgent());
   a->agent_ = OffPolicyAgent::load(r.get_vector<uint8_t>(), env);
-  a->sail_ = std::make_unique<Sail>(def, a->agent_->def(), env, /*check_capacity=*/false);
+  a->sail_ = std::make_unique<Sail>(def, a->agent_->def(), env);
   a->sail_->load(r);
   r.expect_done();
   a->agent_->set_extension(a->sail_.get());

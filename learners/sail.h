@@ -87,11 +87,7 @@ std::pair<double, double> sail_target_range(const OffPolicyDef& d, const SailDef
 class Sail : public OffPolicyExtension {
  public:
   // `agent` is the definition of the agent this extends; the env gives the sizes and time limit.
-  // check_capacity: the teacher buffer must hold demo_episodes whole episodes of env's horizon.
-  // A checkpoint loaded elsewhere skips it: its buffer is already filled, and the env it is
-  // loaded into (e.g. an evaluation's longer games) does not refill it.
-  Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env,
-       bool check_capacity = true);
+  Sail(const SailDef& def, const OffPolicyDef& agent, const VecEnv& env);
 
   const SailDef& def() const { return def_; }
   const TeacherBuffer& teacher() const { return teacher_; }

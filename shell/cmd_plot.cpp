@@ -233,6 +233,17 @@ std::vector<RunCurve> read_runs(store::Database& db, const PlotArgs& a) {
 // domain -> group -> its runs (those with the metric).
 using Groups = std::map<std::string, std::map<std::string, std::vector<const RunCurve*>>>;
 
+// The demonstrator's level drawn in one domain's panel: the mean over its runs that have one, NaN
+// when none has.
+double panel_demo_level(const Groups::mapped_type& groups_of_domain) {
+  double sum = 0.0;
+  int n = 0;
+  for (const auto& [group, members] : groups_of_domain)
+    for (const RunCurve* r : members)
+      if (std::isfinite(r->demo_level)) sum += r->demo_level, ++n;
+  return n > 0 ? sum / n : NAN;
+}
+
 // One group's data file and its plot clauses: a metric logged once per run (a closing or sealed
 // evaluation, perhaps at each run's own iteration) has no common range to draw a curve over, so
 // its mean ± 1σ is one point at the runs' mean x, with error bars; otherwise the mean ± 1σ band
@@ -317,21 +328,13 @@ std::string plot_script(const Groups& groups, const PlotArgs& a, const std::stri
     gp << x_tics(panel_xmax);
     std::ostringstream plots;
     bool any_beta = false;
-    double demo_sum = 0.0;
-    int demo_n = 0;
     for (const auto& [alg, members] : algs) {
-      for (const RunCurve* r : members)
-        if (std::isfinite(r->demo_level)) {
-          demo_sum += r->demo_level;
-          ++demo_n;
-        }
       const std::string file = dir + "/s" + std::to_string(file_no++) + ".dat";
       any_beta |= plot_group(alg, members, colour_of[alg], file, a.points, plots);
     }
-    if (demo_n > 0) {
-      plots << ", " << demo_sum / demo_n
-            << " with lines dt 3 lw 2 lc rgb 'black' title 'demonstrator'";
-    }
+    const double demo = panel_demo_level(algs);
+    if (std::isfinite(demo))
+      plots << ", " << demo << " with lines dt 3 lw 2 lc rgb 'black' title 'demonstrator'";
     gp << "set title " << quote(domain) << "\n";
     gp << "set xlabel "
        << quote(a.x == "env_steps" ? "environment steps"
@@ -380,12 +383,8 @@ void print_summary(const Groups& groups, const PlotArgs& a, size_t runs) {
                   members.size() > 1 ? "s" : "");
       sep = ", ";
     }
-    double demo_sum = 0.0;
-    int demo_n = 0;
-    for (const auto& [group, members] : members_of)
-      for (const RunCurve* r : members)
-        if (std::isfinite(r->demo_level)) demo_sum += r->demo_level, ++demo_n;
-    if (demo_n > 0) std::printf("; demonstrator %.3f", demo_sum / demo_n);
+    const double demo = panel_demo_level(members_of);
+    if (std::isfinite(demo)) std::printf("; demonstrator %.3f", demo);
     std::printf("\n");
   }
 }

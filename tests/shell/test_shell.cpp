@@ -540,8 +540,7 @@ TEST(ShellPlot, DrawsTheDemonstratorsLevelBesideScoresOnly) {
       "mk.lua",
       "local db = taskphase.store.open(arg.db)\n"
       "for s = 1, 2 do\n"
-      "  local run = db:new_run{name = 'r' .. s, domain = 'slide', algorithm = 'temporal', seed = "
-      "s}\n"
+      "  local run = db:new_run{name = 'r' .. s, domain = 'slide', algorithm = 'temporal'}\n"
       "  for i = 0, 4 do\n"
       "    run:log(i, {eval_score = i / 8, entropy = -i, demo_level = 0.25}, {env_steps = i})\n"
       "  end\n"
